@@ -1,0 +1,50 @@
+"""deepqsq: safe reinforcement learning under LTL tasks.
+
+The package is organised by concern; heavy modules (Spot, scipy, torch, qiskit) are
+imported on first use, so ``import deepqsq`` is fast. The main entry points are
+re-exported lazily:
+
+* :func:`deepqsq.translate`: LTL → LDGBA (:mod:`deepqsq.automata`);
+* :class:`deepqsq.Task`, :class:`deepqsq.ProductEnv`, :class:`deepqsq.BatchedProduct`:
+  the product MDP (:mod:`deepqsq.product`);
+* :func:`deepqsq.pmax`, :func:`deepqsq.policy_satisfaction`,
+  :func:`deepqsq.horizon_metrics`: exact evaluation (:mod:`deepqsq.exact`);
+* :class:`deepqsq.ExplicitMDP`: exact models (:mod:`deepqsq.models`).
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+__version__ = "0.1.0"
+
+_LAZY = {
+    "translate": "deepqsq.automata",
+    "LDGBA": "deepqsq.automata",
+    "ELDGBA": "deepqsq.automata",
+    "Task": "deepqsq.product",
+    "ProductEnv": "deepqsq.product",
+    "BatchedProduct": "deepqsq.product",
+    "pmax": "deepqsq.exact",
+    "policy_satisfaction": "deepqsq.exact",
+    "horizon_metrics": "deepqsq.exact",
+    "build_product": "deepqsq.exact",
+    "ExplicitMDP": "deepqsq.models",
+    "make_env": "deepqsq.envspec",
+}
+
+__all__ = ["__version__", *_LAZY]
+
+
+def __getattr__(name: str) -> Any:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module 'deepqsq' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

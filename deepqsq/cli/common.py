@@ -1,0 +1,43 @@
+"""Argument helpers shared by subcommands."""
+
+from __future__ import annotations
+
+import json
+import sys
+from typing import Any
+
+from deepqsq.cli import UsageError
+from deepqsq.io import write_text_atomic
+
+DEFAULT_ENV = "deepqsq/SafeAbsorbingGrid-v0"
+
+
+def json_object(text: str, what: str) -> dict[str, Any]:
+    """Parse a JSON object given on the command line."""
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise UsageError(f"{what} is not valid JSON: {exc.msg} at column {exc.colno}") from None
+    if not isinstance(value, dict):
+        raise UsageError(f"{what} must be a JSON object, got {type(value).__name__}")
+    return value
+
+
+def formula_for(env: str, formula: str | None) -> str:
+    """The formula given, or the paper's formula for the paper's grids."""
+    if formula is not None:
+        return formula
+    from envs import default_formula
+
+    default = default_formula(env)
+    if default is None:
+        raise UsageError(f"--formula is required for environment {env!r}")
+    return default
+
+
+def write_output(path: str, text: str) -> None:
+    """Write to a file atomically, or to stdout for ``-``."""
+    if path == "-":
+        sys.stdout.write(text)
+    else:
+        write_text_atomic(path, text)

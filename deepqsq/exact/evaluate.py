@@ -1,0 +1,266 @@
+"""Exact evaluation of tasks and policies on environments with an exact model.
+
+* :func:`pmax`: the maximal probability of satisfying the task from the initial
+  distribution and from every state (product with the E-LDGBA, accepting maximal end
+  components, maximal reachability), with an optimal memoryless product policy.
+* :func:`policy_satisfaction`: the exact satisfaction probability of a given
+  product policy, deterministic or stochastic (its Markov chain's accepting bottom
+  SCCs and their absorption probabilities).
+* :func:`horizon_metrics`: horizon-bounded exact metrics of a policy for tasks
+  where Pmax is 0 (NOTES section 2.10): the probability of no violation within
+  ``H`` steps, the expected number of completed rounds within ``H`` steps, and the
+  probability of completing one round before any violation.
+
+Policies are given per product state of an :class:`ExactProduct`: an int array of
+product actions (``(n,)``), or a float array of action probabilities
+(``(n, A + n_eps)``); collapsed sink states are ignored.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+
+from deepqsq.exact.product import ExactProduct, build_product
+from deepqsq.exact.solve import (
+    absorption,
+    accepting_bsccs,
+    chain_matrix,
+    end_components,
+    max_reach,
+    mec_policy,
+)
+from deepqsq.graphs import backward_reachable
+from deepqsq.models.mdp import ExplicitMDP
+from deepqsq.product.task import Task
+
+
+class PmaxZeroWarning(UserWarning):
+    """Pmax is 0 from the start: satisfaction probability cannot rank policies."""
+
+
+PMAX_ZERO_MESSAGE = (
+    "Pmax = 0 from the initial state: no policy satisfies the task with positive probability, "
+    "so satisfaction cannot rank policies; use the horizon-bounded metrics"
+)
+
+
+@dataclass(frozen=True, eq=False)
+class PmaxResult:
+    """Result of :func:`pmax`.
+
+    Attributes:
+        pmax: Pmax from the model's initial distribution.
+        per_state: float64 ``(n_env_states,)``: Pmax when starting in each state.
+        values: float64 ``(n_product_states,)``: Pmax from each product state.
+        policy: int64 ``(n_product_states,)``: an optimal product action per state
+            (-1 for collapsed sinks): it stays in an accepting end component once
+            there and visits its accepting transitions infinitely often.
+        product: The product MDP.
+        n_mecs: Number of maximal end components.
+        n_accepting_mecs: How many of them are accepting.
+
+    """
+
+    pmax: float
+    per_state: np.ndarray
+    values: np.ndarray
+    policy: np.ndarray
+    product: ExactProduct
+    n_mecs: int
+    n_accepting_mecs: int
+
+    def as_dict(self, per_state: bool = False) -> dict:
+        """Plain values for JSON output."""
+        out = {
+            "pmax": float(self.pmax),
+            "states": int(self.product.model.n_states),
+            "product_states": int(self.product.n_states),
+            "product_choices": int(self.product.n_choices),
+            "automaton_states": int(self.product.task.ldgba.n_states),
+            "eldgba_states": int(self.product.task.automaton.n_states),
+            "accepting_sets": int(self.product.task.ldgba.n_sets),
+            "mecs": self.n_mecs,
+            "accepting_mecs": self.n_accepting_mecs,
+        }
+        if per_state:
+            model = self.product.model
+            out["per_state"] = {model.name(s): float(v) for s, v in enumerate(self.per_state)}
+        return out
+
+
+def pmax(model: ExplicitMDP, task: Task | str, product: ExactProduct | None = None, warn: bool = True) -> PmaxResult:
+    """Maximal satisfaction probability of ``task`` on ``model``.
+
+    Args:
+        model: The exact model.
+        task: A :class:`Task` or an LTL formula.
+        product: A product already built for ``model`` and ``task`` (reused).
+        warn: Emit :class:`PmaxZeroWarning` when Pmax from the start is 0.
+
+    """
+    task = Task.make(task)
+    p = product if product is not None else build_product(model, task)
+    mecs = end_components(p)
+    target = mecs.target
+    values, reach_policy = max_reach(p, target)
+    inside = mec_policy(p, mecs)
+    choice = np.where(target, inside, reach_policy)
+    policy = np.where(choice >= 0, p.choice_action[np.maximum(choice, 0)], -1)
+    policy = np.where(p.rejected, -1, policy)
+    per_state = values[p.start]
+    result = float(model.initial @ per_state)
+    if warn and result <= 0.0:
+        warnings.warn(PMAX_ZERO_MESSAGE, PmaxZeroWarning, stacklevel=2)
+    return PmaxResult(
+        pmax=result,
+        per_state=per_state,
+        values=values,
+        policy=policy,
+        product=p,
+        n_mecs=int(len(mecs.accepting)),
+        n_accepting_mecs=int(mecs.accepting.sum()),
+    )
+
+
+def choice_weights(p: ExactProduct, policy: np.ndarray) -> np.ndarray:
+    """float64 ``(n_choices,)``: probability of each choice under ``policy``.
+
+    Raises:
+        ValueError: If the policy uses unavailable actions, has the wrong shape, or
+            its probabilities do not sum to 1 over available actions.
+
+    """
+    policy = np.asarray(policy)
+    if policy.dtype.kind in "iu":
+        weights = np.zeros(p.n_choices)
+        weights[p.choices_of(policy)] = 1.0
+        return weights
+    if policy.shape != (p.n_states, p.n_actions):
+        raise ValueError(f"stochastic policy has shape {policy.shape}, expected ({p.n_states}, {p.n_actions})")
+    if (policy < 0).any():
+        raise ValueError("stochastic policy has negative probabilities")
+    mask = p.action_mask()
+    live = ~p.rejected
+    off = (policy * ~mask)[live].sum(axis=1)
+    if (off > 1e-9).any():
+        x = int(np.flatnonzero(live)[np.argmax(off > 1e-9)])
+        raise ValueError(f"stochastic policy puts mass on unavailable actions in product state {x}")
+    totals = policy[live].sum(axis=1)
+    if (np.abs(totals - 1.0) > 1e-9).any():
+        x = int(np.flatnonzero(live)[np.argmax(np.abs(totals - 1.0) > 1e-9)])
+        raise ValueError(
+            f"stochastic policy probabilities sum to {totals[np.flatnonzero(live) == x][0]:.6g} in product state {x}"
+        )
+    cs, ca = p.choice_state, p.choice_action
+    return np.where(ca >= 0, policy[cs, np.maximum(ca, 0)], 1.0)
+
+
+@dataclass(frozen=True, eq=False)
+class Satisfaction:
+    """Result of :func:`policy_satisfaction`.
+
+    Attributes:
+        probability: From the model's initial distribution.
+        per_state: float64 ``(n_env_states,)``: from each environment start state.
+        values: float64 ``(n_product_states,)``: from each product state.
+
+    """
+
+    probability: float
+    per_state: np.ndarray
+    values: np.ndarray
+
+
+def policy_satisfaction(p: ExactProduct, policy: np.ndarray) -> Satisfaction:
+    """Exact probability that ``policy`` satisfies the task (Büchi acceptance of the
+    product: accepting transitions infinitely often).
+    """
+    P, acc, _ = chain_matrix(p, choice_weights(p, policy))
+    good = accepting_bsccs(P, acc)
+    values = absorption(P, good)
+    per_state = values[np.maximum(p.start, 0)] * (p.start >= 0)
+    return Satisfaction(probability=float(p.model.initial @ per_state), per_state=per_state, values=values)
+
+
+@dataclass(frozen=True, eq=False)
+class HorizonMetrics:
+    """Result of :func:`horizon_metrics` (NOTES section 2.10).
+
+    Each metric is given from the initial distribution and per environment start
+    state (``*_per_state`` arrays).
+
+    Attributes:
+        horizon: ``H``, in product steps (ε-moves count as steps).
+        p_safe: Probability of no violation within ``H`` steps.
+        expected_rounds: Expected number of completed rounds within ``H`` steps.
+        p_round_before_violation: Probability of completing a round before any
+            violation (no horizon).
+
+    """
+
+    horizon: int
+    p_safe: float
+    expected_rounds: float
+    p_round_before_violation: float
+    p_safe_per_state: np.ndarray
+    expected_rounds_per_state: np.ndarray
+    p_round_before_violation_per_state: np.ndarray
+
+    def as_dict(self) -> dict:
+        """Plain values for JSON output (initial-distribution figures)."""
+        return {
+            "horizon": self.horizon,
+            "p_no_violation": self.p_safe,
+            "expected_rounds": self.expected_rounds,
+            "p_round_before_violation": self.p_round_before_violation,
+        }
+
+
+def horizon_metrics(p: ExactProduct, policy: np.ndarray, horizon: int) -> HorizonMetrics:
+    """Horizon-bounded exact metrics of a policy.
+
+    Args:
+        p: The product.
+        policy: A product policy (see the module docstring).
+        horizon: ``H >= 1``.
+
+    """
+    if horizon < 1:
+        raise ValueError(f"horizon must be at least 1, got {horizon}")
+    P, _, R = chain_matrix(p, choice_weights(p, policy))
+    viol = p.violation
+    r = np.asarray(R.sum(axis=1)).ravel()
+    safe = (~viol).astype(float)
+    rounds = np.zeros(p.n_states)
+    for _ in range(horizon):
+        safe = np.where(viol, 0.0, P @ safe)
+        rounds = r + P @ rounds
+    # One round before violation: v = r + (P - R) v, v = 0 where no round is reachable.
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    M = (P - R).tocsr()
+    M.eliminate_zeros()
+    coo = M.tocoo()
+    can = backward_reachable(p.n_states, coo.row, coo.col, r > 0) & ~viol
+    idx = np.flatnonzero(can)
+    first = np.zeros(p.n_states)
+    if len(idx):
+        A = sp.identity(len(idx), format="csc") - M[idx][:, idx].tocsc()
+        first[idx] = spla.spsolve(A, r[idx])
+    first = np.clip(first, 0.0, 1.0)
+    start = np.maximum(p.start, 0)
+    init = p.model.initial
+    per = (safe[start], rounds[start], first[start])
+    return HorizonMetrics(
+        horizon=int(horizon),
+        p_safe=float(init @ per[0]),
+        expected_rounds=float(init @ per[1]),
+        p_round_before_violation=float(init @ per[2]),
+        p_safe_per_state=per[0],
+        expected_rounds_per_state=per[1],
+        p_round_before_violation_per_state=per[2],
+    )

@@ -1,0 +1,283 @@
+"""The explicit product MDP ``P = M x A_phi`` (Definition 4) for exact evaluation.
+
+Product states are the reachable pairs ``(s, e)`` of an environment state and an
+E-LDGBA state, entered from the start pairs ``(s, delta((q0, F), L(s)))``. All sink
+pairs of one kind (reject, violation) are collapsed into one absorbing state each:
+nothing can be earned there, and the evaluator only needs their probability mass.
+
+Storage is CSR over *choices*: product state ``x`` owns the choices
+``choice_ptr[x]:choice_ptr[x+1]``, choice ``c`` is product action
+``choice_action[c]`` (env actions ``0..A-1``, ε-actions ``A..A+n_eps-1``, ``-1`` for
+the collapsed sinks' self-loop) and has transitions ``tr_ptr[c]:tr_ptr[c+1]`` to
+``tr_dst`` with probabilities ``tr_prob`` and flags ``tr_acc`` (accepting, Eq. 11) and
+``tr_round`` (a round completes).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from deepqsq.models.mdp import ExplicitMDP
+from deepqsq.product.task import Task
+
+
+@dataclass(frozen=True, eq=False)
+class ExactProduct:
+    """The reachable product MDP.
+
+    Attributes:
+        model: The environment model.
+        task: The task.
+        env_state: int64 ``(n,)``: ``s`` of each product state (-1 for collapsed sinks).
+        eldgba: int64 ``(n,)``: ``e`` of each product state.
+        start: int64 ``(n_env_states,)``: the product state an episode starting in
+            ``s`` begins in.
+        choice_ptr, choice_action, tr_ptr, tr_dst, tr_prob, tr_acc, tr_round: CSR
+            tables (module docstring).
+        violation: bool ``(n,)``: the collapsed violation sink.
+        rejected: bool ``(n,)``: any collapsed sink.
+
+    """
+
+    model: ExplicitMDP
+    task: Task
+    env_state: np.ndarray
+    eldgba: np.ndarray
+    start: np.ndarray
+    choice_ptr: np.ndarray
+    choice_action: np.ndarray
+    tr_ptr: np.ndarray
+    tr_dst: np.ndarray
+    tr_prob: np.ndarray
+    tr_acc: np.ndarray
+    tr_round: np.ndarray
+    violation: np.ndarray
+    rejected: np.ndarray
+
+    @property
+    def n_states(self) -> int:
+        """Number of product states."""
+        return int(self.env_state.shape[0])
+
+    @property
+    def n_choices(self) -> int:
+        """Number of (state, action) pairs."""
+        return int(self.choice_action.shape[0])
+
+    @property
+    def n_actions(self) -> int:
+        """``A + n_eps``."""
+        return self.model.n_actions + self.task.automaton.n_eps
+
+    @cached_property
+    def choice_state(self) -> np.ndarray:
+        """int64 ``(n_choices,)``: the state owning each choice."""
+        return np.repeat(np.arange(self.n_states), np.diff(self.choice_ptr))
+
+    @cached_property
+    def tr_choice(self) -> np.ndarray:
+        """int64 ``(n_transitions,)``: the choice owning each transition."""
+        return np.repeat(np.arange(self.n_choices), np.diff(self.tr_ptr))
+
+    @cached_property
+    def matrix(self):
+        """Scipy CSR ``(n_choices, n_states)`` of transition probabilities."""
+        import scipy.sparse as sp
+
+        return sp.csr_matrix((self.tr_prob, self.tr_dst, self.tr_ptr), shape=(self.n_choices, self.n_states))
+
+    @cached_property
+    def initial_distribution(self) -> np.ndarray:
+        """float64 ``(n,)``: the model's initial distribution on product states."""
+        out = np.zeros(self.n_states)
+        np.add.at(out, self.start, self.model.initial)
+        return out
+
+    @cached_property
+    def _lookup(self) -> dict[tuple[int, int], int]:
+        return {(int(s), int(e)): x for x, (s, e) in enumerate(zip(self.env_state, self.eldgba, strict=True))}
+
+    def index(self, s: int, e: int) -> int:
+        """The product state of ``(s, e)``; sinks map to their collapsed state.
+
+        Raises:
+            KeyError: If the pair is not reachable.
+
+        """
+        auto = self.task.automaton
+        if auto.sink[e]:
+            e_norm = int(np.flatnonzero(auto.sink & (auto.violation == auto.violation[e]))[0])
+            return self._lookup[(-1, e_norm)]
+        return self._lookup[(int(s), int(e))]
+
+    def action_mask(self) -> np.ndarray:
+        """Bool ``(n, A + n_eps)``: available product actions per state (sinks: none)."""
+        out = np.zeros((self.n_states, self.n_actions), dtype=bool)
+        real = self.choice_action >= 0
+        out[self.choice_state[real], self.choice_action[real]] = True
+        return out
+
+    def choices_of(self, policy: np.ndarray) -> np.ndarray:
+        """Map a deterministic policy (product action per state) to choice indices.
+
+        Raises:
+            ValueError: If an action is not available in its state.
+
+        """
+        policy = np.asarray(policy, dtype=np.int64)
+        if policy.shape != (self.n_states,):
+            raise ValueError(f"policy has shape {policy.shape}, expected ({self.n_states},)")
+        table = np.full((self.n_states, self.n_actions + 1), -1, dtype=np.int64)
+        table[self.choice_state, self.choice_action] = np.arange(self.n_choices)  # -1 -> last column
+        sinks = self.choice_action < 0
+        table[self.choice_state[sinks], self.n_actions] = np.flatnonzero(sinks)
+        is_sink = self.rejected
+        col = np.where(is_sink, self.n_actions, np.clip(policy, 0, self.n_actions - 1))
+        out = table[np.arange(self.n_states), col]
+        bad = np.flatnonzero((out < 0) | ((policy < 0) & ~is_sink) | ((policy >= self.n_actions) & ~is_sink))
+        if len(bad):
+            x = int(bad[0])
+            raise ValueError(f"policy picks unavailable action {int(policy[x])} in product state {x}")
+        return out
+
+
+def build_product(model: ExplicitMDP, task: Task, from_states: str = "all") -> ExactProduct:
+    """Enumerate the reachable product MDP.
+
+    Args:
+        model: The environment's exact model.
+        task: The compiled task.
+        from_states: ``"all"`` (start pairs of every environment state, so values per
+            state are available) or ``"initial"`` (only the initial distribution's).
+
+    """
+    auto = task.automaton
+    n_s, n_a, n_e = model.n_states, model.n_actions, auto.n_states
+    letters = model.letters(task.ldgba.aps)
+    start_e = auto.next[auto.initial, letters]
+    sink_e = auto.sink
+    # Collapsed sinks: code -1 - kind, kind 0 = reject, 1 = violation.
+    sink_kind = np.where(auto.violation, 1, 0)
+
+    def code(s: np.ndarray, e: np.ndarray) -> np.ndarray:
+        return np.where(sink_e[e], -1 - sink_kind[e], s * n_e + e)
+
+    starts = np.arange(n_s) if from_states == "all" else model.start_states
+    start_codes = code(starts, start_e[starts])
+    # Per (s, a) successor lists from the model (sorted by src, act).
+    sa = model.src * n_a + model.act
+    sa_ptr = np.searchsorted(sa, np.arange(n_s * n_a + 1))
+    known = np.unique(start_codes)
+    frontier = known
+    while len(frontier):
+        live = frontier[frontier >= 0]
+        s, e = np.divmod(live, n_e)
+        # Env successors: every transition out of s, read with e.
+        lo, hi = sa_ptr[s * n_a], sa_ptr[s * n_a + n_a]
+        counts = hi - lo
+        t_idx = np.repeat(lo, counts) + (np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts))
+        e_rep = np.repeat(e, counts)
+        d = model.dst[t_idx]
+        succ = code(d, auto.next[e_rep, letters[d]])
+        eps = auto.eps_next[e] if auto.n_eps else np.zeros((len(e), 0), dtype=np.int64)
+        es, ek = np.nonzero(eps >= 0)
+        succ = np.concatenate([succ, code(s[es], eps[es, ek])])
+        new = np.setdiff1d(np.unique(succ), known, assume_unique=True)
+        known = np.union1d(known, new)
+        frontier = new
+    # Number states: collapsed sinks first (negative codes sort first), then live.
+    codes = known
+    n = len(codes)
+    live_mask = codes >= 0
+    env_state = np.where(live_mask, codes // n_e, -1)
+    eldgba = np.where(live_mask, codes % n_e, 0)
+    for i in np.flatnonzero(~live_mask):
+        kind = -1 - codes[i]
+        eldgba[i] = int(np.flatnonzero(sink_e & (sink_kind == kind))[0])
+
+    def index_of(c: np.ndarray) -> np.ndarray:
+        return np.searchsorted(codes, c)
+
+    # Choices: env actions available in s, then ε-actions; sinks one self-loop.
+    ch_state, ch_action = [], []
+    live_idx = np.flatnonzero(live_mask)
+    s_l, e_l = env_state[live_idx], eldgba[live_idx]
+    avail = model.available[s_l]  # (L, A)
+    xs, acts = np.nonzero(avail)
+    ch_state.append(live_idx[xs])
+    ch_action.append(acts)
+    if auto.n_eps:
+        eps_l = auto.eps_next[e_l]
+        xe, ke = np.nonzero(eps_l >= 0)
+        ch_state.append(live_idx[xe])
+        ch_action.append(n_a + ke)
+    sink_idx = np.flatnonzero(~live_mask)
+    ch_state.append(sink_idx)
+    ch_action.append(np.full(len(sink_idx), -1))
+    ch_state = np.concatenate(ch_state)
+    ch_action = np.concatenate(ch_action)
+    order = np.lexsort((ch_action, ch_state))
+    ch_state, ch_action = ch_state[order], ch_action[order]
+    n_ch = len(ch_state)
+    # Transitions per choice.
+    s_c = env_state[ch_state]
+    e_c = eldgba[ch_state]
+    is_env = ch_action >= 0
+    is_env &= ch_action < n_a
+    env_ch = np.flatnonzero(is_env)
+    pair = s_c[env_ch] * n_a + ch_action[env_ch]
+    lo, hi = sa_ptr[pair], sa_ptr[pair + 1]
+    counts_env = hi - lo
+    t_idx = np.repeat(lo, counts_env) + (
+        np.arange(counts_env.sum()) - np.repeat(np.cumsum(counts_env) - counts_env, counts_env)
+    )
+    e_rep = np.repeat(e_c[env_ch], counts_env)
+    d = model.dst[t_idx]
+    lt = letters[d]
+    env_dst = index_of(code(d, auto.next[e_rep, lt]))
+    env_prob = model.prob[t_idx]
+    env_acc = auto.accepting[e_rep, lt]
+    env_round = auto.round[e_rep, lt]
+    env_owner = np.repeat(env_ch, counts_env)
+    eps_ch = np.flatnonzero(ch_action >= n_a)
+    eps_dst = (
+        index_of(code(s_c[eps_ch], auto.eps_next[e_c[eps_ch], ch_action[eps_ch] - n_a]))
+        if len(eps_ch)
+        else np.zeros(0, dtype=np.int64)
+    )
+    sink_ch = np.flatnonzero(ch_action < 0)
+    owner = np.concatenate([env_owner, eps_ch, sink_ch])
+    dst = np.concatenate([env_dst, eps_dst, ch_state[sink_ch]])
+    prob = np.concatenate([env_prob, np.ones(len(eps_ch)), np.ones(len(sink_ch))])
+    acc = np.concatenate([env_acc, np.zeros(len(eps_ch) + len(sink_ch), dtype=bool)])
+    rnd = np.concatenate([env_round, np.zeros(len(eps_ch) + len(sink_ch), dtype=bool)])
+    order = np.lexsort((dst, owner))
+    owner, dst, prob, acc, rnd = owner[order], dst[order], prob[order], acc[order], rnd[order]
+    tr_ptr = np.searchsorted(owner, np.arange(n_ch + 1))
+    choice_ptr = np.searchsorted(ch_state, np.arange(n + 1))
+    violation = np.zeros(n, dtype=bool)
+    rejected = ~live_mask
+    violation[~live_mask] = codes[~live_mask] == -2
+    start = index_of(code(np.arange(n_s), start_e))
+    if from_states != "all":
+        reached = np.isin(code(np.arange(n_s), start_e), codes)
+        start = np.where(reached, start, -1)
+    return ExactProduct(
+        model=model,
+        task=task,
+        env_state=env_state,
+        eldgba=eldgba,
+        start=start,
+        choice_ptr=choice_ptr,
+        choice_action=ch_action,
+        tr_ptr=tr_ptr,
+        tr_dst=dst,
+        tr_prob=prob,
+        tr_acc=acc,
+        tr_round=rnd,
+        violation=violation,
+        rejected=rejected,
+    )

@@ -1,0 +1,122 @@
+"""A compiled task: the formula's E-LDGBA with the reward design of Eq. 11-15.
+
+A :class:`Task` is built once and shared by the single product environment, the
+batched product and the exact evaluator, so all three agree on every number.
+
+Reward and discount (Eq. 11-12), per product transition ``x -> x'``:
+
+* ``R = 1 - r_F`` and ``gamma = r_F`` when the transition is accepting (it removes an
+  accepting set from the frontier, NOTES section 2.3);
+* ``R = 0`` and ``gamma = gamma_F`` otherwise, ε-moves included.
+
+Shaping (Eq. 13-15, optional): ``R' = R + gamma * Phi(x') - Phi(x)`` with
+``Phi(x) = 1 - r_F`` iff the E-LDGBA state of ``x`` is in the shaping frontier
+``T_Phi``. ``T_Phi`` starts as ``T_Phi0``: the E-LDGBA states whose LDGBA state is in
+no accepting set, other than the initial state and the sinks. Both potentials are
+read with ``T_Phi`` before the step; then the state entered leaves ``T_Phi``, and
+``T_Phi`` is reset to ``T_Phi0`` (minus the state entered) when a round completes
+(NOTES section 2.4). ε-moves earn nothing and leave ``T_Phi`` alone.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+
+from deepqsq.automata.construct import translate
+from deepqsq.automata.eldgba import ELDGBA
+from deepqsq.automata.ldgba import LDGBA
+from deepqsq.errors import ConfigError
+
+ON_VIOLATION = ("continue", "terminate")
+
+
+@dataclass(frozen=True, eq=False)
+class Task:
+    """An LTL task compiled for the product.
+
+    Attributes:
+        formula: The LTL formula.
+        r_F: Discount on accepting transitions; the reward there is ``1 - r_F``.
+        gamma_F: Discount on every other transition.
+        shaping: Add the potential-based shaping of Eq. 13-15.
+        on_violation: ``"continue"`` (the run goes on after the automaton enters a
+            rejecting sink, NOTES section 2.7) or ``"terminate"`` (the episode ends
+            there: every sink has value 0).
+        unsafe: Labels whose states are unsafe (Eq. 17 as NOTES section 2.1 reads it:
+            ``L(s) ∩ L_us ≠ ∅``). Default: the propositions that alone violate the
+            safety part of the formula (``c`` for ``G !c``).
+        ldgba: The LDGBA (built from ``formula`` when not given).
+        automaton: The E-LDGBA.
+
+    """
+
+    formula: str
+    r_F: float = 0.99
+    gamma_F: float = 0.99999
+    shaping: bool = False
+    on_violation: str = "continue"
+    unsafe: tuple[str, ...] | None = None
+    ldgba: LDGBA | None = None
+    automaton: ELDGBA = field(init=False)
+
+    def __post_init__(self) -> None:
+        if not (isinstance(self.r_F, (int, float)) and 0.0 < self.r_F < 1.0):
+            raise ConfigError(f"task.r_F = {self.r_F!r} must lie in (0, 1)")
+        if not (isinstance(self.gamma_F, (int, float)) and 0.0 < self.gamma_F <= 1.0):
+            raise ConfigError(f"task.gamma_F = {self.gamma_F!r} must lie in (0, 1]")
+        if self.on_violation not in ON_VIOLATION:
+            raise ConfigError(f"task.on_violation = {self.on_violation!r}; choose one of {', '.join(ON_VIOLATION)}")
+        ldgba = self.ldgba if self.ldgba is not None else translate(self.formula)
+        object.__setattr__(self, "ldgba", ldgba)
+        object.__setattr__(self, "automaton", ELDGBA.from_ldgba(ldgba))
+        unsafe = tuple(ldgba.unsafe_aps) if self.unsafe is None else tuple(self.unsafe)
+        object.__setattr__(self, "unsafe", unsafe)
+
+    @classmethod
+    def make(cls, task: Task | str, **kwargs: Any) -> Task:
+        """A task from a formula and keyword arguments, or an existing task as is."""
+        if isinstance(task, Task):
+            if kwargs:
+                raise TypeError("pass task options to Task(...), not next to an existing Task")
+            return task
+        return cls(formula=task, **kwargs)
+
+    # -------------------------------------------------------------- tables
+    @cached_property
+    def reward_table(self) -> np.ndarray:
+        """float64 ``(n_eldgba, n_letters)``: Eq. 11 per transition."""
+        return np.where(self.automaton.accepting, 1.0 - self.r_F, 0.0)
+
+    @cached_property
+    def discount_table(self) -> np.ndarray:
+        """float64 ``(n_eldgba, n_letters)``: Eq. 12 per transition."""
+        return np.where(self.automaton.accepting, self.r_F, self.gamma_F)
+
+    @cached_property
+    def shaping_initial(self) -> np.ndarray:
+        """Bool ``(n_eldgba,)``: ``T_Phi0`` (Eq. 14)."""
+        e = self.automaton
+        in_some_set = self.ldgba.accepting_sets.any(axis=0)[e.q]
+        out = ~in_some_set & ~e.sink
+        out[e.initial] = False
+        return out
+
+    @property
+    def potential(self) -> float:
+        """``Phi`` of a state in ``T_Phi`` (Eq. 15)."""
+        return 1.0 - self.r_F
+
+    @property
+    def terminate_on_sink(self) -> bool:
+        """Whether episodes end when the automaton enters a rejecting sink."""
+        return self.on_violation == "terminate"
+
+    def check_propositions(self, produced: Sequence[str] | frozenset[str]) -> list[str]:
+        """Formula propositions (and unsafe labels) that the environment never produces."""
+        produced = frozenset(produced)
+        return sorted((set(self.ldgba.aps) | set(self.unsafe)) - produced)

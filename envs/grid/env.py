@@ -1,0 +1,121 @@
+"""The grid-world family: ``deepqsq/GridWorld-v0`` and its native vector version.
+
+Keyword arguments (both classes):
+
+* ``layout``: layout text in the notation of :mod:`envs.grid.layout` (or a list of
+  row strings);
+* ``dynamics``: ``"deterministic"`` (default), ``"sideways"`` or ``"uniform"``;
+* ``p``: the probability of the stochastic dynamics;
+* ``start_exclude``: labels of cells not used as random starts (no ``S`` in layout);
+* ``observation``: ``"index"`` (default; ``Discrete(n_cells)``, the state index of
+  the exact model) or ``"coords"`` (``Box`` of ``(row, col)`` scaled to ``[0, 1]``).
+
+Actions are ``up, down, left, right`` (:data:`envs.grid.layout.ACTIONS`). ``info``
+adds ``cell`` (``(row, col)``) to the model-env keys.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from deepqsq.errors import LayoutError
+from envs.grid.layout import ACTIONS, GridLayout, grid_model
+from envs.model_env import ModelEnv, ModelVectorEnv
+
+OBSERVATIONS = ("index", "coords")
+
+
+class _GridMixin:
+    layout: GridLayout
+    observation_mode: str
+
+    def _setup_grid(
+        self,
+        layout: str | Sequence[str] | GridLayout,
+        dynamics: str,
+        p: float | None,
+        start_exclude: Sequence[str],
+        observation: str,
+    ):
+        if observation not in OBSERVATIONS:
+            raise LayoutError(f"observation {observation!r} is unknown; choose one of {', '.join(OBSERVATIONS)}")
+        self.layout = layout if isinstance(layout, GridLayout) else GridLayout.parse(layout)
+        self.observation_mode = observation
+        self.dynamics, self.p = dynamics, p
+        self.cells = np.array(self.layout.cells, dtype=np.int64)
+        return grid_model(self.layout, dynamics, p, start_exclude)
+
+    def _observation_table(self) -> tuple[gym.Space, np.ndarray]:
+        if self.observation_mode == "coords":
+            scale = np.array([max(self.layout.rows - 1, 1), max(self.layout.cols - 1, 1)], dtype=np.float32)
+            table = (self.cells / scale).astype(np.float32)
+            return gym.spaces.Box(0.0, 1.0, shape=(2,), dtype=np.float32), table
+        return super()._observation_table()
+
+    def state_of_cell(self, row: int, col: int) -> int:
+        """The state index of a non-obstacle cell."""
+        hits = np.flatnonzero((self.cells[:, 0] == row) & (self.cells[:, 1] == col))
+        if not len(hits):
+            raise ValueError(f"cell ({row}, {col}) is an obstacle or outside the grid")
+        return int(hits[0])
+
+    def render_text(self, state: int | None) -> str:
+        """The layout with the agent drawn as ``@``."""
+        rows = self.layout.to_text().splitlines()
+        grid = [r.split() for r in rows]
+        if state is not None:
+            r, c = self.cells[state]
+            grid[r][c] = "@"
+        width = max(len(t) for row in grid for t in row)
+        return "\n".join(" ".join(t.ljust(width) for t in row) for row in grid) + "\n"
+
+
+class GridWorldEnv(_GridMixin, ModelEnv):
+    """A labelled grid world (single run). See the module docstring for arguments."""
+
+    metadata = {"render_modes": ["ansi"]}
+    action_names = ACTIONS
+
+    def __init__(
+        self,
+        layout: str | Sequence[str] | GridLayout,
+        dynamics: str = "deterministic",
+        p: float | None = None,
+        start_exclude: Sequence[str] = (),
+        observation: str = "index",
+        render_mode: str | None = None,
+    ) -> None:
+        model = self._setup_grid(layout, dynamics, p, start_exclude, observation)
+        super().__init__(model, render_mode=render_mode)
+
+    def state_info(self, state: int) -> dict[str, Any]:
+        info = super().state_info(state)
+        info["cell"] = tuple(int(x) for x in self.cells[state])
+        return info
+
+    def render(self) -> str | None:
+        if self.render_mode == "ansi":
+            return self.render_text(self.state)
+        return None
+
+
+class GridWorldVectorEnv(_GridMixin, ModelVectorEnv):
+    """The native vector version of :class:`GridWorldEnv` (same transition law)."""
+
+    def __init__(
+        self,
+        layout: str | Sequence[str] | GridLayout,
+        dynamics: str = "deterministic",
+        p: float | None = None,
+        start_exclude: Sequence[str] = (),
+        observation: str = "index",
+        num_envs: int = 1,
+        max_episode_steps: int | None = None,
+        render_mode: str | None = None,
+    ) -> None:
+        model = self._setup_grid(layout, dynamics, p, start_exclude, observation)
+        super().__init__(model, num_envs=num_envs, max_episode_steps=max_episode_steps, render_mode=render_mode)
