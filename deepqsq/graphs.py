@@ -33,7 +33,7 @@ def strongly_connected(n: int, src: np.ndarray, dst: np.ndarray) -> tuple[int, n
 
 
 def nontrivial_components(n: int, src: np.ndarray, dst: np.ndarray, labels: np.ndarray) -> np.ndarray:
-    """Bool per component label: the component holds at least one edge (a cycle)."""
+    """bool per component label: the component holds at least one edge (a cycle)."""
     src, dst = np.asarray(src), np.asarray(dst)
     count = int(labels.max()) + 1 if n else 0
     out = np.zeros(count, dtype=bool)
@@ -43,7 +43,7 @@ def nontrivial_components(n: int, src: np.ndarray, dst: np.ndarray, labels: np.n
 
 
 def backward_reachable(n: int, src: np.ndarray, dst: np.ndarray, targets: np.ndarray) -> np.ndarray:
-    """Bool ``(n,)``: nodes from which some node in ``targets`` (bool mask) is reachable."""
+    """bool ``(n,)``: nodes from which some node in ``targets`` (bool mask) is reachable."""
     from scipy.sparse.csgraph import breadth_first_order
 
     targets = np.asarray(targets, dtype=bool)
@@ -60,5 +60,5 @@ def backward_reachable(n: int, src: np.ndarray, dst: np.ndarray, targets: np.nda
 
 
 def forward_reachable(n: int, src: np.ndarray, dst: np.ndarray, sources: np.ndarray) -> np.ndarray:
-    """Bool ``(n,)``: nodes reachable from some node in ``sources`` (bool mask)."""
+    """bool ``(n,)``: nodes reachable from some node in ``sources`` (bool mask)."""
     return backward_reachable(n, dst, src, sources)

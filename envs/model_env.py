@@ -50,6 +50,11 @@ class _ModelMixin:
         n = self.model.n_states
         return gym.spaces.Discrete(n), np.arange(n, dtype=np.int64)
 
+    def observe(self, state: int) -> Any:
+        """The observation of one state (a fresh array for vector observations)."""
+        obs = self._obs_table[state]
+        return obs.copy() if isinstance(obs, np.ndarray) else obs
+
     def state_info(self, state: int) -> dict[str, Any]:
         """The info of a single state."""
         return {
@@ -72,7 +77,7 @@ class ModelEnv(_ModelMixin, gym.Env):
 
     """
 
-    metadata = {"render_modes": ["ansi"]}
+    metadata = {"render_modes": ["ansi"], "render_fps": 4}
 
     def __init__(self, model: ExplicitMDP, render_mode: str | None = None) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
@@ -96,7 +101,7 @@ class ModelEnv(_ModelMixin, gym.Env):
             if not 0 <= start < self.model.n_states:
                 raise ValueError(f"options['state'] = {start} is out of range [0, {self.model.n_states - 1}]")
             self.state = start
-        return self._obs_table[self.state], self.state_info(self.state)
+        return self.observe(self.state), self.state_info(self.state)
 
     def step(self, action):
         if self.state is None:
@@ -110,7 +115,7 @@ class ModelEnv(_ModelMixin, gym.Env):
             self.state = self.model.sample_next_one(self.state, a, u)
         info = self.state_info(self.state)
         info["action_valid"] = valid
-        return self._obs_table[self.state], 0.0, False, False, info
+        return self.observe(self.state), 0.0, False, False, info
 
     def render(self) -> str | None:
         if self.render_mode == "ansi":

@@ -85,7 +85,7 @@ def translate(formula: Any) -> LDGBA:
 
 
 def _accepting_cycle_states(det: DetTables, fin: int, inf: tuple[int, ...]) -> np.ndarray:
-    """Bool per deterministic state: it lies in an SCC of the copy without ``fin``
+    """bool per deterministic state: it lies in an SCC of the copy without ``fin``
     edges whose inner edges carry every colour of ``inf`` (an accepting cycle).
     """
     n, n_letters = det.succ.shape

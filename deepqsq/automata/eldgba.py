@@ -158,12 +158,12 @@ class ELDGBA:
 
     @cached_property
     def sink(self) -> np.ndarray:
-        """Bool ``(n,)``: the LDGBA state is a rejecting sink."""
+        """bool ``(n,)``: the LDGBA state is a rejecting sink."""
         return self.ldgba.sink[self.q]
 
     @cached_property
     def violation(self) -> np.ndarray:
-        """Bool ``(n,)``: the LDGBA state is the violation sink."""
+        """bool ``(n,)``: the LDGBA state is the violation sink."""
         return self.ldgba.violation[self.q]
 
     @cached_property
@@ -174,7 +174,7 @@ class ELDGBA:
 
     @cached_property
     def eps_available(self) -> np.ndarray:
-        """Bool ``(n, n_eps)``: which ε-actions exist in each state."""
+        """bool ``(n, n_eps)``: which ε-actions exist in each state."""
         return self.eps_next >= 0
 
     def start(self, letter: int) -> int:

@@ -83,7 +83,7 @@ class LDGBA:
 
     @property
     def nondeterministic(self) -> np.ndarray:
-        """Bool ``(n_states,)``: membership of ``Q_N``."""
+        """bool ``(n_states,)``: membership of ``Q_N``."""
         return ~self.deterministic
 
     def letter(self, labels: Iterable[str]) -> int:

@@ -114,7 +114,7 @@ class ExactProduct:
         return self._lookup[(int(s), int(e))]
 
     def action_mask(self) -> np.ndarray:
-        """Bool ``(n, A + n_eps)``: available product actions per state (sinks: none)."""
+        """bool ``(n, A + n_eps)``: available product actions per state (sinks: none)."""
         out = np.zeros((self.n_states, self.n_actions), dtype=bool)
         real = self.choice_action >= 0
         out[self.choice_state[real], self.choice_action[real]] = True

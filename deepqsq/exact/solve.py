@@ -41,7 +41,7 @@ class EndComponents:
 
     @property
     def target(self) -> np.ndarray:
-        """Bool ``(n,)``: states in accepting MECs."""
+        """bool ``(n,)``: states in accepting MECs."""
         return (self.label >= 0) & self.accepting[np.maximum(self.label, 0)]
 
 
@@ -271,7 +271,7 @@ def chain_matrix(p: ExactProduct, policy: np.ndarray):
 
 
 def accepting_bsccs(P, acc) -> np.ndarray:
-    """Bool ``(n,)``: states in bottom SCCs of the chain that hold an accepting edge."""
+    """bool ``(n,)``: states in bottom SCCs of the chain that hold an accepting edge."""
     n = P.shape[0]
     coo = P.tocoo()
     pos = coo.data > 0

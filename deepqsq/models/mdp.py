@@ -223,7 +223,7 @@ class ExplicitMDP:
     # --------------------------------------------------------- derived tables
     @cached_property
     def available(self) -> np.ndarray:
-        """Bool ``(n_states, n_actions)``: ``a ∈ A(s)``."""
+        """bool ``(n_states, n_actions)``: ``a ∈ A(s)``."""
         out = np.zeros((self.n_states, self.n_actions), dtype=bool)
         out[self.src, self.act] = True
         out.setflags(write=False)
@@ -307,7 +307,7 @@ class ExplicitMDP:
         return out
 
     def label_mask(self, props: Iterable[str]) -> np.ndarray:
-        """Bool ``(n_states,)``: ``L(s) ∩ props ≠ ∅``."""
+        """bool ``(n_states,)``: ``L(s) ∩ props ≠ ∅``."""
         props = frozenset(props)
         return np.array([bool(lab & props) for lab in self.labels], dtype=bool)
 

@@ -70,8 +70,7 @@ def load(path: str | os.PathLike, constants: str = "") -> ExplicitMDP:
 
 def from_storm(model, source: str = "PRISM model") -> ExplicitMDP:
     """Convert a built stormpy sparse MDP or DTMC."""
-    stormpy = _stormpy()
-    if model.model_type not in (stormpy.ModelType.MDP, stormpy.ModelType.DTMC):
+    if model.model_type.name not in ("MDP", "DTMC"):
         raise ModelError(f"{source}: model type {model.model_type} is not an MDP or DTMC")
     choice_labels = model.choice_labeling if model.has_choice_labeling() else None
     action_index: dict[str, int] = {}
@@ -88,8 +87,7 @@ def from_storm(model, source: str = "PRISM model") -> ExplicitMDP:
             a = action_index.setdefault(name, len(action_index))
             for tr in action.transitions:
                 rows.append((state.id, a, int(tr.column), float(tr.value)))
-    props = sorted(set(model.labeling.get_labels()) - _BUILTIN_LABELS)
-    labels = [[p for p in props if model.labeling.has_state_label(p, s)] for s in range(model.nr_states)]
+    labels = [sorted(set(model.labeling.get_labels_of_state(s)) - _BUILTIN_LABELS) for s in range(model.nr_states)]
     initial = np.zeros(model.nr_states)
     initial[list(model.initial_states)] = 1.0 / len(model.initial_states)
     names = None
@@ -138,3 +136,39 @@ def to_prism(model: ExplicitMDP, propositions: Iterable[str] = ()) -> str:
         expr = " | ".join(f"s={s}" for s in states) if states else "false"
         lines.append(f"label {_quote(prop)} = {expr};")
     return "\n".join(lines) + "\n"
+
+
+def storm_formula(formula) -> str:
+    """An LTL formula in Storm's syntax, fully parenthesised.
+
+    Storm lets ``F``, ``G``, ``X`` reach as far right as they can and binds ``U``
+    looser than ``&`` (NOTES section 4), so every operand is parenthesised;
+    ``W``, ``M``, ``R``, ``->``, ``<->`` and ``xor`` are rewritten with Spot first.
+    """
+    import spot
+
+    from deepqsq.automata.spot_adapter import parse_formula
+
+    f = spot.unabbreviate(parse_formula(formula), "eiMRW^")
+
+    def text(g) -> str:
+        k = g.kind()
+        if k == spot.op_tt:
+            return "true"
+        if k == spot.op_ff:
+            return "false"
+        if k == spot.op_ap:
+            return f'"{g.ap_name()}"'
+        parts = [text(c) for c in g]
+        if k == spot.op_Not:
+            return f"!({parts[0]})"
+        if k in (spot.op_And, spot.op_Or):
+            sep = " & " if k == spot.op_And else " | "
+            return "(" + sep.join(f"({c})" for c in parts) + ")"
+        if k in (spot.op_X, spot.op_F, spot.op_G):
+            return f"{'XFG'[[spot.op_X, spot.op_F, spot.op_G].index(k)]} ({parts[0]})"
+        if k == spot.op_U:
+            return f"(({parts[0]}) U ({parts[1]}))"
+        raise ValueError(f"cannot write {g} for Storm")
+
+    return text(f)

@@ -88,7 +88,7 @@ class BatchedProduct:
         self._rows = np.arange(self.n)
 
     def action_mask(self, idx: np.ndarray | None = None) -> np.ndarray:
-        """Bool ``(n, A + n_eps)`` (or for runs ``idx``): available actions."""
+        """bool ``(n, A + n_eps)`` (or for runs ``idx``): available actions."""
         s = self.state if idx is None else self.state[idx]
         e = self.eldgba if idx is None else self.eldgba[idx]
         return np.concatenate([self._env_available[s], self._eps_available[e]], axis=1)
@@ -132,14 +132,12 @@ class BatchedProduct:
         reward = np.where(is_eps, 0.0, task.reward_table[e0, letter])
         discount = np.where(is_eps, task.gamma_F, task.discount_table[e0, letter])
         if self.tphi is not None:
-            rows = self._rows
-            shaped = discount * task.potential * self.tphi[rows, e1] - task.potential * self.tphi[rows, e0]
-            reward = reward + np.where(is_eps, 0.0, shaped)
+            env_step = ~is_eps
+            reward = reward + np.where(env_step, task.shaping_bonus(accepting, self.tphi[self._rows, e1]), 0.0)
             reset_rows = np.flatnonzero(completed)
-            if len(reset_rows):
-                self.tphi[reset_rows] = task.shaping_initial
-            env_rows = np.flatnonzero(~is_eps)
-            self.tphi[env_rows, e1[env_rows]] = False
+            self.tphi[reset_rows] = task.shaping_initial
+            visit = np.flatnonzero(env_step & ~accepting)
+            self.tphi[visit, e1[visit]] = False
         self.state, self.eldgba = s1, e1
         rejected = auto.sink[e1]
         return ProductStep(

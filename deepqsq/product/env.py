@@ -151,7 +151,7 @@ class ProductEnv(gym.Wrapper):
         return out
 
     def action_mask(self) -> np.ndarray:
-        """Bool ``(A + n_eps,)``: the actions available in the current product state."""
+        """bool ``(A + n_eps,)``: the actions available in the current product state."""
         env_mask = self._env_info.get("action_mask")
         if env_mask is None:
             env_mask = np.ones(self.n_env_actions, dtype=bool)
@@ -221,10 +221,11 @@ class ProductEnv(gym.Wrapper):
         discount = float(task.discount_table[e0, letter])
         if task.shaping:
             tphi = self._tphi
-            reward += discount * task.potential * tphi[e1] - task.potential * tphi[e0]
+            reward += float(task.shaping_bonus(accepting, tphi[e1]))
             if completed:
                 tphi[:] = task.shaping_initial
-            tphi[e1] = False
+            elif not accepting:
+                tphi[e1] = False
         self._e = e1
         self._env_obs, self._env_info = obs, env_info
         self._last_labels = labels

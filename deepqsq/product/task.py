@@ -10,12 +10,24 @@ Reward and discount (Eq. 11-12), per product transition ``x -> x'``:
 * ``R = 0`` and ``gamma = gamma_F`` otherwise, ε-moves included.
 
 Shaping (Eq. 13-15, optional): ``R' = R + gamma * Phi(x') - Phi(x)`` with
-``Phi(x) = 1 - r_F`` iff the E-LDGBA state of ``x`` is in the shaping frontier
-``T_Phi``. ``T_Phi`` starts as ``T_Phi0``: the E-LDGBA states whose LDGBA state is in
-no accepting set, other than the initial state and the sinks. Both potentials are
-read with ``T_Phi`` before the step; then the state entered leaves ``T_Phi``, and
-``T_Phi`` is reset to ``T_Phi0`` (minus the state entered) when a round completes
-(NOTES section 2.4). ε-moves earn nothing and leave ``T_Phi`` alone.
+``Phi(x) = 1 - r_F`` iff the automaton state of ``x`` is in the shaping frontier
+``T_Phi`` of not yet visited, non-accepting automaton states (Eq. 15). We store
+E-LDGBA states with the frontier after the update, where "accepting" is a property
+of the transition entering a state (NOTES section 2.3); so the paper's
+``T_Phi0 = Q̄ minus (Q̄_F, q̄0, Q̄_sink)`` becomes: every live E-LDGBA state except
+the initial one, entered by a *non-accepting* transition. Per step, with ``T_Phi``
+read before the step (NOTES section 2.4):
+
+* a non-accepting, non-ε transition into ``e' ∈ T_Phi`` earns ``gamma_F * (1 - r_F)``
+  and removes ``e'`` from ``T_Phi``;
+* ``Phi(x)`` of the state left is always 0 (it left ``T_Phi`` when it was entered,
+  or it was entered by an accepting transition and is in ``Q̄_F``);
+* accepting transitions earn no bonus and leave ``T_Phi`` alone, except that a
+  completed round resets ``T_Phi`` to ``T_Phi0``;
+* ε-moves earn nothing and leave ``T_Phi`` alone.
+
+``T_Phi`` is not part of the product state, so the invariance argument of Ng et al.
+does not apply as such; the tests check the optimal policy against exact values.
 """
 
 from __future__ import annotations
@@ -99,12 +111,17 @@ class Task:
 
     @cached_property
     def shaping_initial(self) -> np.ndarray:
-        """Bool ``(n_eldgba,)``: ``T_Phi0`` (Eq. 14)."""
+        """``T_Phi0`` (Eq. 14), bool ``(n_eldgba,)``: live E-LDGBA states but the initial one."""
         e = self.automaton
-        in_some_set = self.ldgba.accepting_sets.any(axis=0)[e.q]
-        out = ~in_some_set & ~e.sink
+        out = ~e.sink
         out[e.initial] = False
+        out.setflags(write=False)
         return out
+
+    def shaping_bonus(self, accepting, in_tphi):
+        """Eq. 13 with Eq. 15: ``gamma_F * (1 - r_F)`` for a non-accepting step into
+        a state of ``T_Phi`` (scalars or arrays)."""
+        return self.gamma_F * self.potential * (~np.asarray(accepting) & np.asarray(in_tphi))
 
     @property
     def potential(self) -> float:

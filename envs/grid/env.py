@@ -77,7 +77,7 @@ class _GridMixin:
 class GridWorldEnv(_GridMixin, ModelEnv):
     """A labelled grid world (single run). See the module docstring for arguments."""
 
-    metadata = {"render_modes": ["ansi"]}
+    metadata = {"render_modes": ["ansi"], "render_fps": 4}
     action_names = ACTIONS
 
     def __init__(

@@ -1,0 +1,146 @@
+"""Grid layouts, dynamics, gymnasium contracts, vector env = single env."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import envs  # noqa: F401  (registers the ids)
+from deepqsq.errors import LayoutError
+from envs.grid.env import GridWorldEnv, GridWorldVectorEnv
+from envs.grid.layout import GridLayout, grid_model, move_probabilities
+from envs.grid.paper import SAFE_ABSORBING_LAYOUT, SLIPPERY_LAYOUT
+from envs.model_env import ModelEnv
+
+
+def test_parse_layout_notation():
+    lay = GridLayout.parse("S:a . #\nb,c* .* x")
+    assert (lay.rows, lay.cols) == (2, 3)
+    assert lay.start == (0, 0)
+    assert lay.obstacle.tolist() == [[False, False, True], [False, False, False]]
+    assert lay.absorbing.tolist() == [[False, False, False], [True, True, False]]
+    assert lay.labels[0] == {"a"} and lay.labels[3] == {"b", "c"} and lay.labels[4] == frozenset()
+    assert GridLayout.parse(lay.to_text()).to_text() == lay.to_text()
+
+
+@pytest.mark.parametrize(
+    "text, fragment",
+    [
+        (". .\n.", "row 1 has 1 cells"),
+        ("S S", "second start"),
+        ("a-b", "not a label"),
+        ("", "empty"),
+        ("# #", "no free cell"),
+        ("a,,b", "not a label"),
+    ],
+)
+def test_bad_layouts(text, fragment):
+    with pytest.raises(LayoutError, match=fragment):
+        GridLayout.parse(text)
+
+
+def test_move_probabilities():
+    side = move_probabilities("sideways", 0.8)
+    assert side[0].tolist() == pytest.approx([0.8, 0.0, 0.1, 0.1])  # up: left/right are perpendicular
+    uni = move_probabilities("uniform", 0.15)
+    assert np.allclose(uni[3], [0.0375, 0.0375, 0.0375, 0.8875])
+    assert np.allclose(side.sum(1), 1) and np.allclose(uni.sum(1), 1)
+    with pytest.raises(LayoutError, match="not a probability"):
+        move_probabilities("uniform", 1.5)
+    with pytest.raises(LayoutError, match="unknown"):
+        move_probabilities("slippery", 0.1)
+
+
+def test_grid_model_blocking_and_absorbing():
+    lay = GridLayout.parse(". #\n.* .")
+    m = grid_model(lay, "sideways", 0.8)
+    # States: (0,0)=0, (1,0)=1, (1,1)=2.
+    up, down, left, right = range(4)
+    assert dict(m.successors(0, right)) == pytest.approx({0: 0.9, 1: 0.1})  # obstacle right and wall up stay
+    assert dict(m.successors(1, up)) == {1: 1.0}  # absorbing
+    assert dict(m.successors(2, left)) == pytest.approx({1: 0.8, 2: 0.2})
+    assert m.initial.tolist() == pytest.approx([1 / 3] * 3)
+
+
+def test_paper_grids():
+    ex1 = gym.make("deepqsq/SafeAbsorbingGrid-v0")
+    m = ex1.unwrapped.model
+    assert m.n_states == 19 and m.n_actions == 4
+    starts = m.start_states
+    assert len(starts) == 15 and not any("c" in m.labels[s] for s in starts)
+    ex2 = gym.make("deepqsq/SlipperyGrid-v0").unwrapped
+    assert ex2.model.n_states == 100
+    assert list(ex2.model.start_states) == [ex2.state_of_cell(0, 9)]
+    assert ex2.model.labels[ex2.state_of_cell(2, 6)] == {"unsafe"}
+    assert ex2.model.labels[ex2.state_of_cell(5, 4)] == {"goal1"}
+    assert ex2.model.labels[ex2.state_of_cell(9, 1)] == {"goal2"}
+    assert ex2.dynamics == "uniform" and ex2.p == 0.15
+
+
+@pytest.mark.parametrize(
+    "env_id, kwargs",
+    [
+        ("deepqsq/GridWorld-v0", {"layout": SAFE_ABSORBING_LAYOUT, "dynamics": "uniform", "p": 0.2}),
+        ("deepqsq/GridWorld-v0", {"layout": SAFE_ABSORBING_LAYOUT, "observation": "coords"}),
+        ("deepqsq/SafeAbsorbingGrid-v0", {"stochastic": True}),
+        ("deepqsq/SlipperyGrid-v0", {}),
+    ],
+)
+def test_check_env(env_id, kwargs):
+    env = gym.make(env_id, **kwargs)
+    check_env(env.unwrapped)
+    obs, info = env.reset(seed=3)
+    assert env.observation_space.contains(obs)
+    assert isinstance(info["labels"], tuple) and isinstance(info["label_mask"], int)
+    assert info["action_mask"].dtype == bool
+
+
+def test_seeded_reset_and_render():
+    env = GridWorldEnv(SLIPPERY_LAYOUT, "uniform", 0.15, render_mode="ansi")
+    a = [env.reset(seed=5)[0]] + [env.step(i % 4)[0] for i in range(50)]
+    b = [env.reset(seed=5)[0]] + [env.step(i % 4)[0] for i in range(50)]
+    assert a == b
+    text = env.render()
+    assert "@" in text and len(text.splitlines()) == 10
+
+
+def test_vector_env_matches_single_envs():
+    n, seed = 6, 100
+    vec = gym.make_vec("deepqsq/SlipperyGrid-v0", num_envs=n)
+    assert isinstance(vec.unwrapped, GridWorldVectorEnv)
+    singles = [GridWorldEnv(SLIPPERY_LAYOUT, "uniform", 0.15) for _ in range(n)]
+    obs_v, _ = vec.reset(seed=seed)
+    obs_s = [e.reset(seed=seed + i)[0] for i, e in enumerate(singles)]
+    assert obs_v.tolist() == obs_s
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        acts = rng.integers(0, 4, size=n)
+        obs_v, *_ = vec.step(acts)
+        obs_s = [e.step(int(a))[0] for e, a in zip(singles, acts)]
+        assert obs_v.tolist() == obs_s
+
+
+def test_vector_env_truncation_next_step_autoreset():
+    vec = GridWorldVectorEnv(SAFE_ABSORBING_LAYOUT, num_envs=3, max_episode_steps=4)
+    vec.reset(seed=0)
+    truncs = []
+    for _ in range(10):
+        _, _, term, trunc, info = vec.step(np.zeros(3, dtype=int))
+        truncs.append(trunc.copy())
+        assert not term.any()
+    truncs = np.array(truncs)
+    assert truncs[3].all() and truncs[8].all() and truncs.sum() == 6
+
+
+def test_unavailable_action_is_noop():
+    from deepqsq.models.mdp import ExplicitMDP
+
+    m = ExplicitMDP.from_transitions(["a", "b"], [(0, 0, 1, 1.0), (1, 0, 1, 1.0), (1, 1, 0, 1.0)], [[], ["x"]], 0)
+    env = ModelEnv(m)
+    env.reset(seed=0)
+    obs, _, _, _, info = env.step(1)
+    assert obs == 0 and info["action_valid"] is False
+    obs, _, _, _, info = env.step(0)
+    assert obs == 1 and info["labels"] == ("x",) and info["action_mask"].tolist() == [True, True]

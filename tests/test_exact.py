@@ -1,0 +1,181 @@
+"""Exact evaluation against hand-solved MDPs, the paper's statements and Storm."""
+
+from __future__ import annotations
+
+import tempfile
+import warnings
+
+import numpy as np
+import pytest
+import spot
+
+from deepqsq.exact import build_product, horizon_metrics, pmax, policy_satisfaction
+from deepqsq.exact.evaluate import PmaxZeroWarning
+from deepqsq.models.mdp import ExplicitMDP
+from deepqsq.product import Task
+from envs.grid.env import GridWorldEnv
+from envs.grid.paper import PHI1, PHI2, SLIPPERY_LAYOUT, safe_absorbing_grid, slippery_grid
+from tests.conftest import needs_stormpy, random_mdp
+
+
+def gamble():
+    """s0 --safe--> s0 (0.5) / s1 goal (0.5); s0 --risky--> s1 (0.9) / s2 unsafe (0.1); s1, s2 absorbing."""
+    rows = [(0, 0, 0, 0.5), (0, 0, 1, 0.5), (0, 1, 1, 0.9), (0, 1, 2, 0.1), (1, 0, 1, 1.0), (2, 0, 2, 1.0)]
+    return ExplicitMDP.from_transitions(["safe", "risky"], rows, [[], ["goal"], ["unsafe"]], 0)
+
+
+def test_hand_solved_gamble():
+    m = gamble()
+    assert pmax(m, "F goal & G !unsafe").pmax == pytest.approx(1.0)
+    assert pmax(m, "F unsafe").pmax == pytest.approx(0.1)
+    assert pmax(m, "X goal").pmax == pytest.approx(0.9)
+    assert pmax(m, "X X goal").pmax == pytest.approx(0.5 + 0.5 * 0.9)  # safe first, then risky if still in s0
+    r = pmax(m, "GF goal")
+    assert r.pmax == pytest.approx(1.0)
+    sat = policy_satisfaction(r.product, r.policy)
+    assert sat.probability == pytest.approx(1.0)
+
+
+def test_hand_solved_g_not_goal_is_not_one():
+    # Every action of s0 reaches goal eventually with probability 1 unless risky hits unsafe.
+    m = gamble()
+    assert pmax(m, "G !goal").pmax == pytest.approx(0.1)
+
+
+def test_example1_per_cell_deterministic_and_stochastic():
+    det = pmax(safe_absorbing_grid().unwrapped.model, PHI1)
+    env = safe_absorbing_grid(stochastic=True).unwrapped
+    sto = pmax(env.model, PHI1)
+    unsafe = np.array(["c" in lab for lab in env.model.labels])
+    assert np.allclose(det.per_state[~unsafe], 1.0) and np.allclose(det.per_state[unsafe], 0.0)
+    # Stochastic: every safe cell reaches an absorbing cell surely, except (1,2) and (4,2),
+    # whose every move slips onto a c cell with probability 0.2 (the paper says 1.0, 0.9 or 0.8).
+    vals = {env.model.name(s): v for s, v in enumerate(sto.per_state)}
+    assert vals["(1,2)"] == pytest.approx(0.8) and vals["(4,2)"] == pytest.approx(0.8)
+    others = [v for k, v in vals.items() if k not in ("(1,2)", "(4,2)") and not unsafe[env.state_of_cell(*eval(k))]]
+    assert np.allclose(others, 1.0)
+    assert sto.pmax == pytest.approx((13 + 1.6) / 15)
+
+
+def test_example2_pmax_is_zero_with_warning():
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        r = pmax(slippery_grid().unwrapped.model, PHI2)
+    assert r.pmax == 0.0 and np.all(r.per_state == 0.0)
+    assert any(issubclass(w.category, PmaxZeroWarning) for w in caught)
+    # With sideways slips the same layout is solvable.
+    side = GridWorldEnv(SLIPPERY_LAYOUT, "sideways", 0.85).model
+    assert pmax(side, PHI2, warn=False).pmax > 0.9
+
+
+def test_optimal_policy_attains_pmax():
+    rng = np.random.default_rng(5)
+    gen = spot.randltl(["a", "b"], seed=3, tree_size=(8, 20), simplify=3)
+    for _ in range(40):
+        f = str(next(gen))
+        m = random_mdp(rng, int(rng.integers(3, 9)), ["a", "b"])
+        r = pmax(m, f, warn=False)
+        sat = policy_satisfaction(r.product, r.policy)
+        assert sat.probability == pytest.approx(r.pmax, abs=1e-9), f
+        assert np.allclose(sat.values, r.values, atol=1e-9)
+
+
+def test_stochastic_policy_and_bad_policies():
+    m = gamble()
+    task = Task("F goal & G !unsafe")
+    p = build_product(m, task)
+    probs = np.zeros((p.n_states, p.n_actions))
+    mask = p.action_mask()
+    probs[mask] = 1.0
+    probs /= np.maximum(probs.sum(1, keepdims=True), 1)
+    x0 = p.start[0]
+    probs[x0] = [0.5, 0.5]
+    sat = policy_satisfaction(p, probs)
+    # From s0: each step reaches goal w.p. 0.25 + 0.45, unsafe w.p. 0.05, else stays (0.25).
+    assert sat.probability == pytest.approx(0.7 / 0.75)
+    with pytest.raises(ValueError, match="unavailable"):
+        bad = np.zeros(p.n_states, dtype=int) + 1
+        policy_satisfaction(p, bad)
+    with pytest.raises(ValueError, match="sum to"):
+        policy_satisfaction(p, probs * 0.5)
+
+
+def test_horizon_metrics_by_hand():
+    # A 3-cell corridor: S . unsafe; "right" moves right w.p. 0.5 (else stays).
+    rows = [(0, 0, 1, 0.5), (0, 0, 0, 0.5), (1, 0, 2, 0.5), (1, 0, 1, 0.5), (2, 0, 2, 1.0)]
+    m = ExplicitMDP.from_transitions(["right"], rows, [["goal"], [], ["unsafe"]], 0)
+    p = build_product(m, Task("GF goal & G !unsafe"))
+    pol = np.zeros(p.n_states, dtype=int)
+    h = horizon_metrics(p, pol, 3)
+    # Violation within 3 steps needs two moves among three: P = 3 * 0.5^3 + 0.5^3... = 0.5
+    assert h.p_safe == pytest.approx(0.5)
+    # A round completes on each step that (re-)enters the goal cell: stays at t=1,2,3.
+    assert h.expected_rounds == pytest.approx(0.5 + 0.25 + 0.125)
+    assert h.p_round_before_violation == pytest.approx(0.5)
+    with pytest.raises(ValueError):
+        horizon_metrics(p, pol, 0)
+
+
+def test_slippery_horizon_metrics_are_proper_probabilities():
+    m = slippery_grid().unwrapped.model
+    r = pmax(m, PHI2, warn=False)
+    h = horizon_metrics(r.product, r.policy, 200)
+    assert 0.0 <= h.p_safe <= 1.0 and h.expected_rounds >= 0.0
+    assert 0.0 <= h.p_round_before_violation <= 1.0
+
+
+@pytest.mark.parametrize("formula, expected", [("b U X b", 0.7), ("a U X X b", 1 / 2 + 1 / 4 + 1 / 12)])
+def test_notes_formulas_lose_nothing(formula, expected):
+    """NOTES section 4: a semi-deterministic automaton loses probability on these."""
+    # One state chain with labels drawn i.i.d.: a w.p. 1/2, b w.p. p_b, so values are closed-form.
+    if formula == "b U X b":
+        # s0 (start, unlabelled) then i.i.d. b w.p. 0.7: b U X b holds iff the 2nd letter is b
+        # or ... (first letter has no b): P = 0.7.
+        rows = [(0, 0, 1, 0.7), (0, 0, 2, 0.3), (1, 0, 1, 0.7), (1, 0, 2, 0.3), (2, 0, 1, 0.7), (2, 0, 2, 0.3)]
+        m = ExplicitMDP.from_transitions(["go"], rows, [[], ["b"], []], 0)
+    else:
+        # Start labelled a, then letters with a, b independent w.p. 1/2: XXb at k = 0 (1/2),
+        # at k = 1 (1/4), at k >= 2 it needs a in w_1 and a, !b in w_2..w_{k-1}: 1/12 in all.
+        rows = []
+        for s in range(5):
+            for d in range(1, 5):
+                rows.append((s, 0, d, 0.25))
+        m = ExplicitMDP.from_transitions(["go"], rows, [["a"], [], ["a"], ["b"], ["a", "b"]], 0)
+    assert pmax(m, formula, warn=False).pmax == pytest.approx(expected)
+
+
+def storm_pmax(model, formula, aps):
+    import stormpy
+
+    from deepqsq.models.prism import storm_formula, to_prism
+
+    with tempfile.NamedTemporaryFile("w", suffix=".prism", delete=False) as fh:
+        fh.write(to_prism(model, aps))
+    program = stormpy.parse_prism_program(fh.name)
+    props = stormpy.parse_properties(f"Pmax=? [ {storm_formula(formula)} ]", program)
+    built = stormpy.build_model(program, props)
+    return stormpy.model_checking(built, props[0]).get_value(built.initial_states[0])
+
+
+@needs_stormpy
+def test_agrees_with_storm_on_random_models():
+    rng = np.random.default_rng(2024)
+    aps = ["a", "b", "c"]
+    gen = spot.randltl(aps, seed=99, tree_size=(8, 18), simplify=3)
+    for _ in range(120):
+        f = str(next(gen))
+        m = random_mdp(rng, int(rng.integers(3, 8)), aps)
+        ours = pmax(m, f, warn=False).pmax
+        assert ours == pytest.approx(storm_pmax(m, f, aps), abs=1e-6), f
+
+
+@needs_stormpy
+def test_agrees_with_storm_on_paper_grids():
+    for env, f in (
+        (safe_absorbing_grid(stochastic=True).unwrapped, PHI1),
+        (GridWorldEnv(SLIPPERY_LAYOUT, "sideways", 0.85), PHI2),
+    ):
+        m = env.model
+        for s in (0, 5, 11):
+            one = ExplicitMDP.from_arrays(m.actions, m.src, m.act, m.dst, m.prob, m.labels, s, m.n_states)
+            assert pmax(one, f, warn=False).pmax == pytest.approx(storm_pmax(one, f, sorted(m.propositions)), abs=1e-6)

@@ -1,0 +1,157 @@
+"""The product wrapper (Definition 4, Eq. 11-15) and the batched product."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+from deepqsq.errors import EnvError
+from deepqsq.product import BatchedProduct, ProductEnv, Task
+from envs.grid.env import GridWorldEnv
+from envs.grid.paper import PHI1, PHI2, safe_absorbing_grid, slippery_grid
+
+UP, DOWN, LEFT, RIGHT = range(4)
+
+
+@pytest.mark.filterwarnings("ignore:.*is different from the unwrapped version")
+@pytest.mark.parametrize("flatten", [False, True])
+@pytest.mark.parametrize("make, formula", [(lambda: safe_absorbing_grid(stochastic=True), PHI1), (slippery_grid, PHI2)])
+def test_check_env_on_products(make, formula, flatten):
+    env = ProductEnv(make(), formula, flatten=flatten, shaping=True)
+    check_env(env)
+    obs, info = env.reset(seed=0)
+    assert env.observation_space.contains(obs)
+    assert info["action_mask"].shape == (env.action_space.n,)
+
+
+def test_rewards_discounts_and_eps_by_hand():
+    env = ProductEnv(GridWorldEnv("S a* c"), "FG a & G !c", r_F=0.9, gamma_F=0.99)
+    assert env.action_space.n == 5  # four moves and one ε-action
+    obs, info = env.reset(seed=0)
+    assert info["labels"] == () and not info["accepting"]
+    assert info["action_mask"].tolist() == [True] * 4 + [True]  # the jump is offered at once
+    obs, r, term, trunc, info = env.step(RIGHT)
+    assert (r, info["discount"], info["accepting"]) == (0.0, 0.99, False)
+    assert info["labels"] == ("a",)
+    q_before = obs["automaton"]
+    obs, r, term, trunc, info = env.step(4)  # ε: jump to the FG a component
+    assert info["epsilon"] and info["action_valid"] and r == 0.0 and info["discount"] == 0.99
+    assert obs["env"] == 1 and obs["automaton"] != q_before
+    assert info["action_mask"].tolist() == [True] * 4 + [False]  # no ε in Q_D
+    for _ in range(3):
+        obs, r, term, trunc, info = env.step(UP)  # absorbing: stays on a
+        assert r == pytest.approx(0.1) and info["discount"] == 0.9
+        assert info["accepting"] and info["round_completed"]  # f = 1
+    obs, r, term, trunc, info = env.step(4)  # ε unavailable: a no-op
+    assert not info["action_valid"] and r == 0.0
+
+
+def test_violation_continue_and_terminate():
+    for mode, expect_term in (("continue", False), ("terminate", True)):
+        env = ProductEnv(GridWorldEnv("S . c"), "GF a & G !c", on_violation=mode)
+        env.reset(seed=0)
+        _, _, term, _, info = env.step(RIGHT)
+        assert not term and not info["violated"] and not info["unsafe"]
+        _, _, term, _, info = env.step(RIGHT)
+        assert info["unsafe"] and info["violated"] and info["rejected"]
+        assert term is expect_term
+        _, _, _, _, info = env.step(LEFT)
+        assert info["violated"] and not info["unsafe"]  # the automaton stays in the sink
+
+
+def test_flatten_layout():
+    env = ProductEnv(GridWorldEnv("S a* c"), "FG a & G !c", flatten=True)
+    obs, _ = env.reset(seed=0)
+    n_env, n_q, f = 3, env.task.ldgba.n_states, env.task.ldgba.n_sets
+    assert obs.shape == (n_env + n_q + f,) and obs.dtype == np.float32
+    assert obs[:n_env].tolist() == [1, 0, 0]
+    assert obs[n_env : n_env + n_q].sum() == 1
+    assert obs[n_env + n_q :].tolist() == [1.0] * f
+
+
+def test_shaping_rewards_first_visits_per_round():
+    # GF(x & F y): Spot reads it as GF x & GF y, two sets; T_Phi0 holds the unmarked states.
+    env = ProductEnv(GridWorldEnv("S x . y"), "GF(x & F y)", r_F=0.9, gamma_F=0.99, shaping=True)
+    task = env.task
+    assert task.shaping_initial.any()
+    env.reset(seed=0)
+    rewards = [env.step(a)[1] for a in (RIGHT, RIGHT, LEFT, RIGHT, RIGHT, LEFT, RIGHT)]
+    # x: accepting (0.1). '.': first visit of (q, T={F2}) -> bonus 0.99 * 0.1.
+    # x again: nothing left to remove, no bonus (x's state is accepting-type).
+    # '.': visited already -> 0. y: accepting, completes the round (0.1), T_Phi reset.
+    # '.': (q, T={F1}) is new -> bonus; y->'.'->... see the table below.
+    plain = ProductEnv(GridWorldEnv("S x . y"), "GF(x & F y)", r_F=0.9, gamma_F=0.99)
+    plain.reset(seed=0)
+    base = [plain.step(a)[1] for a in (RIGHT, RIGHT, LEFT, RIGHT, RIGHT, LEFT, RIGHT)]
+    bonus = np.array(rewards) - np.array(base)
+    assert base[0] == pytest.approx(0.1) and base[3] == 0.0 and base[4] == pytest.approx(0.1)
+    assert bonus[1] == pytest.approx(0.099)
+    assert bonus[2] == 0.0 and bonus[3] == 0.0 and bonus[4] == 0.0
+    assert bonus[5] == pytest.approx(0.099)  # new round: '.' with T = {F1} is unvisited again
+    assert bonus[6] == 0.0
+
+
+def test_missing_proposition_warns():
+    with pytest.warns(UserWarning, match="never produces zz"):
+        ProductEnv(GridWorldEnv("S a"), "F zz")
+
+
+def test_any_gymnasium_env_with_labeler():
+    lake = gym.make("FrozenLake-v1", is_slippery=False)
+    desc = lake.unwrapped.desc.astype(str)
+    cell = desc.ravel()
+
+    def labeler(obs, info):
+        return {"G": ("goal",), "H": ("hole",)}.get(cell[int(obs)], ())
+
+    env = ProductEnv(lake, "F goal & G !hole", labeler=labeler)
+    obs, info = env.reset(seed=0)
+    path = [DOWN, DOWN, RIGHT, RIGHT, DOWN, RIGHT]  # FrozenLake: 0 left, 1 down, 2 right, 3 up
+    actions = {DOWN: 1, RIGHT: 2}
+    total = 0.0
+    for a in path + [RIGHT]:
+        obs, r, term, trunc, info = env.step(actions[a])
+        total += r
+        if term:
+            break
+    assert info["labels"] == ("goal",)
+    with pytest.raises(EnvError, match="labeler"):
+        bare = ProductEnv(gym.make("FrozenLake-v1"), "F goal")
+        bare.reset(seed=0)
+
+
+def test_rejects_continuous_actions():
+    with pytest.raises(EnvError, match="Discrete"):
+        ProductEnv(gym.make("Pendulum-v1"), "F a")
+
+
+@pytest.mark.parametrize("shaping", [False, True])
+def test_batched_matches_single(shaping):
+    seeds = [11, 12, 13, 14]
+    task = Task(PHI1, shaping=shaping)
+    singles = [ProductEnv(safe_absorbing_grid(stochastic=True), task) for _ in seeds]
+    batch = BatchedProduct(singles[0].unwrapped.model, task, seeds)
+    infos = [env.reset(seed=s)[1] for env, s in zip(singles, seeds)]
+    batch.reset()
+    assert batch.eldgba.tolist() == [i["eldgba_state"] for i in infos]
+    rng = np.random.default_rng(1)
+    for t in range(400):
+        masks = batch.action_mask()
+        acts = np.array(
+            [rng.choice(np.flatnonzero(m)) if rng.random() < 0.9 else rng.integers(0, m.size) for m in masks]
+        )
+        out = batch.step(acts)
+        for i, env in enumerate(singles):
+            obs, r, term, trunc, info = env.step(int(acts[i]))
+            assert obs["env"] == out.state[i]
+            assert info["eldgba_state"] == out.eldgba[i]
+            assert r == pytest.approx(out.reward[i], abs=1e-15)
+            assert info["discount"] == out.discount[i]
+            for key in ("accepting", "round_completed", "violated", "unsafe", "epsilon"):
+                assert info[key] == bool(getattr(out, key)[i]), key
+        if t % 97 == 96:
+            for env, s in zip(singles, seeds):
+                env.reset()
+            batch.reset()
