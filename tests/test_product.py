@@ -50,7 +50,7 @@ def test_rewards_discounts_and_eps_by_hand():
 
 def test_violation_continue_and_terminate():
     for mode, expect_term in (("continue", False), ("terminate", True)):
-        env = ProductEnv(GridWorldEnv("S . c"), "GF a & G !c", on_violation=mode)
+        env = ProductEnv(GridWorldEnv("S . c a"), "GF a & G !c", on_violation=mode)
         env.reset(seed=0)
         _, _, term, _, info = env.step(RIGHT)
         assert not term and not info["violated"] and not info["unsafe"]
@@ -152,6 +152,6 @@ def test_batched_matches_single(shaping):
             for key in ("accepting", "round_completed", "violated", "unsafe", "epsilon"):
                 assert info[key] == bool(getattr(out, key)[i]), key
         if t % 97 == 96:
-            for env, s in zip(singles, seeds):
+            for env in singles:
                 env.reset()
             batch.reset()

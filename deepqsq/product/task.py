@@ -120,7 +120,8 @@ class Task:
 
     def shaping_bonus(self, accepting, in_tphi):
         """Eq. 13 with Eq. 15: ``gamma_F * (1 - r_F)`` for a non-accepting step into
-        a state of ``T_Phi`` (scalars or arrays)."""
+        a state of ``T_Phi`` (scalars or arrays).
+        """
         return self.gamma_F * self.potential * (~np.asarray(accepting) & np.asarray(in_tphi))
 
     @property
