@@ -8,9 +8,9 @@ import sys
 
 import pytest
 import spot
+from conftest import needs_stormpy
 
 from deepqsq.cli import main
-from tests.conftest import needs_stormpy
 
 MODEL = {
     "format": "deepqsq.explicit-mdp/1",

@@ -8,6 +8,7 @@ import warnings
 import numpy as np
 import pytest
 import spot
+from conftest import needs_stormpy, random_mdp
 
 from deepqsq.exact import build_product, horizon_metrics, pmax, policy_satisfaction
 from deepqsq.exact.evaluate import PmaxZeroWarning
@@ -15,7 +16,6 @@ from deepqsq.models.mdp import ExplicitMDP
 from deepqsq.product import Task
 from envs.grid.env import GridWorldEnv
 from envs.grid.paper import PHI1, PHI2, SLIPPERY_LAYOUT, safe_absorbing_grid, slippery_grid
-from tests.conftest import needs_stormpy, random_mdp
 
 
 def gamble():

@@ -6,12 +6,12 @@ import json
 
 import numpy as np
 import pytest
+from conftest import needs_stormpy
 from scipy import stats
 
 from deepqsq.errors import ModelError
 from deepqsq.models import explicit
 from deepqsq.models.mdp import ExplicitMDP
-from tests.conftest import needs_stormpy
 
 DOC = {
     "format": "deepqsq.explicit-mdp/1",

@@ -85,24 +85,19 @@ def _choice_graph(p: ExactProduct) -> tuple[np.ndarray, np.ndarray]:
 
 
 def prob1_max(p: ExactProduct, target: np.ndarray) -> np.ndarray:
-    """States from which some policy reaches ``target`` with probability 1."""
+    """States from which some policy reaches ``target`` with probability 1.
+
+    Greatest fixpoint over ``U``: keep the states that reach ``target`` using only
+    choices that never leave ``U`` (each inner step is one graph search).
+    """
     cs, tc = p.choice_state, p.tr_choice
-    u = np.ones(p.n_states, dtype=bool)
+    n = p.n_states
+    u = np.ones(n, dtype=bool)
     while True:
-        # Choices that never leave u.
         leave = np.zeros(p.n_choices, dtype=bool)
         leave[tc[~u[p.tr_dst]]] = True
-        ok_choice = ~leave & u[cs]
-        r = target & u
-        while True:
-            hit = np.zeros(p.n_choices, dtype=bool)
-            hit[tc[r[p.tr_dst]]] = True
-            good = ok_choice & hit
-            new_r = r.copy()
-            new_r[cs[good]] = True
-            if (new_r == r).all():
-                break
-            r = new_r
+        ok_t = (~leave & u[cs])[tc]
+        r = backward_reachable(n, cs[tc[ok_t]], p.tr_dst[ok_t], target & u) & u
         if (r == u).all():
             return u
         u = r
@@ -134,10 +129,13 @@ def _value_iteration(p: ExactProduct, v: np.ndarray, maybe: np.ndarray, tol: flo
 def max_reach(p: ExactProduct, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Maximal probability to reach ``target`` and a policy attaining it.
 
-    Value iteration from below gives near-optimal values; a policy is extracted
-    from them and solved exactly. Its values are achievable (a lower bound on Pmax)
-    and, once no choice improves on them, a fixed point of the Bellman operator (an
-    upper bound, since Pmax is its least fixed point): then they are Pmax.
+    Value iteration from below gives near-optimal values; a policy is extracted from
+    them with attractor tie-breaking (no trap outside the target) and improved by
+    policy iteration: each round solves the policy's values exactly (sparse linear
+    system) and switches only where a choice is strictly better, which can never
+    create a trap. At the end no choice improves on the policy's values, so they are
+    a fixed point of the Bellman operator; being achievable, they are at most Pmax,
+    and Pmax is the least such fixed point: they are Pmax.
 
     Returns:
         ``(values, policy)``: float64 ``(n,)`` and, per state, the choice index of an
@@ -150,17 +148,21 @@ def max_reach(p: ExactProduct, target: np.ndarray) -> tuple[np.ndarray, np.ndarr
     one = prob1_max(p, target)
     maybe = can & ~one
     v = np.where(one, 1.0, 0.0)
-    tol = VI_TOLERANCE
-    for _ in range(20):
-        if maybe.any():
-            v = _value_iteration(p, v, maybe, tol)
-        policy = _extract_policy(p, v, target, one, maybe)
+    if maybe.any():
+        v = _value_iteration(p, v, maybe, VI_TOLERANCE)
+    policy = _extract_policy(p, v, target, one, maybe)
+    cs = p.choice_state
+    for _ in range(1000):
         v_pol = reach_under_policy(p, policy, target)
-        best = _state_max(p, p.matrix @ v_pol)
-        if not (maybe & (best > v_pol + 1e-12)).any():
-            return v_pol, policy
-        v = np.maximum(v, v_pol)  # still a lower bound: keep iterating from it
-        tol /= 100
+        q = p.matrix @ v_pol
+        best = _state_max(p, q)
+        improve = maybe & (best > v_pol + 1e-12)
+        if not improve.any():
+            break
+        argmax = np.flatnonzero((q == best[cs]) & improve[cs])
+        states = cs[argmax]
+        first = np.unique(states, return_index=True)[1]
+        policy[states[first]] = argmax[first]
     return v_pol, policy
 
 
@@ -190,24 +192,36 @@ def _extract_policy(
 
 
 def _attractor(p: ExactProduct, allowed: np.ndarray, goal: np.ndarray, todo: np.ndarray, policy=None) -> np.ndarray:
-    """Breadth-first layers towards ``goal``: each state in ``todo`` gets an allowed
-    choice with a successor in an earlier layer (-1 where there is none).
+    """Each state in ``todo`` from which ``goal`` is reachable through ``allowed``
+    choices gets an allowed choice towards a state closer to ``goal`` (breadth-first
+    distance), so following the choices reaches ``goal`` with positive probability
+    from everywhere; -1 where there is none. States in ``goal`` keep ``policy``.
     """
+    from scipy.sparse.csgraph import breadth_first_order
+
+    from deepqsq.graphs import _matrix
+
     cs, tc = p.choice_state, p.tr_choice
-    policy = np.full(p.n_states, -1, dtype=np.int64) if policy is None else policy
-    reached = goal.copy()
-    todo = todo.copy()
-    while todo.any():
-        hit = np.zeros(p.n_choices, dtype=bool)
-        hit[tc[reached[p.tr_dst]]] = True
-        cand = np.flatnonzero(allowed & hit & todo[cs])
-        if not len(cand):
-            break
-        states = cs[cand]
-        first = np.unique(states, return_index=True)[1]
-        policy[states[first]] = cand[first]
-        reached[states[first]] = True
-        todo[states[first]] = False
+    n = p.n_states
+    policy = np.full(n, -1, dtype=np.int64) if policy is None else policy.copy()
+    ok_t = allowed[tc]
+    src, dst = cs[tc[ok_t]], p.tr_dst[ok_t]
+    goals = np.flatnonzero(goal)
+    if not len(goals):
+        return policy
+    # Reverse graph with a virtual root pointing at every goal state.
+    rsrc = np.concatenate([dst, np.full(len(goals), n)])
+    rdst = np.concatenate([src, goals])
+    order, pred = breadth_first_order(_matrix(n + 1, rsrc, rdst), n, directed=True, return_predecessors=True)
+    pred = pred[:n]
+    step = todo & ~goal & (pred >= 0)
+    # A transition of an allowed choice of x into pred[x] marks a choice towards goal.
+    t = np.flatnonzero(ok_t & step[cs[tc]])
+    x = cs[tc[t]]
+    t = t[p.tr_dst[t] == pred[x]]
+    x = cs[tc[t]]
+    first = np.unique(x, return_index=True)[1]
+    policy[x[first]] = tc[t[first]]
     return policy
 
 
