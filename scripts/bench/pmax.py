@@ -28,9 +28,9 @@ warnings.simplefilter("ignore", PmaxZeroWarning)
 def bench_pmax(sizes: list[int]) -> None:
     task = Task(PHI2)
     print(f"task {PHI2}: LDGBA {task.ldgba.n_states} states, E-LDGBA {task.automaton.n_states} states")
-    print(
-        f"{'grid':>9} {'dynamics':>12} {'states':>7} {'product':>8} {'choices':>8} {'build s':>8} {'solve s':>8} {'Pmax':>8}"
-    )
+    header = ("grid", "dynamics", "states", "product", "choices", "build s", "solve s", "Pmax")
+    widths = (9, 12, 7, 8, 8, 8, 8, 8)
+    print(" ".join(f"{h:>{w}}" for h, w in zip(header, widths)))
     for n in sizes:
         layout = random_layout(n, n, seed=n)
         for dyn, p in (("uniform", 0.15), ("sideways", 0.85)):
