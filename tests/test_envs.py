@@ -144,3 +144,27 @@ def test_unavailable_action_is_noop():
     assert obs == 0 and info["action_valid"] is False
     obs, _, _, _, info = env.step(0)
     assert obs == 1 and info["labels"] == ("x",) and info["action_mask"].tolist() == [True, True]
+
+
+def test_explicit_mdp_id_and_module_prefix(tmp_path):
+    import json
+
+    doc = {
+        "format": "deepqsq.explicit-mdp/1",
+        "actions": ["a", "b"],
+        "initial_state": 0,
+        "labels": {"1": ["goal"]},
+        "transitions": [[0, 0, 1, 1.0], [0, 1, 0, 1.0], [1, 0, 1, 1.0], [1, 1, 1, 1.0]],
+    }
+    path = tmp_path / "m.json"
+    path.write_text(json.dumps(doc))
+    env = gym.make("deepqsq/ExplicitMDP-v0", path=str(path))
+    check_env(env.unwrapped)
+    obs, _ = env.reset(seed=0)
+    assert obs == 0 and env.step(0)[4]["labels"] == ("goal",)
+    vec = gym.make_vec("deepqsq/ExplicitMDP-v0", num_envs=3, path=str(path))
+    obs, _ = vec.reset(seed=0)
+    assert obs.tolist() == [0, 0, 0]
+    assert vec.step(np.array([0, 1, 0]))[0].tolist() == [1, 0, 1]
+    grid = gym.make("envs:deepqsq/GridWorld-v0", layout="S a")
+    assert grid.unwrapped.model.n_states == 2

@@ -144,6 +144,12 @@ class ExactProduct:
         return out
 
 
+def _ranges(lo: np.ndarray, counts: np.ndarray) -> np.ndarray:
+    """Concatenated ``arange(lo[i], lo[i] + counts[i])`` for all ``i``."""
+    offsets = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+    return np.repeat(lo, counts) + offsets
+
+
 def build_product(model: ExplicitMDP, task: Task, from_states: str = "all") -> ExactProduct:
     """Enumerate the reachable product MDP.
 
@@ -170,24 +176,25 @@ def build_product(model: ExplicitMDP, task: Task, from_states: str = "all") -> E
     # Per (s, a) successor lists from the model (sorted by src, act).
     sa = model.src * n_a + model.act
     sa_ptr = np.searchsorted(sa, np.arange(n_s * n_a + 1))
-    known = np.unique(start_codes)
-    frontier = known
+    # Breadth-first closure; a bitmap over codes (+2 for the two sink codes).
+    seen = np.zeros(n_s * n_e + 2, dtype=bool)
+    frontier = np.unique(start_codes)
+    seen[frontier + 2] = True
     while len(frontier):
         live = frontier[frontier >= 0]
         s, e = np.divmod(live, n_e)
         # Env successors: every transition out of s, read with e.
         lo, hi = sa_ptr[s * n_a], sa_ptr[s * n_a + n_a]
-        counts = hi - lo
-        t_idx = np.repeat(lo, counts) + (np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts))
-        e_rep = np.repeat(e, counts)
+        t_idx = _ranges(lo, hi - lo)
+        e_rep = np.repeat(e, hi - lo)
         d = model.dst[t_idx]
         succ = code(d, auto.next[e_rep, letters[d]])
         eps = auto.eps_next[e] if auto.n_eps else np.zeros((len(e), 0), dtype=np.int64)
         es, ek = np.nonzero(eps >= 0)
         succ = np.concatenate([succ, code(s[es], eps[es, ek])])
-        new = np.setdiff1d(np.unique(succ), known, assume_unique=True)
-        known = np.union1d(known, new)
-        frontier = new
+        frontier = np.unique(succ[~seen[succ + 2]])
+        seen[frontier + 2] = True
+    known = np.flatnonzero(seen) - 2
     # Number states: collapsed sinks first (negative codes sort first), then live.
     codes = known
     n = len(codes)
@@ -231,9 +238,7 @@ def build_product(model: ExplicitMDP, task: Task, from_states: str = "all") -> E
     pair = s_c[env_ch] * n_a + ch_action[env_ch]
     lo, hi = sa_ptr[pair], sa_ptr[pair + 1]
     counts_env = hi - lo
-    t_idx = np.repeat(lo, counts_env) + (
-        np.arange(counts_env.sum()) - np.repeat(np.cumsum(counts_env) - counts_env, counts_env)
-    )
+    t_idx = _ranges(lo, counts_env)
     e_rep = np.repeat(e_c[env_ch], counts_env)
     d = model.dst[t_idx]
     lt = letters[d]
