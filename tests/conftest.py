@@ -6,6 +6,15 @@ import warnings
 import numpy as np
 import pytest
 
+EXPLICIT_DOC = {
+    "format": "deepqsq.explicit-mdp/1",
+    "actions": ["stay", "go"],
+    "initial_state": 0,
+    "labels": {"1": ["goal"], "2": ["unsafe"]},
+    "transitions": [[0, 0, 0, 1.0], [0, 1, 1, 0.7], [0, 1, 2, 0.3], [1, 0, 1, 1.0], [2, 0, 2, 1.0]],
+}
+"""A three-state explicit MDP: 'go' reaches goal w.p. 0.7 and unsafe w.p. 0.3."""
+
 HAS_STORMPY = importlib.util.find_spec("stormpy") is not None
 needs_stormpy = pytest.mark.skipif(not HAS_STORMPY, reason="stormpy (extra 'prism') is not installed")
 

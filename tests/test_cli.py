@@ -8,17 +8,11 @@ import sys
 
 import pytest
 import spot
-from conftest import needs_stormpy
+from conftest import EXPLICIT_DOC, needs_stormpy
 
 from deepqsq.cli import main
 
-MODEL = {
-    "format": "deepqsq.explicit-mdp/1",
-    "actions": ["stay", "go"],
-    "initial_state": 0,
-    "labels": {"1": ["goal"], "2": ["unsafe"]},
-    "transitions": [[0, 0, 0, 1.0], [0, 1, 1, 0.7], [0, 1, 2, 0.3], [1, 0, 1, 1.0], [2, 0, 2, 1.0]],
-}
+MODEL = EXPLICIT_DOC
 
 
 def run(capsys, *argv):

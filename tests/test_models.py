@@ -6,20 +6,14 @@ import json
 
 import numpy as np
 import pytest
-from conftest import needs_stormpy
+from conftest import EXPLICIT_DOC, needs_stormpy
 from scipy import stats
 
 from deepqsq.errors import ModelError
 from deepqsq.models import explicit
 from deepqsq.models.mdp import ExplicitMDP
 
-DOC = {
-    "format": "deepqsq.explicit-mdp/1",
-    "actions": ["stay", "go"],
-    "initial_state": 0,
-    "labels": {"1": ["goal"], "2": ["unsafe"]},
-    "transitions": [[0, 0, 0, 1.0], [0, 1, 1, 0.7], [0, 1, 2, 0.3], [1, 0, 1, 1.0], [2, 0, 2, 1.0]],
-}
+DOC = EXPLICIT_DOC
 
 
 def test_load_roundtrip(tmp_path):
