@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from deepqsq.models.mdp import ExplicitMDP
+from deepqsq.product.kernels import product_tables, start_run, step_batch
 from deepqsq.product.task import Task
 from deepqsq.rng import UniformStreams
 
@@ -73,25 +74,22 @@ class BatchedProduct:
         self.task = task
         self.n = len(seeds)
         self.streams = UniformStreams(list(seeds))
-        auto = task.automaton
-        self.automaton = auto
+        self.automaton = task.automaton
+        self.tables = product_tables(model, task)
         self.n_env_actions = model.n_actions
-        self.n_actions = model.n_actions + auto.n_eps
-        self.letters = model.letters(task.ldgba.aps)
-        self.unsafe_states = model.label_mask(task.unsafe)
+        self.n_actions = model.n_actions + self.automaton.n_eps
         self.state = np.zeros(self.n, dtype=np.int64)
         self.eldgba = np.zeros(self.n, dtype=np.int64)
-        self.tphi = np.zeros((self.n, auto.n_states), dtype=bool) if task.shaping else None
-        # One table of available actions per product state: (S, E, A + n_eps).
-        self._env_available = model.available
-        self._eps_available = auto.eps_available
-        self._rows = np.arange(self.n)
+        self.tphi = np.zeros((self.n, self.automaton.n_states), dtype=np.bool_)
+        self._f = np.zeros((self.n, 2))
+        self._b = np.zeros((self.n, 4), dtype=np.bool_)
 
     def action_mask(self, idx: np.ndarray | None = None) -> np.ndarray:
         """bool ``(n, A + n_eps)`` (or for runs ``idx``): available actions."""
         s = self.state if idx is None else self.state[idx]
         e = self.eldgba if idx is None else self.eldgba[idx]
-        return np.concatenate([self._env_available[s], self._eps_available[e]], axis=1)
+        eps = self.automaton.eps_available[e]
+        return np.concatenate([self.model.available[s], eps], axis=1)
 
     def reset(self, mask: np.ndarray | None = None, states: np.ndarray | None = None) -> None:
         """Start new episodes for the runs in ``mask`` (all when None).
@@ -104,53 +102,31 @@ class BatchedProduct:
         """
         mask = np.ones(self.n, dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
         u = self.streams.draw(mask)
-        idx = np.flatnonzero(mask)
-        s = self.model.sample_start(u[idx]) if states is None else np.asarray(states, dtype=np.int64)[idx]
-        self.state[idx] = s
-        self.eldgba[idx] = self.automaton.next[self.automaton.initial, self.letters[s]]
-        if self.tphi is not None:
-            self.tphi[idx] = self.task.shaping_initial
-            self.tphi[idx, self.eldgba[idx]] = False
+        starts = self.model.sample_start(u) if states is None else np.asarray(states, dtype=np.int64)
+        for r in np.flatnonzero(mask):
+            self.state[r] = starts[r]
+            self.eldgba[r] = start_run(self.tables, int(starts[r]), self.tphi[r])
 
     def step(self, actions: np.ndarray) -> ProductStep:
         """Apply one product action per run."""
         actions = np.asarray(actions, dtype=np.int64)
-        auto, task, model = self.automaton, self.task, self.model
-        s0, e0 = self.state, self.eldgba
         is_eps = actions >= self.n_env_actions
-        env_a = np.where(is_eps, 0, actions)
         u = self.streams.draw(~is_eps)
-        valid_env = model.available[s0, env_a] & ~is_eps
-        s1 = np.where(valid_env, model.sample_next(s0, env_a, u), s0)
-        letter = self.letters[s1]
-        eps_k = np.where(is_eps, actions - self.n_env_actions, 0)
-        eps_target = auto.eps_next[e0, eps_k] if auto.n_eps else np.full(self.n, -1)
-        valid_eps = is_eps & (eps_target >= 0)
-        e1 = np.where(is_eps, np.where(valid_eps, eps_target, e0), auto.next[e0, letter])
-        accepting = auto.accepting[e0, letter] & ~is_eps
-        completed = auto.round[e0, letter] & ~is_eps
-        reward = np.where(is_eps, 0.0, task.reward_table[e0, letter])
-        discount = np.where(is_eps, task.gamma_F, task.discount_table[e0, letter])
-        if self.tphi is not None:
-            env_step = ~is_eps
-            reward = reward + np.where(env_step, task.shaping_bonus(accepting, self.tphi[self._rows, e1]), 0.0)
-            reset_rows = np.flatnonzero(completed)
-            self.tphi[reset_rows] = task.shaping_initial
-            visit = np.flatnonzero(env_step & ~accepting)
-            self.tphi[visit, e1[visit]] = False
-        self.state, self.eldgba = s1, e1
+        step_batch(self.tables, self.state, self.eldgba, actions, u, self.tphi, self._f, self._b)
+        s1, e1 = self.state.copy(), self.eldgba.copy()
+        auto = self.automaton
         rejected = auto.sink[e1]
         return ProductStep(
             state=s1,
             eldgba=e1,
-            reward=reward,
-            discount=discount,
-            accepting=accepting,
-            round_completed=completed,
+            reward=self._f[:, 0].copy(),
+            discount=self._f[:, 1].copy(),
+            accepting=self._b[:, 0].copy(),
+            round_completed=self._b[:, 1].copy(),
             violated=auto.violation[e1],
             rejected=rejected,
-            unsafe=self.unsafe_states[s1],
-            epsilon=is_eps,
-            valid=valid_env | valid_eps,
-            terminated=rejected & task.terminate_on_sink & ~is_eps,
+            unsafe=self.tables.unsafe[s1],
+            epsilon=self._b[:, 2].copy(),
+            valid=self._b[:, 3].copy(),
+            terminated=rejected & self.task.terminate_on_sink & ~is_eps,
         )

@@ -1,0 +1,27 @@
+"""One validated configuration tree (frozen dataclasses) loaded from YAML."""
+
+from deepqsq.config.loader import apply_overrides, dump_yaml, from_dict, load_config, to_dict
+from deepqsq.config.schema import (
+    AgentConfig,
+    Config,
+    EnvConfig,
+    ExploreConfig,
+    SafetyConfig,
+    TaskConfig,
+    TrainConfig,
+)
+
+__all__ = [
+    "AgentConfig",
+    "Config",
+    "EnvConfig",
+    "ExploreConfig",
+    "SafetyConfig",
+    "TaskConfig",
+    "TrainConfig",
+    "apply_overrides",
+    "dump_yaml",
+    "from_dict",
+    "load_config",
+    "to_dict",
+]

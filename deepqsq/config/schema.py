@@ -1,0 +1,123 @@
+"""The configuration tree: frozen dataclasses, one per section, a docstring per field.
+
+A run is described by one :class:`Config`, loaded from YAML and overridden from the
+command line (``--set safety.beta=0.5``); see :mod:`deepqsq.config.loader`. Every key
+is validated: an unknown key or a value of the wrong type is an error naming the key.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any, Literal
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """The environment."""
+
+    id: str = "deepqsq/SafeAbsorbingGrid-v0"
+    """A registered gymnasium id, ``explicit:PATH`` or ``prism:PATH``."""
+    kwargs: dict[str, Any] = field(default_factory=dict)
+    """Keyword arguments for the environment (e.g. ``{stochastic: true}``)."""
+
+
+@dataclass(frozen=True)
+class TaskConfig:
+    """The LTL task and the reward design (Eq. 11-15)."""
+
+    formula: str | None = None
+    """LTL formula in Spot syntax; None: the paper's formula for the paper's grids."""
+    unsafe: tuple[str, ...] | None = None
+    """Unsafe labels L_us (Eq. 17); None: the propositions that alone violate the safety part."""
+    r_F: float = 0.99
+    """Discount on accepting transitions; their reward is 1 - r_F (Eq. 11-12)."""
+    gamma_F: float = 0.99999
+    """Discount on all other transitions (Eq. 12)."""
+    shaping: bool = False
+    """Add the shaping reward of Eq. 13-15."""
+    on_violation: Literal["continue", "terminate"] = "continue"
+    """After the automaton enters a rejecting sink: keep going (the paper) or end the episode."""
+
+
+@dataclass(frozen=True)
+class AgentConfig:
+    """The learner."""
+
+    kind: Literal["tabular"] = "tabular"
+    """Learner: tabular Q-learning over product states (Algorithm 1)."""
+    learning_rate: Literal["count", "power", "constant"] = "count"
+    """Learning rate: 1/Count(x, u) (Algorithm 1), Count(x, u)^-alpha (power) or alpha (constant)."""
+    alpha: float = 0.1
+    """The constant learning rate, or the exponent of learning_rate: power (in (0.5, 1])."""
+    epsilon_actions: Literal["learned", "paper"] = "learned"
+    """ε-actions: learned like the others (NOTES section 7) or taken whenever available (Alg. 1 line 18)."""
+
+
+@dataclass(frozen=True)
+class ExploreConfig:
+    """The action selector (Eq. 25) and its schedule."""
+
+    kind: Literal["egreedy", "boltzmann", "greedy"] = "egreedy"
+    """egreedy (Eq. 25), boltzmann (softmax of Q + beta Q_s) or greedy."""
+    schedule: Literal["inverse", "constant", "linear", "exponential"] = "inverse"
+    """inverse: start / episode (Algorithm 1's 1/episode); or constant, linear, exponential from start to end."""
+    start: float = 1.0
+    """The exploration parameter (ε, or the Boltzmann temperature) at the first episode."""
+    end: float = 0.01
+    """Its value at the end of the decay (linear, exponential)."""
+    decay_episodes: int = 0
+    """Episodes over which linear / exponential decay; 0: all episodes."""
+
+
+@dataclass(frozen=True)
+class SafetyConfig:
+    """Safety value functions (Eq. 17-21)."""
+
+    enabled: bool = True
+    """Use safety values in action selection (Eq. 25)."""
+    beta: float = 1.0
+    """Weight of the action safety value in argmax Q + beta Q_s (Eq. 25)."""
+    mode: Literal["one_step", "eq20", "horizon"] = "one_step"
+    """Q_s: probability that the next state is safe (NOTES 2.2), Eq. 20 literally, or H-step."""
+    horizon: int = 3
+    """H for mode horizon: probability of staying safe for H steps under the safest actions."""
+    update: Literal["global", "local"] = "global"
+    """Recompute all Q_s at each episode start (Algorithm 1) or the visited pair at each step."""
+    noisy_labels: bool = False
+    """Estimate the safety status by the running average of Eq. 21 instead of Eq. 17."""
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Budget, seeds and outputs."""
+
+    runs: int = 5
+    """Independent runs (seeds seed, seed+1, ...), stepped in lockstep."""
+    episodes: int = 1000
+    """Episodes per run."""
+    steps_per_episode: int = 200
+    """Product steps per episode (ε-moves included)."""
+    seed: int = 0
+    """Seed of the first run."""
+    checkpoint_every: int = 0
+    """Write a checkpoint every this many episodes (0: only on Ctrl-C and at the end)."""
+    plots: bool = True
+    """Write the PNG figures."""
+
+
+@dataclass(frozen=True)
+class Config:
+    """A training run."""
+
+    env: EnvConfig = field(default_factory=EnvConfig)
+    """The environment."""
+    task: TaskConfig = field(default_factory=TaskConfig)
+    """The task."""
+    agent: AgentConfig = field(default_factory=AgentConfig)
+    """The learner."""
+    explore: ExploreConfig = field(default_factory=ExploreConfig)
+    """The action selector."""
+    safety: SafetyConfig = field(default_factory=SafetyConfig)
+    """Safety values."""
+    train: TrainConfig = field(default_factory=TrainConfig)
+    """Budget and outputs."""

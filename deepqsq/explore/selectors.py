@@ -1,0 +1,164 @@
+"""Action selectors (Eq. 25 and alternatives) behind one small interface.
+
+A selector turns per-action scores (``Q + beta * Q_s``) and an availability mask
+into an action, given a few uniforms from the run's own stream. Each selector is a
+small Python object (:class:`Selector`: a ``kind`` code and a per-episode parameter)
+and one compiled function, :func:`select_one`, dispatching on the code, so the
+tabular training kernel and the batched deep learner share the same code.
+
+Ties are broken uniformly at random (NOTES section 2.8): ``np.argmax`` would pick the
+first action and bias early learning.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from numba import njit
+
+from deepqsq.explore.schedules import Schedule
+
+GREEDY, EGREEDY, BOLTZMANN = 0, 1, 2
+N_UNIFORMS = 3
+"""Uniforms a selection consumes: explore coin, random action, tie-break."""
+
+
+class Selector(Protocol):
+    """What the trainer needs from an action selector."""
+
+    kind: int
+    """The code :func:`select_one` dispatches on."""
+
+    def parameter(self, episode: int) -> float:
+        """The selector's parameter (ε, temperature) for an episode counted from 1."""
+        ...
+
+
+@dataclass(frozen=True)
+class Greedy:
+    """Always the best action (ties at random); for evaluation."""
+
+    kind: int = GREEDY
+
+    def parameter(self, episode: int) -> float:
+        return 0.0
+
+
+@dataclass(frozen=True)
+class EpsilonGreedy:
+    """Eq. 25: with probability ε a uniformly random available action, else the best."""
+
+    schedule: Schedule
+    kind: int = EGREEDY
+
+    def parameter(self, episode: int) -> float:
+        return min(1.0, self.schedule(episode))
+
+
+@dataclass(frozen=True)
+class Boltzmann:
+    """Softmax over available actions of ``score / T``; ``T`` from the schedule."""
+
+    schedule: Schedule
+    kind: int = BOLTZMANN
+
+    def parameter(self, episode: int) -> float:
+        return self.schedule(episode)
+
+
+@njit(cache=True)
+def argmax_random(scores: np.ndarray, mask: np.ndarray, u: float) -> int:
+    """An action of maximal score among available ones, ties broken by ``u``."""
+    best = -np.inf
+    ties = 0
+    for a in range(scores.shape[0]):
+        if mask[a]:
+            if scores[a] > best:
+                best = scores[a]
+                ties = 1
+            elif scores[a] == best:
+                ties += 1
+    pick = min(int(u * ties), ties - 1)
+    for a in range(scores.shape[0]):
+        if mask[a] and scores[a] == best:
+            if pick == 0:
+                return a
+            pick -= 1
+    return -1
+
+
+@njit(cache=True)
+def uniform_available(mask: np.ndarray, u: float) -> int:
+    """A uniformly random available action."""
+    n = 0
+    for a in range(mask.shape[0]):
+        if mask[a]:
+            n += 1
+    pick = min(int(u * n), n - 1)
+    for a in range(mask.shape[0]):
+        if mask[a]:
+            if pick == 0:
+                return a
+            pick -= 1
+    return -1
+
+
+@njit(cache=True)
+def select_one(kind: int, param: float, scores: np.ndarray, mask: np.ndarray, u0: float, u1: float, u2: float) -> int:
+    """One selection.
+
+    Args:
+        kind: ``GREEDY``, ``EGREEDY`` or ``BOLTZMANN``.
+        param: ε or the temperature.
+        scores: float ``(U,)``: ``Q + beta * Q_s``.
+        mask: bool ``(U,)``: available actions.
+        u0, u1, u2: Uniforms: explore coin, random action, tie-break.
+
+    """
+    if kind == EGREEDY:
+        if u0 < param:
+            return uniform_available(mask, u1)
+        return argmax_random(scores, mask, u2)
+    if kind == BOLTZMANN and param > 0.0:
+        best = -np.inf
+        for a in range(scores.shape[0]):
+            if mask[a] and scores[a] > best:
+                best = scores[a]
+        total = 0.0
+        for a in range(scores.shape[0]):
+            if mask[a]:
+                total += math.exp((scores[a] - best) / param)
+        target = u1 * total
+        acc = 0.0
+        last = -1
+        for a in range(scores.shape[0]):
+            if mask[a]:
+                acc += math.exp((scores[a] - best) / param)
+                last = a
+                if acc > target:
+                    return a
+        return last
+    return argmax_random(scores, mask, u2)
+
+
+@njit(cache=True)
+def select_batch(kind: int, param: float, scores: np.ndarray, mask: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """:func:`select_one` for every row of ``scores`` ``(n, U)`` with uniforms ``u`` ``(n, 3)``."""
+    out = np.empty(scores.shape[0], dtype=np.int64)
+    for i in range(scores.shape[0]):
+        out[i] = select_one(kind, param, scores[i], mask[i], u[i, 0], u[i, 1], u[i, 2])
+    return out
+
+
+def make_selector(kind: str, schedule: Schedule) -> Selector:
+    """A selector by name: ``egreedy``, ``boltzmann`` or ``greedy``."""
+    if kind == "egreedy":
+        return EpsilonGreedy(schedule)
+    if kind == "boltzmann":
+        return Boltzmann(schedule)
+    if kind == "greedy":
+        return Greedy()
+    raise ValueError(f"unknown selector {kind!r}")

@@ -1,0 +1,100 @@
+"""Tabular Q-learning over product states (Eq. 24), per run.
+
+The table is indexed by the product state ``x = (s, e)``: the environment state and
+the E-LDGBA state, which holds the LDGBA state ``q`` *and* the frontier ``T`` (the
+frontier is part of the key: without it the problem is not Markov once ``f >= 2``).
+The update is Eq. 24 with the product's state-dependent discount::
+
+    Q(x, u) <- (1 - alpha) Q(x, u) + alpha [R' + gamma(x) max_{u' ∈ U(x')} Q(x', u')]
+
+with ``alpha = 1 / Count(x, u)`` (Algorithm 1), ``Count(x, u)^-omega`` (a polynomial
+rate, ``1/2 < omega <= 1``) or a constant, no bootstrap after a
+terminating step, and the max over the actions available in ``x'``.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+COUNT, CONSTANT, POWER = 0, 1, 2
+LEARNING_RATES = {"count": COUNT, "constant": CONSTANT, "power": POWER}
+
+
+class QTable(NamedTuple):
+    """Per-run tables.
+
+    Attributes:
+        q: float64 ``(R, S, E, U)``: ``Q(x, u)``, ``U = A + n_eps``.
+        count: int64 ``(R, S, E, U)``: ``Count(x, u)``.
+        lr_mode: ``COUNT`` (``alpha = 1/Count``), ``POWER`` (``Count^-alpha``) or ``CONSTANT``.
+        alpha: The constant learning rate, or the exponent ``omega`` of ``POWER``.
+
+    """
+
+    q: np.ndarray
+    count: np.ndarray
+    lr_mode: int
+    alpha: float
+
+
+def new_table(runs: int, n_states: int, n_eldgba: int, n_actions: int, lr_mode: int, alpha: float) -> QTable:
+    """Zeroed tables (Algorithm 1 lines 6-9)."""
+    shape = (runs, n_states, n_eldgba, n_actions)
+    return QTable(np.zeros(shape), np.zeros(shape, dtype=np.int64), lr_mode, float(alpha))
+
+
+@njit(cache=True)
+def max_available(values: np.ndarray, env_mask: np.ndarray, eps_mask: np.ndarray) -> float:
+    """``max`` of ``values`` over the available env and ε-actions (0 if none)."""
+    best = -np.inf
+    n_env = env_mask.shape[0]
+    for a in range(n_env):
+        if env_mask[a] and values[a] > best:
+            best = values[a]
+    for k in range(eps_mask.shape[0]):
+        if eps_mask[k] and values[n_env + k] > best:
+            best = values[n_env + k]
+    return 0.0 if best == -np.inf else best
+
+
+@njit(cache=True)
+def q_update(
+    Q: QTable,
+    r: int,
+    s: int,
+    e: int,
+    a: int,
+    reward: float,
+    discount: float,
+    s1: int,
+    e1: int,
+    terminal: bool,
+    env_mask1: np.ndarray,
+    eps_mask1: np.ndarray,
+) -> None:
+    """Eq. 24 for run ``r`` after ``(s, e) --a--> (s1, e1)``."""
+    Q.count[r, s, e, a] += 1
+    if Q.lr_mode == COUNT:
+        alpha = 1.0 / Q.count[r, s, e, a]
+    elif Q.lr_mode == POWER:
+        alpha = Q.count[r, s, e, a] ** -Q.alpha
+    else:
+        alpha = Q.alpha
+    target = reward
+    if not terminal:
+        target += discount * max_available(Q.q[r, s1, e1], env_mask1, eps_mask1)
+    Q.q[r, s, e, a] = (1.0 - alpha) * Q.q[r, s, e, a] + alpha * target
+
+
+def greedy_policy(q: np.ndarray, mask: np.ndarray, tol: float = 1e-12) -> np.ndarray:
+    """float ``(n, U)``: per row, probability 1/k on each of the k available actions of
+    maximal ``q`` (within ``tol``); rows without an available action are all zero.
+    """
+    scores = np.where(mask, q, -np.inf)
+    best = scores.max(axis=-1, keepdims=True)
+    ties = mask & (scores >= best - tol)
+    k = ties.sum(axis=-1, keepdims=True)
+    return np.where(k > 0, ties / np.maximum(k, 1), 0.0)

@@ -1,0 +1,194 @@
+"""Safety value functions from transition counts (Eq. 17-21), per run.
+
+The agent observes the safety status of the states it visits and counts its
+transitions:
+
+* Eq. 17 (as NOTES section 2.1 reads it): ``u_s(s) = 0`` if ``L(s) ∩ L_us ≠ ∅``,
+  else 1; or, with noisy labels, the running average of Eq. 21
+  ``u_s ← u_s + (obs - u_s) / (N_s(s) + 1)``;
+* Eq. 18: the MLE ``p̃(s, a, s') = N(s, a, s') / N(s, a)``;
+* Eq. 19: ``V_s(s) = min_a Σ_s' p̃(s, a, s') u_s(s')``;
+* ``Q_s(s, a)``, by ``mode`` (NOTES section 2.2):
+
+  - ``one_step`` (default): ``Σ_s' p̃(s, a, s') u_s(s')``, the probability that the
+    next state is safe (what the paper's text and Fig. 8 describe);
+  - ``eq20``: Eq. 20 literally, ``Σ_s' p̃(s, a, s') V_s(s')``;
+  - ``horizon``: the probability of staying safe for ``H`` steps under the safest
+    actions: ``W_0 = u_s``, ``Q_h(s, a) = Σ p̃ W_{h-1}(s')``,
+    ``W_h(s) = u_s(s) max_a Q_h(s, a)``, ``Q_s = Q_H`` (``H = 1`` is ``one_step``).
+
+Untried pairs (``N(s, a) = 0``) have ``Q_s = 0`` and all values start at 0, as
+Algorithm 1 initialises them. Successor counts are kept in ``K`` slots per
+``(s, a)``, ``K`` being the model's largest branching (a storage bound only: the
+estimates use nothing but the observed counts).
+
+``update = "global"`` recomputes every value at the start of each episode
+(Algorithm 1 line 14); ``"local"`` recomputes, after each step, the values of the
+pair just tried and of its state.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+ONE_STEP, EQ20, HORIZON = 0, 1, 2
+MODES = {"one_step": ONE_STEP, "eq20": EQ20, "horizon": HORIZON}
+
+
+class SafetyArrays(NamedTuple):
+    """Per-run safety tables (all leading dimension ``R`` = runs).
+
+    Attributes:
+        us: float64 ``(R, S)``: safety status ``u_s`` (Eq. 17 / 21).
+        ns: int64 ``(R, S)``: visits ``N_s`` (Eq. 21).
+        succ: int64 ``(R, S, A, K)``: observed successors (-1: empty slot).
+        cnt: int64 ``(R, S, A, K)``: ``N(s, a, s')`` per slot.
+        nsa: int64 ``(R, S, A)``: ``N(s, a)``.
+        qs: float64 ``(R, S, A)``: ``Q_s``.
+        vs: float64 ``(R, S)``: ``V_s`` (Eq. 19).
+        w: float64 ``(R, S)``: ``W_{H-1}`` (horizon mode).
+
+    """
+
+    us: np.ndarray
+    ns: np.ndarray
+    succ: np.ndarray
+    cnt: np.ndarray
+    nsa: np.ndarray
+    qs: np.ndarray
+    vs: np.ndarray
+    w: np.ndarray
+
+
+class SafetyParams(NamedTuple):
+    """Scalars of the safety model.
+
+    Attributes:
+        enabled: Use ``beta * Q_s`` in action selection.
+        beta: The weight of Eq. 25.
+        mode: ``ONE_STEP``, ``EQ20`` or ``HORIZON``.
+        horizon: ``H``.
+        local: Update after every step instead of once per episode.
+        noisy: Eq. 21 instead of Eq. 17.
+        label_noise: Probability that the observed safety status is flipped.
+
+    """
+
+    enabled: bool
+    beta: float
+    mode: int
+    horizon: int
+    local: bool
+    noisy: bool
+    label_noise: float
+
+
+def new_arrays(runs: int, n_states: int, n_actions: int, slots: int) -> SafetyArrays:
+    """Zeroed tables (Algorithm 1 lines 3-5)."""
+    return SafetyArrays(
+        us=np.zeros((runs, n_states)),
+        ns=np.zeros((runs, n_states), dtype=np.int64),
+        succ=np.full((runs, n_states, n_actions, slots), -1, dtype=np.int64),
+        cnt=np.zeros((runs, n_states, n_actions, slots), dtype=np.int64),
+        nsa=np.zeros((runs, n_states, n_actions), dtype=np.int64),
+        qs=np.zeros((runs, n_states, n_actions)),
+        vs=np.zeros((runs, n_states)),
+        w=np.zeros((runs, n_states)),
+    )
+
+
+@njit(cache=True)
+def observe_status(S: SafetyArrays, P: SafetyParams, r: int, s: int, unsafe: bool, u: float) -> None:
+    """Record the safety status of the visited state ``s`` (Eq. 17 or 21)."""
+    if u < P.label_noise:
+        unsafe = not unsafe
+    obs = 0.0 if unsafe else 1.0
+    if P.noisy:
+        S.us[r, s] += (obs - S.us[r, s]) / (S.ns[r, s] + 1)
+    else:
+        S.us[r, s] = obs
+    S.ns[r, s] += 1
+
+
+@njit(cache=True)
+def observe_transition(S: SafetyArrays, r: int, s: int, a: int, s1: int) -> None:
+    """Count ``(s, a) -> s1`` for the MLE of Eq. 18."""
+    row = S.succ[r, s, a]
+    for k in range(row.shape[0]):
+        if row[k] == s1 or row[k] < 0:
+            row[k] = s1
+            S.cnt[r, s, a, k] += 1
+            S.nsa[r, s, a] += 1
+            return
+    raise RuntimeError("more successors than the model allows")
+
+
+@njit(cache=True)
+def expected(S: SafetyArrays, r: int, s: int, a: int, values: np.ndarray) -> float:
+    """``Σ_s' p̃(s, a, s') values[s']`` (0 for an untried pair)."""
+    n = S.nsa[r, s, a]
+    if n == 0:
+        return 0.0
+    total = 0.0
+    row = S.succ[r, s, a]
+    for k in range(row.shape[0]):
+        if row[k] < 0:
+            break
+        total += S.cnt[r, s, a, k] * values[row[k]]
+    return total / n
+
+
+@njit(cache=True)
+def _state_value(S: SafetyArrays, r: int, s: int, available: np.ndarray) -> float:
+    """Eq. 19 for one state: the minimum over available actions (untried: 0)."""
+    v = np.inf
+    for a in range(available.shape[1]):
+        if available[s, a]:
+            q = expected(S, r, s, a, S.us[r])
+            if q < v:
+                v = q
+    return 0.0 if v == np.inf else v
+
+
+@njit(cache=True)
+def recompute_run(S: SafetyArrays, P: SafetyParams, r: int, available: np.ndarray) -> None:
+    """Recompute ``V_s`` and ``Q_s`` of run ``r`` everywhere (global update)."""
+    n_s, n_a = available.shape
+    for s in range(n_s):
+        S.vs[r, s] = _state_value(S, r, s, available)
+    if P.mode == ONE_STEP or P.mode == EQ20:
+        values = S.us[r] if P.mode == ONE_STEP else S.vs[r]
+        for s in range(n_s):
+            for a in range(n_a):
+                S.qs[r, s, a] = expected(S, r, s, a, values) if available[s, a] else 0.0
+        return
+    w = S.us[r].copy()
+    for h in range(P.horizon):
+        for s in range(n_s):
+            for a in range(n_a):
+                S.qs[r, s, a] = expected(S, r, s, a, w) if available[s, a] else 0.0
+        if h < P.horizon - 1:
+            new_w = np.empty(n_s)
+            for s in range(n_s):
+                best = 0.0
+                for a in range(n_a):
+                    if available[s, a] and S.qs[r, s, a] > best:
+                        best = S.qs[r, s, a]
+                new_w[s] = S.us[r, s] * best
+            w = new_w
+    S.w[r, :] = w
+
+
+@njit(cache=True)
+def update_local(S: SafetyArrays, P: SafetyParams, r: int, s: int, a: int, available: np.ndarray) -> None:
+    """After a step from ``(s, a)``: refresh ``V_s(s)`` and ``Q_s(s, a)`` (local update)."""
+    S.vs[r, s] = _state_value(S, r, s, available)
+    if P.mode == ONE_STEP:
+        S.qs[r, s, a] = expected(S, r, s, a, S.us[r])
+    elif P.mode == EQ20:
+        S.qs[r, s, a] = expected(S, r, s, a, S.vs[r])
+    else:
+        S.qs[r, s, a] = expected(S, r, s, a, S.w[r] if P.horizon > 1 else S.us[r])

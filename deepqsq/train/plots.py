@@ -1,0 +1,195 @@
+"""Figures of a training run (PNG, headless), after the paper's.
+
+* ``value_maps.png`` (Figs. 7, 9a, 10): run 0's state values ``max_u Q(s, e, u)`` per
+  live E-LDGBA state, with greedy-action arrows (ε for an ε-action), next to the exact
+  Pmax per cell;
+* ``safety_maps.png`` (Figs. 8, 9b): state safety ``V_s`` and the maximal action
+  safety ``max_a Q_s`` of run 0;
+* ``unsafe_visits.png`` (Fig. 11): unsafe visits per episode, mean over runs with the
+  min-max band, and their running total;
+* ``learning_curve.png``: value at the start state and return per episode;
+* ``trajectories.png`` (Figs. 12-13): greedy trajectories of the first runs from the
+  start, until the first completed round (or a step cap).
+
+Grid maps need a grid environment (``layout`` and ``cells``); the curves are drawn
+for every environment.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+ARROWS = {0: (0, -0.35), 1: (0, 0.35), 2: (-0.35, 0), 3: (0.35, 0)}  # up, down, left, right (dx, dy)
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _save(fig, path: Path) -> None:
+    import io
+
+    from deepqsq.io import write_bytes_atomic
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+    write_bytes_atomic(path, buf.getvalue())
+    _plt().close(fig)
+
+
+def _grid_of(env, values: np.ndarray) -> np.ndarray:
+    lay = env.layout
+    grid = np.full((lay.rows, lay.cols), np.nan)
+    for s, (r, c) in enumerate(env.cells):
+        grid[r, c] = values[s]
+    return grid
+
+
+def _heat(ax, env, values: np.ndarray, title: str, vmin=0.0, vmax=1.0, annotate=True) -> None:
+    grid = _grid_of(env, values)
+    ax.imshow(grid, vmin=vmin, vmax=vmax, cmap="viridis")
+    lay = env.layout
+    for s, (r, c) in enumerate(env.cells):
+        labels = ",".join(sorted(lay.labels[r * lay.cols + c]))
+        if annotate and lay.rows * lay.cols <= 144:
+            ax.text(c, r + 0.3, f"{values[s]:.2f}", ha="center", va="center", fontsize=7, color="w")
+        if labels and lay.rows * lay.cols <= 144:
+            ax.text(
+                c,
+                r - 0.3,
+                labels + ("*" if lay.absorbing[r, c] else ""),
+                ha="center",
+                va="center",
+                fontsize=6,
+                color="orange",
+            )
+    for r, c in zip(*np.nonzero(lay.obstacle), strict=True):
+        ax.add_patch(_plt().Rectangle((c - 0.5, r - 0.5), 1, 1, color="k"))
+    ax.set_title(title, fontsize=8)
+    ax.set_xticks([])
+    ax.set_yticks([])
+
+
+def value_maps(env, runner, task, pmax_per_state: np.ndarray | None, path: Path) -> None:
+    """Fig. 7 / 9a / 10 analogue for run 0."""
+    plt = _plt()
+    auto = task.automaton
+    values = runner.state_values()[0]  # (S, E)
+    q = runner.q.q[0]
+    live = [e for e in range(auto.n_states) if not auto.sink[e]]
+    panels = len(live) + (pmax_per_state is not None)
+    cols = min(panels, 4)
+    rows = (panels + cols - 1) // cols
+    fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 3.0 * rows), squeeze=False)
+    n_env = env.model.n_actions
+    for i, e in enumerate(live):
+        ax = axes.flat[i]
+        _heat(ax, env, values[:, e], f"U(s, {auto.name(e)})")
+        mask = np.concatenate(
+            [env.model.available, np.repeat(auto.eps_available[e][None], env.model.n_states, 0)], axis=1
+        )
+        best = np.argmax(np.where(mask, q[:, e], -np.inf), axis=1)
+        for s, (r, c) in enumerate(env.cells):
+            if env.layout.absorbing[r, c]:
+                continue
+            a = int(best[s])
+            if a >= n_env:
+                ax.text(c, r, "ε", ha="center", va="center", color="r", fontsize=9)
+            elif a in ARROWS:
+                dx, dy = ARROWS[a]
+                ax.arrow(c - dx / 2, r - dy / 2, dx, dy, head_width=0.15, color="r", length_includes_head=True)
+    if pmax_per_state is not None:
+        _heat(axes.flat[len(live)], env, pmax_per_state, "exact Pmax(s)")
+    for ax in axes.flat[panels:]:
+        ax.axis("off")
+    fig.suptitle(f"learned values and greedy policy (run 0): {task.ldgba.formula}", fontsize=9)
+    _save(fig, path)
+
+
+def safety_maps(env, runner, path: Path) -> None:
+    """Fig. 8 / 9b analogue for run 0."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(6.4, 3.0))
+    vs = runner.safety.vs[0]
+    qs = np.where(env.model.available, runner.safety.qs[0], -np.inf).max(axis=1)
+    _heat(axes[0], env, vs, "state safety V_s(s) (Eq. 19)")
+    _heat(axes[1], env, qs, "max_a Q_s(s, a)")
+    _save(fig, path)
+
+
+def _band(ax, x, data, label):
+    mean = data.mean(axis=0)
+    ax.plot(x, mean, label=label, lw=1)
+    ax.fill_between(x, data.min(axis=0), data.max(axis=0), alpha=0.25)
+
+
+def curves(rows: list[list], runs: int, out: Path) -> None:
+    """Unsafe visits (Fig. 11) and the learning curve."""
+    plt = _plt()
+    arr = np.array([[r[0], r[1], r[2], r[6], r[10]] for r in rows], dtype=float)
+    episodes = int(arr[:, 1].max()) if len(arr) else 0
+    if episodes == 0:
+        return
+
+    def per_run(col):
+        m = np.zeros((runs, episodes))
+        m[arr[:, 0].astype(int), arr[:, 1].astype(int) - 1] = arr[:, col]
+        return m
+
+    x = np.arange(1, episodes + 1)
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
+    unsafe = per_run(3)
+    _band(axes[0], x, unsafe, "per episode")
+    axes[0].set_xlabel("episode")
+    axes[0].set_ylabel("unsafe visits")
+    axes[0].set_title(f"unsafe visits (mean and min-max over {runs} runs)", fontsize=9)
+    _band(axes[1], x, np.cumsum(unsafe, axis=1), "cumulative")
+    axes[1].set_xlabel("episode")
+    axes[1].set_ylabel("unsafe visits so far")
+    _save(fig, out / "unsafe_visits.png")
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
+    _band(axes[0], x, per_run(4), "U(x0)")
+    axes[0].set_title("value at the start state, max_u Q(x0, u)", fontsize=9)
+    axes[0].set_xlabel("episode")
+    _band(axes[1], x, per_run(2), "return")
+    axes[1].set_title("return per episode", fontsize=9)
+    axes[1].set_xlabel("episode")
+    _save(fig, out / "learning_curve.png")
+
+
+def trajectories(env, runner, task, steps: int, path: Path, runs: int = 2) -> None:
+    """Figs. 12-13 analogue: greedy trajectories from the start state."""
+    plt = _plt()
+    model = env.model
+    start = int(model.start_states[0])
+    fig, axes = plt.subplots(1, min(runs, runner.runs), figsize=(3.6 * min(runs, runner.runs), 3.4), squeeze=False)
+    for i, ax in enumerate(axes.flat):
+        traj = runner.greedy_trajectory(i, start, steps, seed=i)
+        cells = np.array([env.cells[s if s >= 0 else -2 - s] for s in traj], dtype=float)
+        _heat(ax, env, np.zeros(model.n_states), f"greedy trajectory, run {i}", annotate=False)
+        ax.plot(cells[:, 1], cells[:, 0], "-", color="r", lw=1.2, alpha=0.8)
+        ax.plot(cells[0, 1], cells[0, 0], "o", color="w")
+    _save(fig, path)
+
+
+def write_all(out_dir: Path, env, runner, task, rows, pmax_per_state, steps: int) -> list[str]:
+    """Every figure that applies; returns the file names written."""
+    out = Path(out_dir) / "plots"
+    out.mkdir(parents=True, exist_ok=True)
+    curves(rows, runner.runs, out)
+    written = ["unsafe_visits.png", "learning_curve.png"]
+    unwrapped = env.unwrapped
+    if getattr(unwrapped, "layout", None) is not None and hasattr(runner, "state_values"):
+        value_maps(unwrapped, runner, task, pmax_per_state, out / "value_maps.png")
+        safety_maps(unwrapped, runner, out / "safety_maps.png")
+        cap = min(steps, 4 * (unwrapped.layout.rows + unwrapped.layout.cols))
+        trajectories(unwrapped, runner, task, cap, out / "trajectories.png")
+        written += ["value_maps.png", "safety_maps.png", "trajectories.png"]
+    return written

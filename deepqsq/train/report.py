@@ -1,0 +1,74 @@
+"""``summary.json``: totals of a training run and the exact evaluation of its policies.
+
+For environments with an exact model the learned greedy policy of every run is
+evaluated on the product MDP: its exact satisfaction probability next to Pmax, the
+value error ``max_s |U(s, q0) - Pmax(s)|`` over the start states, and, when Pmax
+from the start is 0 (NOTES section 2.10), the horizon-bounded metrics with
+``H = steps_per_episode``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from deepqsq.exact import build_product, horizon_metrics, pmax, policy_satisfaction
+
+
+def _stats(values: np.ndarray) -> dict[str, float]:
+    v = np.asarray(values, dtype=float)
+    return {
+        "mean": float(v.mean()),
+        "std": float(v.std(ddof=1)) if len(v) > 1 else 0.0,
+        "min": float(v.min()),
+        "max": float(v.max()),
+    }
+
+
+def training_totals(rows: list[list[Any]], runs: int) -> dict[str, Any]:
+    """Per-run totals over all episodes from the metrics rows."""
+    arr = np.array([[r[0], r[4], r[5], r[6], r[7]] for r in rows], dtype=float).reshape(-1, 5)
+    out: dict[str, Any] = {}
+    for name, col in (("product_steps", 1), ("env_steps_per_run", 2), ("unsafe_visits", 3), ("rounds", 4)):
+        per_run = [float(arr[arr[:, 0] == r, col].sum()) for r in range(runs)]
+        out[name] = [int(x) for x in per_run]
+    out["env_steps"] = int(sum(out["env_steps_per_run"]))
+    out["unsafe_visits_mean"] = float(np.mean(out["unsafe_visits"]))
+    out["unsafe_visits_stats"] = _stats(np.array(out["unsafe_visits"]))
+    return out
+
+
+def exact_evaluation(runner, model, task, horizon: int) -> dict[str, Any]:
+    """Pmax, the runs' greedy-policy satisfaction and value errors (and horizon metrics)."""
+    product = build_product(model, task)
+    res = pmax(model, task, product=product, warn=False)
+    policies = runner.greedy_policy(product)
+    sats = [policy_satisfaction(product, pol) for pol in policies]
+    values = runner.state_values()  # (R, S, E)
+    starts = model.start_states
+    start_e = task.automaton.next[task.automaton.initial, model.letters(task.ldgba.aps)]
+    errors = [
+        float(np.max(np.abs(values[r, starts, start_e[starts]] - res.per_state[starts]))) for r in range(runner.runs)
+    ]
+    out: dict[str, Any] = {
+        "pmax": res.pmax,
+        "pmax_is_zero": bool(res.pmax <= 0.0),
+        "product_states": product.n_states,
+        "policy_satisfaction": [s.probability for s in sats],
+        "policy_satisfaction_mean": float(np.mean([s.probability for s in sats])),
+        "value_error": errors,
+        "value_error_max": float(max(errors)),
+        "values_start_mean": [
+            float(values[r, starts, start_e[starts]] @ model.initial[starts]) for r in range(runner.runs)
+        ],
+    }
+    if res.pmax <= 0.0:
+        metrics = [horizon_metrics(product, pol, horizon).as_dict() for pol in policies]
+        out["horizon_metrics"] = metrics
+        out["horizon_metrics_mean"] = {
+            k: float(np.mean([m[k] for m in metrics]))
+            for k in ("p_no_violation", "expected_rounds", "p_round_before_violation")
+        }
+        out["horizon_metrics_mean"]["horizon"] = horizon
+    return out, res, product

@@ -1,0 +1,196 @@
+"""From a configuration to a finished run directory: the ``deepqsq train`` pipeline.
+
+:func:`prepare` validates everything that can be wrong with the input (config,
+environment, formula, propositions, unsafe labels) before anything is written;
+:func:`train` then runs the trainer, writes ``summary.json`` and the plots.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from deepqsq.config import Config, dump_yaml, from_dict
+from deepqsq.errors import ConfigError
+from deepqsq.io import write_json_atomic
+
+
+@dataclass
+class Prepared:
+    """Everything a run needs, validated."""
+
+    config: Config
+    env: Any
+    model: Any
+    task: Any
+    runner: Any
+
+
+def _formula(config: Config) -> str:
+    if config.task.formula is not None:
+        return config.task.formula
+    from envs import default_formula
+
+    default = default_formula(config.env.id)
+    if default is None:
+        raise ConfigError(f"task.formula is required for environment {config.env.id!r}")
+    return default
+
+
+def prepare(config: Config) -> Prepared:
+    """Build env, task and runner from a validated config.
+
+    Raises:
+        ConfigError, EnvError, FormulaError, ModelError, LayoutError: bad input, named.
+
+    """
+    from deepqsq.envspec import make_env, require_model
+    from deepqsq.explore import Schedule, make_selector
+    from deepqsq.product import Task
+    from deepqsq.train.tabular import TabularRunner
+
+    env = make_env(config.env.id, config.env.kwargs)
+    model = require_model(env, config.env.id)
+    t = config.task
+    task = Task(
+        _formula(config),
+        r_F=t.r_F,
+        gamma_F=t.gamma_F,
+        shaping=t.shaping,
+        on_violation=t.on_violation,
+        unsafe=t.unsafe,
+    )
+    produced = model.propositions
+    missing = sorted(set(task.ldgba.aps) - produced)
+    if missing:
+        raise ConfigError(f"task.formula uses {', '.join(missing)}, which environment {config.env.id!r} never produces")
+    bad_unsafe = sorted(set(task.unsafe) - produced)
+    if bad_unsafe:
+        raise ConfigError(f"task.unsafe label {bad_unsafe[0]!r} does not occur in environment {config.env.id!r}")
+    e = config.explore
+    episodes = config.train.episodes
+    schedule = Schedule(e.schedule, e.start, e.end, e.decay_episodes or episodes)
+    selector = make_selector(e.kind, schedule)
+    noise = float(getattr(env.unwrapped, "label_noise", 0.0))
+    runner = TabularRunner(model, task, config, selector, label_noise=noise)
+    return Prepared(config=config, env=env, model=model, task=task, runner=runner)
+
+
+def summarize(prep: Prepared, progress, interrupted: bool = False) -> dict[str, Any]:
+    """The summary of a (possibly partial) run, with exact evaluation when complete."""
+    from deepqsq.train.report import exact_evaluation, training_totals
+
+    c = prep.config
+    totals = training_totals(progress.rows, prep.runner.runs) if progress.rows else {}
+    summary: dict[str, Any] = {
+        "env": c.env.id,
+        "formula": prep.task.ldgba.formula,
+        "runs": c.train.runs,
+        "episodes": c.train.episodes,
+        "episodes_done": progress.episode - 1 if not progress.done else c.train.episodes,
+        "steps_per_episode": c.train.steps_per_episode,
+        "interrupted": interrupted,
+        **totals,
+        "wall_time_s": progress.wall_time,
+        "env_steps_per_s": (totals.get("env_steps", 0) / progress.wall_time) if progress.wall_time > 0 else 0.0,
+    }
+    exact, res = None, None
+    if not interrupted:
+        t0 = time.perf_counter()
+        exact, res, _ = exact_evaluation(prep.runner, prep.model, prep.task, c.train.steps_per_episode)
+        summary.update(exact)
+        summary["evaluation_time_s"] = time.perf_counter() - t0
+    summary["_pmax_per_state"] = None if res is None else res.per_state
+    return summary
+
+
+def train(
+    config: Config | Prepared, out_dir: str | Path, progress: bool = True, resume: dict | None = None
+) -> dict[str, Any]:
+    """Train, evaluate, write the run directory; returns the summary.
+
+    Args:
+        config: The validated configuration (or what :func:`prepare` made of it).
+        out_dir: The run directory.
+        progress: Show a progress bar.
+        resume: A checkpoint from :meth:`Trainer.read_checkpoint` to continue from.
+
+    Raises:
+        Interrupted: On Ctrl-C, after writing the checkpoint, metrics and a partial summary.
+
+    """
+    from deepqsq.train.plots import write_all
+    from deepqsq.train.trainer import Interrupted, Trainer
+
+    prep = config if isinstance(config, Prepared) else prepare(config)
+    config = prep.config
+    out = Path(out_dir)
+    tr = Trainer(
+        prep.runner,
+        config.train.episodes,
+        config.train.steps_per_episode,
+        out,
+        dump_yaml(config),
+        checkpoint_every=config.train.checkpoint_every,
+        progress=progress,
+    )
+    if resume is not None:
+        tr.restore(resume)
+    try:
+        if not tr.progress.done:
+            tr.run()
+    except Interrupted:
+        summary = summarize(prep, tr.progress, interrupted=True)
+        summary.pop("_pmax_per_state")
+        write_json_atomic(out / "summary.json", summary)
+        raise
+    summary = summarize(prep, tr.progress)
+    pmax_per_state = summary.pop("_pmax_per_state")
+    if config.train.plots:
+        prep.runner.refresh_safety()
+        summary["plots"] = write_all(
+            out, prep.env, prep.runner, prep.task, tr.progress.rows, pmax_per_state, config.train.steps_per_episode
+        )
+    write_json_atomic(out / "summary.json", summary)
+    return summary
+
+
+def config_from_checkpoint(blob: dict) -> Config:
+    """The configuration stored in a checkpoint."""
+    import yaml
+
+    return from_dict(yaml.safe_load(blob["config"]))
+
+
+def format_summary(summary: dict[str, Any]) -> str:
+    """A short human-readable summary."""
+    lines = [
+        f"env {summary['env']}   formula {summary['formula']}",
+        f"runs {summary['runs']} x {summary['episodes']} episodes x {summary['steps_per_episode']} steps: "
+        f"{summary.get('env_steps', 0):,} env steps in {summary['wall_time_s']:.1f} s "
+        f"({summary['env_steps_per_s']:,.0f} / s)",
+    ]
+    if "unsafe_visits" in summary:
+        s = summary["unsafe_visits_stats"]
+        lines.append(
+            f"unsafe visits per run: mean {s['mean']:.1f} (min {s['min']:.0f}, max {s['max']:.0f}) {summary['unsafe_visits']}"
+        )
+    if "pmax" in summary:
+        sats = ", ".join(f"{v:.4f}" for v in summary["policy_satisfaction"])
+        lines.append(f"Pmax {summary['pmax']:.6f}; greedy policy satisfaction per run: {sats}")
+        lines.append(f"value error max_s |U(s,q0) - Pmax(s)|: {summary['value_error_max']:.4f}")
+    if "horizon_metrics_mean" in summary:
+        h = summary["horizon_metrics_mean"]
+        lines.append(
+            f"Pmax = 0: horizon H={h['horizon']}: P(no violation) {h['p_no_violation']:.4f}, "
+            f"E[rounds] {h['expected_rounds']:.3f}, P(round before violation) {h['p_round_before_violation']:.4f}"
+        )
+    return "\n".join(lines)
+
+
+def dumps(summary: dict[str, Any]) -> str:
+    """The summary as JSON text."""
+    return json.dumps(summary, indent=2)

@@ -1,0 +1,366 @@
+"""Algorithm 1 (safe Q-learning, and QSQ-learning with the quantum selector) for many
+runs at once: the tabular speed path.
+
+:func:`run_steps` is the inner loop of Algorithm 1, compiled with numba and written
+as the algorithm reads, for each run in turn: build the available actions ``U(x)``,
+score them with ``Q + beta Q_s`` (Eq. 25), select (ε-greedy or another selector),
+take the product step (Definition 4, Eq. 11-15), update ``Q`` (Eq. 24), then the
+counts and safety status (Eq. 17-18, 21) and, with local updates, ``Q_s``.
+:class:`TabularRunner` owns the tables and random streams of all runs and implements
+the :class:`~deepqsq.train.trainer.Runner` protocol the trainer drives.
+
+Randomness: run ``r`` draws from its own generator, seeded with ``seed + r``: two
+uniforms per episode reset (start state, label noise) and five per step (explore
+coin, random action, tie-break, transition, label noise), whether or not they are
+used. So a run gives the same result alone or inside a batch, and a run interrupted
+and resumed gives the same result as an uninterrupted one.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+from numba import njit
+
+from deepqsq.config.schema import Config
+from deepqsq.exact.product import ExactProduct
+from deepqsq.explore.selectors import Selector, select_one, uniform_available
+from deepqsq.learners.tabular import LEARNING_RATES, QTable, greedy_policy, new_table, q_update
+from deepqsq.models.mdp import ExplicitMDP
+from deepqsq.product.kernels import ProductTables, product_tables, start_run, step_run
+from deepqsq.product.task import Task
+from deepqsq.rng import make_generator
+from deepqsq.safety.tabular import (
+    MODES,
+    SafetyArrays,
+    SafetyParams,
+    new_arrays,
+    observe_status,
+    observe_transition,
+    recompute_run,
+    update_local,
+)
+
+STEP_UNIFORMS = 5
+RESET_UNIFORMS = 2
+
+# Per-episode accumulators (columns of RunState.acc).
+RETURN, DISC_RETURN, DISC, STEPS, ENV_STEPS, UNSAFE, ROUNDS, ACCEPTING = range(8)
+N_ACC = 8
+
+
+class RunState(NamedTuple):
+    """The runs' current product states and episode accumulators.
+
+    Attributes:
+        s, e: int64 ``(R,)``: environment and E-LDGBA state.
+        tphi: bool ``(R, E)``: shaping frontier.
+        active: bool ``(R,)``: still in the episode (False after a terminating step).
+        acc: float64 ``(R, N_ACC)``: per-episode sums (see the column constants).
+
+    """
+
+    s: np.ndarray
+    e: np.ndarray
+    tphi: np.ndarray
+    active: np.ndarray
+    acc: np.ndarray
+
+
+@njit(cache=True)
+def fill_mask(T: ProductTables, s: int, e: int, mask: np.ndarray) -> None:
+    """``U(x)`` for ``x = (s, e)``: the env's available actions and the ε-actions."""
+    n_env = T.available.shape[1]
+    for a in range(n_env):
+        mask[a] = T.available[s, a]
+    for k in range(mask.shape[0] - n_env):
+        mask[n_env + k] = T.eps_next[e, k] >= 0
+
+
+@njit(cache=True)
+def reset_runs(T: ProductTables, S: SafetyArrays, SP: SafetyParams, st: RunState, initial_cum, u) -> None:
+    """Start an episode in every run: sample ``s0``, enter ``(s0, delta(q0, L(s0)))``,
+    observe ``s0``'s safety status, clear the accumulators.
+    """
+    for r in range(st.s.shape[0]):
+        k = 0
+        while initial_cum[k] <= u[r, 0]:
+            k += 1
+        st.s[r] = k
+        st.e[r] = start_run(T, k, st.tphi[r])
+        st.active[r] = True
+        observe_status(S, SP, r, k, T.unsafe[k], u[r, 1])
+        st.acc[r, :] = 0.0
+        st.acc[r, DISC] = 1.0
+
+
+@njit(cache=True)
+def run_steps(
+    T: ProductTables,
+    Q: QTable,
+    S: SafetyArrays,
+    SP: SafetyParams,
+    sel_kind: int,
+    sel_param: float,
+    paper_eps: bool,
+    st: RunState,
+    u: np.ndarray,
+) -> None:
+    """Advance every active run by ``u.shape[1]`` steps of Algorithm 1.
+
+    Args:
+        T: Product tables.
+        Q: Q-table (Eq. 24).
+        S, SP: Safety tables and parameters (Eq. 17-21).
+        sel_kind, sel_param: The selector and its parameter for this episode.
+        paper_eps: Take an ε-action whenever one is available (Alg. 1 line 18).
+        st: Run states, updated in place.
+        u: float64 ``(R, n, 5)`` uniforms.
+
+    """
+    n_runs = st.s.shape[0]
+    n_act = Q.q.shape[3]
+    n_env = T.available.shape[1]
+    mask = np.empty(n_act, dtype=np.bool_)
+    mask1 = np.empty(n_act, dtype=np.bool_)
+    scores = np.empty(n_act)
+    for t in range(u.shape[1]):
+        for r in range(n_runs):
+            if not st.active[r]:
+                continue
+            s = st.s[r]
+            e = st.e[r]
+            fill_mask(T, s, e, mask)
+            # Eq. 25: argmax Q(x, u) + beta Q_s(s, u); an ε-action keeps s: Q_s = u_s(s).
+            for a in range(n_act):
+                scores[a] = Q.q[r, s, e, a]
+                if SP.enabled:
+                    scores[a] += SP.beta * (S.qs[r, s, a] if a < n_env else S.us[r, s])
+            a = -1
+            if paper_eps:
+                n_eps = 0
+                for k in range(n_env, n_act):
+                    if mask[k]:
+                        n_eps += 1
+                if n_eps > 0:
+                    for k in range(n_act):
+                        mask1[k] = mask[k] and k >= n_env
+                    a = uniform_available(mask1, u[r, t, 1])
+            if a < 0:
+                a = select_one(sel_kind, sel_param, scores, mask, u[r, t, 0], u[r, t, 1], u[r, t, 2])
+            # Definition 4: the product step; Eq. 11-13: reward and discount.
+            s1, e1, reward, discount, accepting, completed, is_eps, valid = step_run(T, s, e, a, u[r, t, 3], st.tphi[r])
+            terminal = T.terminate_on_sink and T.sink[e1] and not is_eps
+            # Eq. 24.
+            fill_mask(T, s1, e1, mask1)
+            q_update(Q, r, s, e, a, reward, discount, s1, e1, terminal, mask1[:n_env], mask1[n_env:])
+            # Eq. 17-18 / 21, and the local update of Q_s.
+            if not is_eps:
+                observe_transition(S, r, s, a, s1)
+                observe_status(S, SP, r, s1, T.unsafe[s1], u[r, t, 4])
+                if SP.local:
+                    update_local(S, SP, r, s, a, T.available)
+            acc = st.acc[r]
+            acc[RETURN] += reward
+            acc[DISC_RETURN] += acc[DISC] * reward
+            acc[DISC] *= discount
+            acc[STEPS] += 1
+            if not is_eps:
+                acc[ENV_STEPS] += 1
+                if T.unsafe[s1]:
+                    acc[UNSAFE] += 1
+            if completed:
+                acc[ROUNDS] += 1
+            if accepting:
+                acc[ACCEPTING] += 1
+            st.s[r] = s1
+            st.e[r] = e1
+            if terminal:
+                st.active[r] = False
+
+
+@njit(cache=True)
+def _greedy_rollout(T: ProductTables, q: np.ndarray, s: int, e: int, steps: int, u: np.ndarray, out: np.ndarray):
+    """Follow the greedy policy of one run's table (first best action) for plots."""
+    n_act = q.shape[2]
+    n_env = T.available.shape[1]
+    mask = np.empty(n_act, dtype=np.bool_)
+    tphi = np.zeros(T.sink.shape[0], dtype=np.bool_)
+    out[0] = s
+    for t in range(steps):
+        fill_mask(T, s, e, mask)
+        best = -np.inf
+        a = -1
+        for k in range(n_act):
+            if mask[k] and q[s, e, k] > best:
+                best = q[s, e, k]
+                a = k
+        s1, e1, _, _, _, _, _, _ = step_run(T, s, e, a, u[t], tphi)
+        s, e = s1, e1
+        out[t + 1] = s
+        if a >= n_env:
+            out[t + 1] = -2 - s  # an ε-move: stayed in s
+
+
+class TabularRunner:
+    """Algorithm 1 for ``runs`` independent runs in lockstep.
+
+    Args:
+        model: The environment's exact model.
+        task: The task.
+        config: The configuration (agent, explore, safety, train sections).
+        selector: The action selector.
+        label_noise: Probability that an observed safety status is flipped (a noisy
+            sensor; the environment's ``label_noise`` option).
+
+    """
+
+    def __init__(self, model: ExplicitMDP, task: Task, config: Config, selector: Selector, label_noise: float = 0.0):
+        self.model, self.task, self.config, self.selector = model, task, config, selector
+        runs = config.train.runs
+        self.runs = runs
+        self.tables = product_tables(model, task)
+        n_e = task.automaton.n_states
+        n_u = model.n_actions + task.automaton.n_eps
+        agent = config.agent
+        self.q = new_table(runs, model.n_states, n_e, n_u, LEARNING_RATES[agent.learning_rate], agent.alpha)
+        slots = self.tables.nxt.shape[2]
+        self.safety = new_arrays(runs, model.n_states, model.n_actions, slots)
+        sc = config.safety
+        self.safety_params = SafetyParams(
+            enabled=bool(sc.enabled),
+            beta=float(sc.beta),
+            mode=MODES[sc.mode],
+            horizon=int(sc.horizon),
+            local=sc.update == "local",
+            noisy=bool(sc.noisy_labels),
+            label_noise=float(label_noise),
+        )
+        self.paper_eps = agent.epsilon_actions == "paper"
+        self.state = RunState(
+            s=np.zeros(runs, dtype=np.int64),
+            e=np.zeros(runs, dtype=np.int64),
+            tphi=np.zeros((runs, n_e), dtype=np.bool_),
+            active=np.zeros(runs, dtype=np.bool_),
+            acc=np.zeros((runs, N_ACC)),
+        )
+        self.generators = [make_generator(config.train.seed + r) for r in range(runs)]
+        cum = np.cumsum(model.initial)
+        cum[-1] = np.inf
+        self._initial_cum = cum
+        self._param = 0.0
+        self._value_start = np.zeros(runs)
+
+    # ------------------------------------------------------------ protocol
+    def begin_episode(self, episode: int) -> None:
+        """Global safety update (Algorithm 1 line 14), ε for the episode, reset."""
+        sp = self.safety_params
+        if sp.enabled and (not sp.local or sp.mode == MODES["horizon"]):
+            for r in range(self.runs):
+                recompute_run(self.safety, sp, r, self.model.available)
+        self._param = self.selector.parameter(episode)
+        u = np.stack([g.random(RESET_UNIFORMS) for g in self.generators])
+        reset_runs(self.tables, self.safety, sp, self.state, self._initial_cum, u)
+        self._value_start = self.start_values()
+
+    def advance(self, steps: int) -> None:
+        """``steps`` steps of every active run."""
+        u = np.stack([g.random((steps, STEP_UNIFORMS)) for g in self.generators])
+        run_steps(
+            self.tables,
+            self.q,
+            self.safety,
+            self.safety_params,
+            self.selector.kind,
+            self._param,
+            self.paper_eps,
+            self.state,
+            u,
+        )
+
+    def end_episode(self) -> dict[str, np.ndarray]:
+        """Per-run statistics of the episode just finished."""
+        acc = self.state.acc
+        return {
+            "return": acc[:, RETURN].copy(),
+            "discounted_return": acc[:, DISC_RETURN].copy(),
+            "steps": acc[:, STEPS].astype(np.int64),
+            "env_steps": acc[:, ENV_STEPS].astype(np.int64),
+            "unsafe_visits": acc[:, UNSAFE].astype(np.int64),
+            "rounds": acc[:, ROUNDS].astype(np.int64),
+            "accepting": acc[:, ACCEPTING].astype(np.int64),
+            "violated": self.task.automaton.violation[self.state.e].copy(),
+            "value_start": self._value_start.copy(),
+            "explore": np.full(self.runs, self._param),
+        }
+
+    def start_values(self) -> np.ndarray:
+        """``U(x0) = max_u Q(x0, u)`` at each run's current state (before it moves)."""
+        s, e = self.state.s, self.state.e
+        q = self.q.q[np.arange(self.runs), s, e]
+        mask = self._mask(s, e)
+        return np.where(mask, q, -np.inf).max(axis=1)
+
+    def _mask(self, s: np.ndarray, e: np.ndarray) -> np.ndarray:
+        return np.concatenate([self.model.available[s], self.task.automaton.eps_available[e]], axis=-1)
+
+    # ------------------------------------------------------- evaluation
+    def greedy_policy(self, product: ExactProduct) -> np.ndarray:
+        """float ``(R, n_product, U)``: each run's greedy policy on the product states
+        (Algorithm 1 line 31, ``argmax_u Q(x, u)``), ties split uniformly as the agent
+        breaks them (NOTES section 2.8).
+        """
+        live = product.env_state >= 0
+        s = np.where(live, product.env_state, 0)
+        e = product.eldgba
+        mask = self._mask(s, e) & live[:, None]
+        return np.stack([greedy_policy(self.q.q[r, s, e], mask) for r in range(self.runs)])
+
+    def state_values(self) -> np.ndarray:
+        """float ``(R, S, E)``: ``max_u Q(s, e, u)`` over available actions."""
+        n_s, n_e = self.model.n_states, self.task.automaton.n_states
+        s = np.repeat(np.arange(n_s), n_e)
+        e = np.tile(np.arange(n_e), n_s)
+        mask = self._mask(s, e)
+        vals = np.where(mask[None], self.q.q.reshape(self.runs, n_s * n_e, -1), -np.inf).max(axis=-1)
+        return np.where(np.isfinite(vals), vals, 0.0).reshape(self.runs, n_s, n_e)
+
+    def greedy_trajectory(self, run: int, start: int, steps: int, seed: int = 0) -> np.ndarray:
+        """Env states visited by run ``run``'s greedy policy from ``start`` (-2 - s marks an ε-move)."""
+        out = np.empty(steps + 1, dtype=np.int64)
+        u = make_generator(seed).random(steps)
+        e0 = int(self.tables.start_e[start])
+        _greedy_rollout(self.tables, self.q.q[run], start, e0, steps, u, out)
+        return out
+
+    def refresh_safety(self) -> None:
+        """Recompute every run's safety values (for reports and plots)."""
+        for r in range(self.runs):
+            recompute_run(self.safety, self.safety_params, r, self.model.available)
+
+    # ------------------------------------------------------- checkpoints
+    def state_dict(self) -> dict:
+        """Everything needed to continue exactly."""
+        return {
+            "q": self.q.q.copy(),
+            "count": self.q.count.copy(),
+            "safety": {k: v.copy() for k, v in self.safety._asdict().items()},
+            "state": {k: v.copy() for k, v in self.state._asdict().items()},
+            "generators": [g.bit_generator.state for g in self.generators],
+            "param": self._param,
+            "value_start": self._value_start.copy(),
+        }
+
+    def load_state_dict(self, d: dict) -> None:
+        """Restore :meth:`state_dict`."""
+        self.q.q[...] = d["q"]
+        self.q.count[...] = d["count"]
+        for k, v in d["safety"].items():
+            getattr(self.safety, k)[...] = v
+        for k, v in d["state"].items():
+            getattr(self.state, k)[...] = v
+        for g, s in zip(self.generators, d["generators"], strict=True):
+            g.bit_generator.state = s
+        self._param = d["param"]
+        self._value_start = d["value_start"].copy()

@@ -1,0 +1,250 @@
+"""The trainer: episodes, progress, checkpoints, interruption, outputs.
+
+The trainer knows nothing about tables or networks: it drives a :class:`Runner`
+(tabular Algorithm 1 now; the deep learner plugs in the same way) through episodes
+of ``steps_per_episode`` product steps, in chunks so that Ctrl-C is answered within
+a fraction of a second. Per episode it collects one metrics row per run.
+
+Run directory (written atomically):
+
+* ``config.yaml``: the resolved configuration;
+* ``metrics.csv``: one row per run and episode;
+* ``summary.json``: totals and exact evaluation (see :mod:`deepqsq.train.report`);
+* ``checkpoint.pkl``: everything needed to continue (on Ctrl-C, every
+  ``checkpoint_every`` episodes, and at the end);
+* ``plots/*.png``: the figures (see :mod:`deepqsq.train.plots`).
+
+``deepqsq train --resume DIR`` continues from the checkpoint and ends with the same
+results as an uninterrupted run with the same seed.
+"""
+
+from __future__ import annotations
+
+import pickle
+import signal
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+
+from deepqsq.errors import ConfigError
+from deepqsq.io import write_bytes_atomic, write_text_atomic
+
+CHUNK = 2048
+"""Steps per call into the runner (bounds the reaction time to Ctrl-C)."""
+
+CHECKPOINT_VERSION = 1
+METRIC_COLUMNS = (
+    "run",
+    "episode",
+    "return",
+    "discounted_return",
+    "steps",
+    "env_steps",
+    "unsafe_visits",
+    "rounds",
+    "accepting",
+    "violated",
+    "value_start",
+    "explore",
+)
+
+
+class Runner(Protocol):
+    """What the trainer drives: a batch of runs learning in lockstep."""
+
+    runs: int
+
+    def begin_episode(self, episode: int) -> None:
+        """Prepare episode ``episode`` (counted from 1) and reset every run."""
+
+    def advance(self, steps: int) -> None:
+        """Advance every run by ``steps`` product steps."""
+
+    def end_episode(self) -> dict[str, np.ndarray]:
+        """Per-run statistics of the finished episode (keys of ``METRIC_COLUMNS``)."""
+
+    def state_dict(self) -> dict: ...
+
+    def load_state_dict(self, state: dict) -> None: ...
+
+
+@dataclass
+class Progress:
+    """Where training stands (saved in checkpoints)."""
+
+    episode: int = 1
+    step: int = 0
+    rows: list[list[Any]] = field(default_factory=list)
+    wall_time: float = 0.0
+    done: bool = False
+
+
+class Interrupted(Exception):
+    """Training stopped by Ctrl-C after writing a checkpoint."""
+
+
+def _csv(rows: list[list[Any]]) -> str:
+    def fmt(x: Any) -> str:
+        if isinstance(x, (bool, np.bool_)):
+            return str(int(x))
+        if isinstance(x, (float, np.floating)):
+            return f"{float(x):.10g}"
+        return str(x)
+
+    return ",".join(METRIC_COLUMNS) + "\n" + "".join(",".join(fmt(v) for v in row) + "\n" for row in rows)
+
+
+class Trainer:
+    """Drive a runner through ``episodes`` episodes.
+
+    Args:
+        runner: The runs.
+        episodes: Episodes per run.
+        steps_per_episode: Product steps per episode.
+        out_dir: The run directory.
+        config_text: The resolved configuration (written as ``config.yaml``).
+        checkpoint_every: Episodes between checkpoints (0: only on Ctrl-C and at the end).
+        progress: Show a progress bar.
+        on_episode: Called after each episode with ``(episode, stats)``.
+
+    """
+
+    def __init__(
+        self,
+        runner: Runner,
+        episodes: int,
+        steps_per_episode: int,
+        out_dir: str | Path,
+        config_text: str,
+        checkpoint_every: int = 0,
+        progress: bool = True,
+        on_episode: Callable[[int, dict[str, np.ndarray]], None] | None = None,
+    ) -> None:
+        self.runner = runner
+        self.episodes = episodes
+        self.steps = steps_per_episode
+        self.out = Path(out_dir)
+        self.config_text = config_text
+        self.checkpoint_every = checkpoint_every
+        self.show_progress = progress
+        self.on_episode = on_episode
+        self.progress = Progress()
+        self._stop = False
+
+    # ----------------------------------------------------------- files
+    @property
+    def checkpoint_path(self) -> Path:
+        return self.out / "checkpoint.pkl"
+
+    def write_checkpoint(self) -> None:
+        """Atomically pickle the runner and the progress."""
+        blob = {
+            "version": CHECKPOINT_VERSION,
+            "config": self.config_text,
+            "progress": self.progress,
+            "runner": self.runner.state_dict(),
+        }
+        write_bytes_atomic(self.checkpoint_path, pickle.dumps(blob, protocol=pickle.HIGHEST_PROTOCOL))
+
+    def write_metrics(self) -> None:
+        """Atomically write ``metrics.csv`` with the rows so far."""
+        write_text_atomic(self.out / "metrics.csv", _csv(self.progress.rows))
+
+    @staticmethod
+    def read_checkpoint(out_dir: str | Path) -> dict:
+        """Load a checkpoint written by :meth:`write_checkpoint`.
+
+        Raises:
+            ConfigError: If the directory has no readable checkpoint.
+
+        """
+        path = Path(out_dir) / "checkpoint.pkl"
+        try:
+            with open(path, "rb") as fh:
+                blob = pickle.load(fh)
+        except FileNotFoundError:
+            raise ConfigError(f"{out_dir}: no checkpoint.pkl to resume from") from None
+        except (OSError, pickle.UnpicklingError, EOFError, AttributeError, ImportError) as exc:
+            raise ConfigError(f"{path}: unreadable checkpoint ({type(exc).__name__})") from None
+        if not isinstance(blob, dict) or blob.get("version") != CHECKPOINT_VERSION:
+            raise ConfigError(f"{path}: not a deepqsq checkpoint of version {CHECKPOINT_VERSION}")
+        return blob
+
+    def restore(self, blob: dict) -> None:
+        """Continue from a checkpoint."""
+        self.runner.load_state_dict(blob["runner"])
+        self.progress = blob["progress"]
+
+    # -------------------------------------------------------- training
+    def _handle_sigint(self, signum, frame) -> None:
+        if self._stop:  # second Ctrl-C: give up at once
+            raise KeyboardInterrupt
+        self._stop = True
+
+    def run(self) -> Progress:
+        """Train to the end, or until Ctrl-C (then raise :class:`Interrupted`)."""
+        self.out.mkdir(parents=True, exist_ok=True)
+        write_text_atomic(self.out / "config.yaml", self.config_text)
+        previous = signal.getsignal(signal.SIGINT)
+        try:
+            signal.signal(signal.SIGINT, self._handle_sigint)
+        except ValueError:  # not in the main thread
+            previous = None
+        bar = self._bar()
+        try:
+            self._loop(bar)
+        finally:
+            if bar is not None:
+                bar.close()
+            if previous is not None:
+                signal.signal(signal.SIGINT, previous)
+        return self.progress
+
+    def _bar(self):
+        if not self.show_progress:
+            return None
+        from tqdm import tqdm
+
+        done = self.progress.episode - 1
+        return tqdm(total=self.episodes, initial=done, unit="ep", desc="train", dynamic_ncols=True, leave=False)
+
+    def _loop(self, bar) -> None:
+        p = self.progress
+        started = time.perf_counter()
+        base = p.wall_time
+        while p.episode <= self.episodes:
+            if p.step == 0:
+                self.runner.begin_episode(p.episode)
+            while p.step < self.steps:
+                n = min(CHUNK, self.steps - p.step)
+                self.runner.advance(n)
+                p.step += n
+                if self._stop:
+                    p.wall_time = base + time.perf_counter() - started
+                    self.write_checkpoint()
+                    self.write_metrics()
+                    raise Interrupted(p.episode)
+            stats = self.runner.end_episode()
+            for r in range(self.runner.runs):
+                p.rows.append([r, p.episode, *(stats[c][r] for c in METRIC_COLUMNS[2:])])
+            if self.on_episode is not None:
+                self.on_episode(p.episode, stats)
+            if bar is not None:
+                bar.update(1)
+                bar.set_postfix(
+                    unsafe=f"{np.mean(stats['unsafe_visits']):.1f}", V0=f"{np.mean(stats['value_start']):.3f}"
+                )
+            p.episode += 1
+            p.step = 0
+            if self.checkpoint_every and (p.episode - 1) % self.checkpoint_every == 0:
+                p.wall_time = base + time.perf_counter() - started
+                self.write_checkpoint()
+                self.write_metrics()
+        p.wall_time = base + time.perf_counter() - started
+        p.done = True
+        self.write_metrics()
+        self.write_checkpoint()
