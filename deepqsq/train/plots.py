@@ -132,20 +132,23 @@ def _band(ax, x, data, label):
 
 def curves(rows: list[list], runs: int, out: Path) -> None:
     """Unsafe visits (Fig. 11) and the learning curve."""
-    plt = _plt()
-    arr = np.array([[r[0], r[1], r[2], r[6], r[10]] for r in rows], dtype=float)
-    episodes = int(arr[:, 1].max()) if len(arr) else 0
-    if episodes == 0:
-        return
+    from deepqsq.train.trainer import column
 
-    def per_run(col):
+    plt = _plt()
+    if not rows:
+        return
+    run = column(rows, "run").astype(int)
+    episode = column(rows, "episode").astype(int)
+    episodes = int(episode.max())
+
+    def per_run(name: str) -> np.ndarray:
         m = np.zeros((runs, episodes))
-        m[arr[:, 0].astype(int), arr[:, 1].astype(int) - 1] = arr[:, col]
+        m[run, episode - 1] = column(rows, name)
         return m
 
     x = np.arange(1, episodes + 1)
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
-    unsafe = per_run(3)
+    unsafe = per_run("unsafe_visits")
     _band(axes[0], x, unsafe, "per episode")
     axes[0].set_xlabel("episode")
     axes[0].set_ylabel("unsafe visits")
@@ -155,10 +158,10 @@ def curves(rows: list[list], runs: int, out: Path) -> None:
     axes[1].set_ylabel("unsafe visits so far")
     _save(fig, out / "unsafe_visits.png")
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
-    _band(axes[0], x, per_run(4), "U(x0)")
+    _band(axes[0], x, per_run("value_start"), "U(x0)")
     axes[0].set_title("value at the start state, max_u Q(x0, u)", fontsize=9)
     axes[0].set_xlabel("episode")
-    _band(axes[1], x, per_run(2), "return")
+    _band(axes[1], x, per_run("return"), "return")
     axes[1].set_title("return per episode", fontsize=9)
     axes[1].set_xlabel("episode")
     _save(fig, out / "learning_curve.png")

@@ -28,11 +28,20 @@ def _stats(values: np.ndarray) -> dict[str, float]:
 
 def training_totals(rows: list[list[Any]], runs: int) -> dict[str, Any]:
     """Per-run totals over all episodes from the metrics rows."""
-    arr = np.array([[r[0], r[4], r[5], r[6], r[7]] for r in rows], dtype=float).reshape(-1, 5)
+    from deepqsq.train.trainer import column
+
+    run = column(rows, "run")
     out: dict[str, Any] = {}
-    for name, col in (("product_steps", 1), ("env_steps_per_run", 2), ("unsafe_visits", 3), ("rounds", 4)):
-        per_run = [float(arr[arr[:, 0] == r, col].sum()) for r in range(runs)]
-        out[name] = [int(x) for x in per_run]
+    for name, col in (
+        ("product_steps", "steps"),
+        ("env_steps_per_run", "env_steps"),
+        ("unsafe_visits", "unsafe_visits"),
+        ("rounds", "rounds"),
+        ("violation_steps", "violation_steps"),
+        ("violation_episodes", "violated"),
+    ):
+        values = column(rows, col)
+        out[name] = [int(values[run == r].sum()) for r in range(runs)]
     out["env_steps"] = int(sum(out["env_steps_per_run"]))
     out["unsafe_visits_mean"] = float(np.mean(out["unsafe_visits"]))
     out["unsafe_visits_stats"] = _stats(np.array(out["unsafe_visits"]))

@@ -175,9 +175,8 @@ def format_summary(summary: dict[str, Any]) -> str:
     ]
     if "unsafe_visits" in summary:
         s = summary["unsafe_visits_stats"]
-        lines.append(
-            f"unsafe visits per run: mean {s['mean']:.1f} (min {s['min']:.0f}, max {s['max']:.0f}) {summary['unsafe_visits']}"
-        )
+        spread = f"(min {s['min']:.0f}, max {s['max']:.0f})"
+        lines.append(f"unsafe visits per run: mean {s['mean']:.1f} {spread} {summary['unsafe_visits']}")
     if "pmax" in summary:
         sats = ", ".join(f"{v:.4f}" for v in summary["policy_satisfaction"])
         lines.append(f"Pmax {summary['pmax']:.6f}; greedy policy satisfaction per run: {sats}")

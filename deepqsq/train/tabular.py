@@ -46,8 +46,8 @@ STEP_UNIFORMS = 5
 RESET_UNIFORMS = 2
 
 # Per-episode accumulators (columns of RunState.acc).
-RETURN, DISC_RETURN, DISC, STEPS, ENV_STEPS, UNSAFE, ROUNDS, ACCEPTING = range(8)
-N_ACC = 8
+RETURN, DISC_RETURN, DISC, STEPS, ENV_STEPS, UNSAFE, ROUNDS, ACCEPTING, VIOLATION_STEPS = range(9)
+N_ACC = 9
 
 
 class RunState(NamedTuple):
@@ -174,6 +174,8 @@ def run_steps(
                 acc[ROUNDS] += 1
             if accepting:
                 acc[ACCEPTING] += 1
+            if T.violation[e1]:
+                acc[VIOLATION_STEPS] += 1
             st.s[r] = s1
             st.e[r] = e1
             if terminal:
@@ -291,6 +293,7 @@ class TabularRunner:
             "rounds": acc[:, ROUNDS].astype(np.int64),
             "accepting": acc[:, ACCEPTING].astype(np.int64),
             "violated": self.task.automaton.violation[self.state.e].copy(),
+            "violation_steps": acc[:, VIOLATION_STEPS].astype(np.int64),
             "value_start": self._value_start.copy(),
             "explore": np.full(self.runs, self._param),
         }

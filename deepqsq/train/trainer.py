@@ -48,9 +48,16 @@ METRIC_COLUMNS = (
     "rounds",
     "accepting",
     "violated",
+    "violation_steps",
     "value_start",
     "explore",
 )
+
+
+def column(rows: list[list[Any]], name: str) -> np.ndarray:
+    """One metrics column (by its name in ``METRIC_COLUMNS``) as a float array."""
+    i = METRIC_COLUMNS.index(name)
+    return np.array([row[i] for row in rows], dtype=float)
 
 
 class Runner(Protocol):

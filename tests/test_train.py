@@ -1,0 +1,222 @@
+"""Training: batch = alone, resume = uninterrupted, configs, command line, Ctrl-C."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from deepqsq.cli import main
+from deepqsq.config import dump_yaml, from_dict, load_config
+from deepqsq.errors import ConfigError
+from deepqsq.train import trainer as trainer_mod
+from deepqsq.train.run import prepare, train
+from deepqsq.train.trainer import Interrupted, Trainer
+
+ROOT = Path(__file__).resolve().parents[1]
+CONFIGS = sorted((ROOT / "configs").rglob("*.yaml"))
+TINY = ["train.episodes=4", "train.steps_per_episode=50", "train.runs=2", "train.plots=false"]
+
+
+def run_episodes(config, episodes):
+    prep = prepare(config)
+    r = prep.runner
+    rows = []
+    for ep in range(1, episodes + 1):
+        r.begin_episode(ep)
+        r.advance(config.train.steps_per_episode // 2)
+        r.advance(config.train.steps_per_episode - config.train.steps_per_episode // 2)
+        rows.append(r.end_episode())
+    return r, rows
+
+
+@pytest.mark.parametrize("extra", [[], ["safety.update=local", "safety.mode=horizon", "task.shaping=true"]])
+def test_a_run_is_the_same_alone_or_in_a_batch(extra):
+    base = ["env.kwargs.stochastic=true", "train.steps_per_episode=120", *extra]
+    batch, brows = run_episodes(load_config(None, [*base, "train.runs=3", "train.seed=10"]), 30)
+    alone, arows = run_episodes(load_config(None, [*base, "train.runs=1", "train.seed=11"]), 30)
+    assert np.array_equal(batch.q.q[1], alone.q.q[0])
+    assert np.array_equal(batch.safety.qs[1], alone.safety.qs[0])
+    for b, a in zip(brows, arows):
+        for key in ("unsafe_visits", "return", "rounds", "value_start"):
+            assert b[key][1] == a[key][0], key
+    assert not np.array_equal(batch.q.q[0], batch.q.q[1])  # the runs really differ
+
+
+def test_resume_equals_uninterrupted(tmp_path, monkeypatch):
+    config = load_config(None, ["train.runs=2", "train.episodes=6", "train.steps_per_episode=300", "train.plots=false"])
+    full = train(config, tmp_path / "full", progress=False)
+    monkeypatch.setattr(trainer_mod, "CHUNK", 70)
+    calls = {"n": 0}
+    original = trainer_mod.Trainer._loop
+
+    def stopping_loop(self, bar):
+        advance = self.runner.advance
+
+        def counted(n):
+            advance(n)
+            calls["n"] += 1
+            if calls["n"] == 9:  # stop in the middle of an episode
+                self._stop = True
+
+        self.runner.advance = counted
+        return original(self, bar)
+
+    monkeypatch.setattr(trainer_mod.Trainer, "_loop", stopping_loop)
+    with pytest.raises(Interrupted):
+        train(config, tmp_path / "cut", progress=False)
+    partial = json.loads((tmp_path / "cut" / "summary.json").read_text())
+    assert partial["interrupted"] is True
+    monkeypatch.setattr(trainer_mod.Trainer, "_loop", original)
+    blob = Trainer.read_checkpoint(tmp_path / "cut")
+    assert blob["progress"].step > 0  # it stopped mid-episode
+    resumed = train(config, tmp_path / "cut", progress=False, resume=blob)
+    assert (tmp_path / "cut" / "metrics.csv").read_text() == (tmp_path / "full" / "metrics.csv").read_text()
+    for key in ("unsafe_visits", "policy_satisfaction", "value_error", "env_steps"):
+        assert resumed[key] == full[key], key
+
+
+@pytest.mark.parametrize("path", CONFIGS, ids=[p.stem for p in CONFIGS])
+def test_every_config_runs_with_a_tiny_budget(path, tmp_path):
+    config = load_config(path, TINY)
+    summary = train(config, tmp_path / "run", progress=False)
+    assert summary["episodes_done"] == 4 and len(summary["unsafe_visits"]) == 2
+    assert "pmax" in summary and len(summary["policy_satisfaction"]) == 2
+    if summary["pmax_is_zero"]:
+        assert "horizon_metrics_mean" in summary
+    rows = (tmp_path / "run" / "metrics.csv").read_text().splitlines()
+    assert len(rows) == 1 + 2 * 4
+
+
+def test_outputs_and_plots(tmp_path):
+    config = load_config(None, ["train.runs=2", "train.episodes=20", "train.steps_per_episode=100"])
+    summary = train(config, tmp_path, progress=False)
+    for name in ("config.yaml", "metrics.csv", "summary.json", "checkpoint.pkl"):
+        assert (tmp_path / name).is_file(), name
+    for name in summary["plots"]:
+        assert (tmp_path / "plots" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    again = from_dict(yaml.safe_load((tmp_path / "config.yaml").read_text()))
+    assert again == config
+    data = json.loads((tmp_path / "summary.json").read_text())
+    for key in (
+        "runs",
+        "episodes",
+        "env_steps",
+        "unsafe_visits",
+        "unsafe_visits_mean",
+        "pmax",
+        "policy_satisfaction",
+        "value_error",
+        "wall_time_s",
+        "env_steps_per_s",
+    ):
+        assert key in data, key
+    assert 0 <= data["policy_satisfaction_mean"] <= 1
+
+
+def test_config_errors_name_the_key():
+    with pytest.raises(ConfigError, match="unknown key safety.bta .did you mean safety.beta"):
+        load_config(None, ["safety.bta=1"])
+    with pytest.raises(ConfigError, match="train.runs = 'x' must be an integer"):
+        load_config(None, ["train.runs=x"])
+    with pytest.raises(ConfigError, match="explore.start"):
+        load_config(None, ["explore.start=2"])
+    with pytest.raises(ConfigError, match="agent.alpha"):
+        load_config(None, ["agent.learning_rate=power", "agent.alpha=0.4"])
+    c = load_config(None, ["train.runs=3"])
+    assert from_dict(yaml.safe_load(dump_yaml(c))) == c
+
+
+@pytest.mark.parametrize(
+    "argv, fragment",
+    [
+        (["--set", "safety.bta=1"], "unknown key safety.bta"),
+        (["--set", "train.episodes=0"], "train.episodes = 0 must be at least 1"),
+        (["--set", "train.steps_per_episode=-3"], "must be at least 1"),
+        (["--set", "safety.enabled=maybe"], "must be true or false"),
+        (["--set", "task.formula=F nowhere"], "never produces"),
+        (["--set", "task.unsafe=[zz]"], "task.unsafe label 'zz' does not occur"),
+        (["--set", "task.formula=F (a"], "does not parse"),
+        (["--set", "env.id=deepqsq/Nope-v0"], "unknown environment"),
+        (["--set", "nodots"], "must look like section.key=value"),
+    ],
+)
+def test_train_bad_input(tmp_path, capsys, argv, fragment):
+    out = tmp_path / "run"
+    code = main(["train", "--out", str(out), *argv])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and fragment in err, err
+    assert not out.exists()  # nothing half-written
+
+
+def test_train_bad_files(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("train: [1, 2\n")
+    assert main(["train", str(bad), "--out", str(tmp_path / "o")]) == 2
+    assert "not valid YAML" in capsys.readouterr().err
+    assert main(["train", "--resume", str(tmp_path)]) == 2
+    assert "no checkpoint.pkl" in capsys.readouterr().err
+    (tmp_path / "checkpoint.pkl").write_bytes(b"garbage")
+    assert main(["train", "--resume", str(tmp_path)]) == 2
+    assert "unreadable checkpoint" in capsys.readouterr().err
+    assert main(["train", "--resume", str(tmp_path / "none")]) == 2
+
+
+def test_ctrl_c_then_resume_matches_uninterrupted(tmp_path):
+    """A real SIGINT to the command, then --resume: the same metrics as a straight run."""
+    sets = [
+        "--set",
+        "train.runs=2",
+        "--set",
+        "train.episodes=400",
+        "--set",
+        "train.steps_per_episode=2000",
+        "--set",
+        "train.plots=false",
+    ]
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    cmd = [sys.executable, "-m", "deepqsq", "train", "--quiet", *sets]
+    full = subprocess.run([*cmd, "--out", str(tmp_path / "full")], capture_output=True, text=True, timeout=600, env=env)
+    assert full.returncode == 0, full.stderr
+    proc = subprocess.Popen([*cmd, "--out", str(tmp_path / "cut")], stderr=subprocess.PIPE, text=True, env=env)
+    deadline = time.time() + 120
+    while not (tmp_path / "cut" / "config.yaml").exists() and time.time() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.5)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=300)
+    if proc.returncode == 0:
+        pytest.skip("the run finished before the interrupt arrived")
+    assert proc.returncode == 130 and "--resume" in err and "Traceback" not in err
+    assert (tmp_path / "cut" / "checkpoint.pkl").exists()
+    res = subprocess.run(
+        [sys.executable, "-m", "deepqsq", "train", "--quiet", "--resume", str(tmp_path / "cut")],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env=env,
+    )
+    assert res.returncode == 0, res.stderr
+    assert (tmp_path / "cut" / "metrics.csv").read_text() == (tmp_path / "full" / "metrics.csv").read_text()
+    a = json.loads((tmp_path / "cut" / "summary.json").read_text())
+    b = json.loads((tmp_path / "full" / "summary.json").read_text())
+    assert a["policy_satisfaction"] == b["policy_satisfaction"] and a["unsafe_visits"] == b["unsafe_visits"]
+
+
+def test_paper_epsilon_rule_takes_jumps_at_once():
+    config = load_config(None, ["agent.epsilon_actions=paper", "train.runs=1", "train.steps_per_episode=1"])
+    prep = prepare(config)
+    r = prep.runner
+    r.begin_episode(1)
+    e0 = int(r.state.e[0])
+    assert prep.task.automaton.eps_available[e0].any()
+    r.advance(1)
+    assert prep.task.automaton.ldgba.deterministic[prep.task.automaton.q[r.state.e[0]]]
