@@ -28,21 +28,21 @@ def params(mode=ONE_STEP, horizon=1, noisy=False, local=False, noise=0.0):
 
 def test_q_update_by_hand():
     Q = new_table(1, 2, 1, 3, COUNT, 0.0)
-    env_mask, eps_mask = np.array([True, True]), np.array([False])
+    mask = np.array([True, True, False])
     Q.q[0, 1, 0] = [0.5, 0.8, 9.0]  # the ε-action (index 2) is unavailable in the next state
-    q_update(Q, 0, 0, 0, 1, 0.01, 0.99, 1, 0, False, env_mask, eps_mask)
+    q_update(Q, 0, 0, 0, 1, 0.01, 0.99, 1, 0, False, mask)
     assert Q.count[0, 0, 0, 1] == 1
     assert Q.q[0, 0, 0, 1] == pytest.approx(0.01 + 0.99 * 0.8)  # alpha = 1
-    q_update(Q, 0, 0, 0, 1, 0.0, 0.9, 1, 0, False, env_mask, eps_mask)
+    q_update(Q, 0, 0, 0, 1, 0.0, 0.9, 1, 0, False, mask)
     assert Q.q[0, 0, 0, 1] == pytest.approx(0.5 * (0.01 + 0.99 * 0.8) + 0.5 * 0.9 * 0.8)  # alpha = 1/2
-    q_update(Q, 0, 0, 0, 0, 0.3, 0.9, 1, 0, True, env_mask, eps_mask)
+    q_update(Q, 0, 0, 0, 0, 0.3, 0.9, 1, 0, True, mask)
     assert Q.q[0, 0, 0, 0] == pytest.approx(0.3)  # terminal: no bootstrap
     C = new_table(1, 1, 1, 1, CONSTANT, 0.1)
-    q_update(C, 0, 0, 0, 0, 1.0, 0.5, 0, 0, False, np.array([True]), np.array([], dtype=bool))
+    q_update(C, 0, 0, 0, 0, 1.0, 0.5, 0, 0, False, np.array([True]))
     assert C.q[0, 0, 0, 0] == pytest.approx(0.1)
     P = new_table(1, 1, 1, 1, POWER, 0.5 + 1e-9)
     for _ in range(4):
-        q_update(P, 0, 0, 0, 0, 1.0, 0.0, 0, 0, True, np.array([True]), np.array([], dtype=bool))
+        q_update(P, 0, 0, 0, 0, 1.0, 0.0, 0, 0, True, np.array([True]))
     assert P.count[0, 0, 0, 0] == 4
 
 

@@ -69,7 +69,7 @@ class Boltzmann:
         return self.schedule(episode)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def argmax_random(scores: np.ndarray, mask: np.ndarray, u: float) -> int:
     """An action of maximal score among available ones, ties broken by ``u``."""
     best = -np.inf
@@ -90,7 +90,7 @@ def argmax_random(scores: np.ndarray, mask: np.ndarray, u: float) -> int:
     return -1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def uniform_available(mask: np.ndarray, u: float) -> int:
     """A uniformly random available action."""
     n = 0
@@ -106,7 +106,7 @@ def uniform_available(mask: np.ndarray, u: float) -> int:
     return -1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def select_one(kind: int, param: float, scores: np.ndarray, mask: np.ndarray, u0: float, u1: float, u2: float) -> int:
     """One selection.
 

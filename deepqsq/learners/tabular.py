@@ -46,21 +46,7 @@ def new_table(runs: int, n_states: int, n_eldgba: int, n_actions: int, lr_mode: 
     return QTable(np.zeros(shape), np.zeros(shape, dtype=np.int64), lr_mode, float(alpha))
 
 
-@njit(cache=True)
-def max_available(values: np.ndarray, env_mask: np.ndarray, eps_mask: np.ndarray) -> float:
-    """``max`` of ``values`` over the available env and ε-actions (0 if none)."""
-    best = -np.inf
-    n_env = env_mask.shape[0]
-    for a in range(n_env):
-        if env_mask[a] and values[a] > best:
-            best = values[a]
-    for k in range(eps_mask.shape[0]):
-        if eps_mask[k] and values[n_env + k] > best:
-            best = values[n_env + k]
-    return 0.0 if best == -np.inf else best
-
-
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def q_update(
     Q: QTable,
     r: int,
@@ -72,10 +58,9 @@ def q_update(
     s1: int,
     e1: int,
     terminal: bool,
-    env_mask1: np.ndarray,
-    eps_mask1: np.ndarray,
+    mask1: np.ndarray,
 ) -> None:
-    """Eq. 24 for run ``r`` after ``(s, e) --a--> (s1, e1)``."""
+    """Eq. 24 for run ``r`` after ``(s, e) --a--> (s1, e1)``; ``mask1`` is ``U(x')``."""
     Q.count[r, s, e, a] += 1
     if Q.lr_mode == COUNT:
         alpha = 1.0 / Q.count[r, s, e, a]
@@ -85,7 +70,12 @@ def q_update(
         alpha = Q.alpha
     target = reward
     if not terminal:
-        target += discount * max_available(Q.q[r, s1, e1], env_mask1, eps_mask1)
+        best = -np.inf
+        for k in range(mask1.shape[0]):
+            if mask1[k] and Q.q[r, s1, e1, k] > best:
+                best = Q.q[r, s1, e1, k]
+        if best > -np.inf:
+            target += discount * best
     Q.q[r, s, e, a] = (1.0 - alpha) * Q.q[r, s, e, a] + alpha * target
 
 

@@ -105,7 +105,7 @@ class BatchedProduct:
         starts = self.model.sample_start(u) if states is None else np.asarray(states, dtype=np.int64)
         for r in np.flatnonzero(mask):
             self.state[r] = starts[r]
-            self.eldgba[r] = start_run(self.tables, int(starts[r]), self.tphi[r])
+            self.eldgba[r] = start_run(self.tables, int(starts[r]), self.tphi, int(r))
 
     def step(self, actions: np.ndarray) -> ProductStep:
         """Apply one product action per run."""

@@ -87,7 +87,7 @@ def product_tables(model: ExplicitMDP, task: Task) -> ProductTables:
     )
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def sample_successor(T: ProductTables, s: int, a: int, u: float) -> int:
     """The ``k``-th successor of ``(s, a)`` where ``u`` falls into its interval."""
     k = 0
@@ -97,17 +97,17 @@ def sample_successor(T: ProductTables, s: int, a: int, u: float) -> int:
 
 
 @njit(cache=True)
-def start_run(T: ProductTables, s: int, tphi: np.ndarray) -> int:
-    """Start an episode in ``s``: the E-LDGBA state, with ``T_Phi`` reset."""
+def start_run(T: ProductTables, s: int, tphi: np.ndarray, r: int) -> int:
+    """Start run ``r``'s episode in ``s``: the E-LDGBA state, with ``T_Phi`` reset."""
     e = T.start_e[s]
     if T.shaping:
-        tphi[:] = T.shaping_initial
-        tphi[e] = False
+        tphi[r, :] = T.shaping_initial
+        tphi[r, e] = False
     return e
 
 
-@njit(cache=True)
-def step_run(T: ProductTables, s: int, e: int, a: int, u: float, tphi: np.ndarray):
+@njit(cache=True, inline="always")
+def step_run(T: ProductTables, s: int, e: int, a: int, u: float, tphi: np.ndarray, r: int):
     """One product step of one run (Definition 4, Eq. 11-15).
 
     Args:
@@ -115,7 +115,8 @@ def step_run(T: ProductTables, s: int, e: int, a: int, u: float, tphi: np.ndarra
         s, e: Environment and E-LDGBA state.
         a: Product action (``>= A`` for ε-actions).
         u: Uniform for the environment transition (unused by ε-moves).
-        tphi: bool ``(E,)``: the run's shaping frontier, updated in place.
+        tphi: bool ``(R, E)``: the shaping frontiers, row ``r`` updated in place.
+        r: The run.
 
     Returns:
         ``(s', e', reward, discount, accepting, round_completed, is_eps, valid)``.
@@ -135,12 +136,12 @@ def step_run(T: ProductTables, s: int, e: int, a: int, u: float, tphi: np.ndarra
     rnd = T.round_[e, letter]
     reward = T.reward[e, letter]
     if T.shaping:
-        if not acc and tphi[e1]:
+        if not acc and tphi[r, e1]:
             reward += T.bonus
         if rnd:
-            tphi[:] = T.shaping_initial
+            tphi[r, :] = T.shaping_initial
         elif not acc:
-            tphi[e1] = False
+            tphi[r, e1] = False
     return s1, e1, reward, T.discount[e, letter], acc, rnd, False, valid
 
 
@@ -152,7 +153,7 @@ def step_batch(T, s, e, actions, u, tphi, out_f, out_b):
     accepting, round completed, ε and valid.
     """
     for r in range(s.shape[0]):
-        s1, e1, rew, disc, acc, rnd, is_eps, valid = step_run(T, s[r], e[r], actions[r], u[r], tphi[r])
+        s1, e1, rew, disc, acc, rnd, is_eps, valid = step_run(T, s[r], e[r], actions[r], u[r], tphi, r)
         s[r] = s1
         e[r] = e1
         out_f[r, 0] = rew

@@ -100,7 +100,7 @@ def new_arrays(runs: int, n_states: int, n_actions: int, slots: int) -> SafetyAr
     )
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def observe_status(S: SafetyArrays, P: SafetyParams, r: int, s: int, unsafe: bool, u: float) -> None:
     """Record the safety status of the visited state ``s`` (Eq. 17 or 21)."""
     if u < P.label_noise:
@@ -113,13 +113,12 @@ def observe_status(S: SafetyArrays, P: SafetyParams, r: int, s: int, unsafe: boo
     S.ns[r, s] += 1
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def observe_transition(S: SafetyArrays, r: int, s: int, a: int, s1: int) -> None:
     """Count ``(s, a) -> s1`` for the MLE of Eq. 18."""
-    row = S.succ[r, s, a]
-    for k in range(row.shape[0]):
-        if row[k] == s1 or row[k] < 0:
-            row[k] = s1
+    for k in range(S.succ.shape[3]):
+        if S.succ[r, s, a, k] == s1 or S.succ[r, s, a, k] < 0:
+            S.succ[r, s, a, k] = s1
             S.cnt[r, s, a, k] += 1
             S.nsa[r, s, a] += 1
             return
@@ -133,11 +132,11 @@ def expected(S: SafetyArrays, r: int, s: int, a: int, values: np.ndarray) -> flo
     if n == 0:
         return 0.0
     total = 0.0
-    row = S.succ[r, s, a]
-    for k in range(row.shape[0]):
-        if row[k] < 0:
+    for k in range(S.succ.shape[3]):
+        d = S.succ[r, s, a, k]
+        if d < 0:
             break
-        total += S.cnt[r, s, a, k] * values[row[k]]
+        total += S.cnt[r, s, a, k] * values[d]
     return total / n
 
 

@@ -68,7 +68,7 @@ class RunState(NamedTuple):
     acc: np.ndarray
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def fill_mask(T: ProductTables, s: int, e: int, mask: np.ndarray) -> None:
     """``U(x)`` for ``x = (s, e)``: the env's available actions and the ε-actions."""
     n_env = T.available.shape[1]
@@ -88,7 +88,7 @@ def reset_runs(T: ProductTables, S: SafetyArrays, SP: SafetyParams, st: RunState
         while initial_cum[k] <= u[r, 0]:
             k += 1
         st.s[r] = k
-        st.e[r] = start_run(T, k, st.tphi[r])
+        st.e[r] = start_run(T, k, st.tphi, r)
         st.active[r] = True
         observe_status(S, SP, r, k, T.unsafe[k], u[r, 1])
         st.acc[r, :] = 0.0
@@ -150,32 +150,32 @@ def run_steps(
             if a < 0:
                 a = select_one(sel_kind, sel_param, scores, mask, u[r, t, 0], u[r, t, 1], u[r, t, 2])
             # Definition 4: the product step; Eq. 11-13: reward and discount.
-            s1, e1, reward, discount, accepting, completed, is_eps, valid = step_run(T, s, e, a, u[r, t, 3], st.tphi[r])
+            s1, e1, reward, discount, accepting, completed, is_eps, valid = step_run(T, s, e, a, u[r, t, 3], st.tphi, r)
             terminal = T.terminate_on_sink and T.sink[e1] and not is_eps
             # Eq. 24.
             fill_mask(T, s1, e1, mask1)
-            q_update(Q, r, s, e, a, reward, discount, s1, e1, terminal, mask1[:n_env], mask1[n_env:])
+            q_update(Q, r, s, e, a, reward, discount, s1, e1, terminal, mask1)
             # Eq. 17-18 / 21, and the local update of Q_s.
             if not is_eps:
                 observe_transition(S, r, s, a, s1)
                 observe_status(S, SP, r, s1, T.unsafe[s1], u[r, t, 4])
                 if SP.local:
                     update_local(S, SP, r, s, a, T.available)
-            acc = st.acc[r]
-            acc[RETURN] += reward
-            acc[DISC_RETURN] += acc[DISC] * reward
-            acc[DISC] *= discount
-            acc[STEPS] += 1
+            acc = st.acc
+            acc[r, RETURN] += reward
+            acc[r, DISC_RETURN] += acc[r, DISC] * reward
+            acc[r, DISC] *= discount
+            acc[r, STEPS] += 1
             if not is_eps:
-                acc[ENV_STEPS] += 1
+                acc[r, ENV_STEPS] += 1
                 if T.unsafe[s1]:
-                    acc[UNSAFE] += 1
+                    acc[r, UNSAFE] += 1
             if completed:
-                acc[ROUNDS] += 1
+                acc[r, ROUNDS] += 1
             if accepting:
-                acc[ACCEPTING] += 1
+                acc[r, ACCEPTING] += 1
             if T.violation[e1]:
-                acc[VIOLATION_STEPS] += 1
+                acc[r, VIOLATION_STEPS] += 1
             st.s[r] = s1
             st.e[r] = e1
             if terminal:
@@ -188,7 +188,7 @@ def _greedy_rollout(T: ProductTables, q: np.ndarray, s: int, e: int, steps: int,
     n_act = q.shape[2]
     n_env = T.available.shape[1]
     mask = np.empty(n_act, dtype=np.bool_)
-    tphi = np.zeros(T.sink.shape[0], dtype=np.bool_)
+    tphi = np.zeros((1, T.sink.shape[0]), dtype=np.bool_)
     out[0] = s
     for t in range(steps):
         fill_mask(T, s, e, mask)
@@ -198,7 +198,7 @@ def _greedy_rollout(T: ProductTables, q: np.ndarray, s: int, e: int, steps: int,
             if mask[k] and q[s, e, k] > best:
                 best = q[s, e, k]
                 a = k
-        s1, e1, _, _, _, _, _, _ = step_run(T, s, e, a, u[t], tphi)
+        s1, e1, _, _, _, _, _, _ = step_run(T, s, e, a, u[t], tphi, 0)
         s, e = s1, e1
         out[t + 1] = s
         if a >= n_env:
