@@ -28,8 +28,8 @@ import numpy as np
 from deepqsq.automata.ldgba import LDGBA
 
 
-def frontier_update(frontier: int, sets: int, full: int) -> tuple[int, bool, bool]:
-    """Eq. 9 as resolved in NOTES section 2.3, on bit masks.
+def frontier_update(frontier, sets, full: int):
+    """Eq. 9 as resolved in NOTES section 2.3, on bit masks (ints or int arrays).
 
     Args:
         frontier: ``T`` before the step (bit ``j`` = ``F_{j+1}`` not yet visited).
@@ -37,16 +37,18 @@ def frontier_update(frontier: int, sets: int, full: int) -> tuple[int, bool, boo
         full: The mask of all sets, ``F``.
 
     Returns:
-        ``(T', accepting, round_completed)``.
+        ``(T', accepting, round_completed)``, broadcast like the arguments.
 
     """
-    accepting = (frontier & sets) != 0
-    new = frontier & ~sets
+    t = np.asarray(frontier, dtype=np.int64)
+    m = np.asarray(sets, dtype=np.int64)
+    accepting = (t & m) != 0
+    new = t & ~m
     completed = new == 0
-    if completed:
-        new = full & ~sets
-        if new == 0:
-            new = full
+    new = np.where(completed, full & ~m, new)
+    new = np.where(new == 0, full, new)
+    if new.ndim == 0:
+        return int(new), bool(accepting), bool(completed)
     return new, accepting, completed
 
 
@@ -90,49 +92,70 @@ class ELDGBA:
         """
         f = ldgba.n_sets
         full = (1 << f) - 1
+        width = 1 << f
         set_mask = ldgba.set_mask()
         sink = ldgba.sink
-        n_letters = ldgba.n_letters
-        index: dict[tuple[int, int], int] = {}
-        pairs: list[tuple[int, int]] = []
+        # LDGBA states with the same successors (letters and ε) are interchangeable
+        # here: only the marks of the state *entered* matter, and they are read from
+        # the successor itself. Key the pairs by (class, T) to avoid enumerating the
+        # copies (q, m) of a state separately.
+        rows = np.concatenate([ldgba.delta, ldgba.eps], axis=1)
+        _, first, cls_of = np.unique(rows, axis=0, return_index=True, return_inverse=True)
+        cls_of = cls_of.ravel().astype(np.int64)
+        rep = first.astype(np.int64)
 
-        def add(q: int, t: int) -> int:
-            if sink[q]:
-                t = full
-            key = (q, t)
-            i = index.get(key)
-            if i is None:
-                i = index[key] = len(pairs)
-                pairs.append(key)
-            return i
+        def codes(q: np.ndarray, t: np.ndarray) -> np.ndarray:
+            return cls_of[q] * width + np.where(sink[q], full, t)
 
-        add(ldgba.initial, full)
-        rows_next, rows_acc, rows_round, rows_eps = [], [], [], []
-        i = 0
-        while i < len(pairs):
-            q, t = pairs[i]
-            nxt, acc, done = [], [], []
-            for letter in range(n_letters):
-                q2 = int(ldgba.delta[q, letter])
-                t2, a, r = frontier_update(t, int(set_mask[q2]), full)
-                nxt.append(add(q2, t2))
-                acc.append(a)
-                done.append(r)
-            rows_next.append(nxt)
-            rows_acc.append(acc)
-            rows_round.append(done)
-            rows_eps.append([-1 if e < 0 else add(int(e), t) for e in ldgba.eps[q]])
-            i += 1
-        n = len(pairs)
-        q_arr = np.array([p[0] for p in pairs], dtype=np.int32)
-        t_arr = np.array([p[1] for p in pairs], dtype=np.int64)
+        index: dict[int, int] = {}
+        order: list[int] = []
+
+        def register(new_codes: np.ndarray) -> np.ndarray:
+            fresh = [int(c) for c in np.unique(new_codes) if int(c) not in index]
+            for c in fresh:
+                index[c] = len(order)
+                order.append(c)
+            return np.array(fresh, dtype=np.int64)
+
+        frontier = register(codes(np.array([ldgba.initial]), np.array([full])))
+        batches = []
+        while len(frontier):
+            q = rep[frontier // width]
+            t = frontier % width
+            q2 = ldgba.delta[q].astype(np.int64)
+            t2, acc, done = frontier_update(t[:, None], set_mask[q2], full)
+            nxt = codes(q2, t2)
+            eps_q = ldgba.eps[q].astype(np.int64)
+            eps_codes = np.where(eps_q >= 0, codes(np.maximum(eps_q, 0), np.broadcast_to(t[:, None], eps_q.shape)), -1)
+            batches.append((frontier, nxt, acc, done, eps_codes))
+            frontier = register(np.concatenate([nxt.ravel(), eps_codes[eps_codes >= 0]]))
+        n = len(order)
+        order_arr = np.array(order, dtype=np.int64)
+        sorter = np.argsort(order_arr)
+
+        def lookup(c: np.ndarray) -> np.ndarray:
+            return sorter[np.searchsorted(order_arr, c, sorter=sorter)]
+
+        out_next = np.empty((n, ldgba.n_letters), dtype=np.int32)
+        out_acc = np.empty((n, ldgba.n_letters), dtype=bool)
+        out_round = np.empty((n, ldgba.n_letters), dtype=bool)
+        out_eps = np.empty((n, ldgba.n_eps), dtype=np.int32)
+        for src, nxt, acc, done, eps_codes in batches:
+            at = lookup(src)
+            out_next[at] = lookup(nxt)
+            out_acc[at] = acc
+            out_round[at] = done
+            if ldgba.n_eps:
+                out_eps[at] = np.where(eps_codes >= 0, lookup(np.where(eps_codes >= 0, eps_codes, order_arr[0])), -1)
+        q_arr = rep[order_arr // width].astype(np.int32)
+        t_arr = order_arr % width
         arrays = dict(
             q=q_arr,
             frontier=t_arr,
-            next=np.array(rows_next, dtype=np.int32).reshape(n, n_letters),
-            accepting=np.array(rows_acc, dtype=bool).reshape(n, n_letters),
-            round=np.array(rows_round, dtype=bool).reshape(n, n_letters),
-            eps_next=np.array(rows_eps, dtype=np.int32).reshape(n, ldgba.n_eps),
+            next=out_next,
+            accepting=out_acc,
+            round=out_round,
+            eps_next=out_eps,
         )
         if minimize:
             kind = ldgba.sink[q_arr].astype(np.int64) + ldgba.violation[q_arr]
