@@ -35,8 +35,10 @@ def check_structure(A):
     assert not A.accepting_sets[:, ~det].any(), "accepting state outside Q_D"
     assert A.n_sets >= 1
     sink = A.sink
-    assert (A.delta[sink] == np.flatnonzero(sink)[:, None]).all(), "sinks must be absorbing"
-    assert not A.accepting_sets[:, sink].any()
+    assert sink[A.delta[sink]].all(), "sinks must be closed"
+    viol = A.violation
+    assert (A.delta[viol] == np.flatnonzero(viol)[:, None]).all(), "the violation sink must be absorbing"
+    assert not A.accepting_sets[:, sink].any() and not (A.eps[sink] >= 0).any()
     assert (A.violation <= sink).all()
 
 
@@ -163,6 +165,14 @@ def test_sinks():
     # States that can still move but never accept are sinks (Definition 3).
     U = translate("F a & G(!a -> X !a) & G !a")
     assert U.sink.all()
+
+
+def test_safety_is_watched_after_the_rest_is_lost():
+    """X a fails at once on an empty second letter; a later c still counts as a violation."""
+    A = translate("X a & G !c")
+    q = A.delta[A.delta[A.initial, 0], 0]
+    assert A.sink[q] and not A.violation[q]
+    assert A.violation[A.delta[q, A.letter({"c"})]]
 
 
 def test_temporal_safety_part_is_monitored():

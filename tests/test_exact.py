@@ -179,3 +179,21 @@ def test_agrees_with_storm_on_paper_grids():
         for s in (0, 5, 11):
             one = ExplicitMDP.from_arrays(m.actions, m.src, m.act, m.dst, m.prob, m.labels, s, m.n_states)
             assert pmax(one, f, warn=False).pmax == pytest.approx(storm_pmax(one, f, sorted(m.propositions)), abs=1e-6)
+
+
+def test_violation_after_the_task_is_lost_still_counts():
+    """X a fails on the second letter; the run then stands on c: not safe (reviewer's case)."""
+    m = ExplicitMDP.from_transitions(["go"], [(0, 0, 1, 1.0), (1, 0, 2, 1.0), (2, 0, 2, 1.0)], [[], [], ["c"]], 0)
+    p = build_product(m, Task("X a & G !c"))
+    assert horizon_metrics(p, np.zeros(p.n_states, dtype=int), 5).p_safe == 0.0
+    assert horizon_metrics(p, np.zeros(p.n_states, dtype=int), 1).p_safe == 1.0
+
+
+def test_per_state_values_of_unbuilt_starts_are_nan():
+    m = ExplicitMDP.from_transitions(["x"], [(0, 0, 0, 1.0), (1, 0, 1, 1.0)], [["a"], ["c"]], 0)
+    p = build_product(m, Task("GF a & G !c"), from_states="initial")
+    pol = np.zeros(p.n_states, dtype=int)
+    h = horizon_metrics(p, pol, 5)
+    assert h.p_safe == 1.0 and h.p_safe_per_state[0] == 1.0 and np.isnan(h.p_safe_per_state[1])
+    sat = policy_satisfaction(p, pol)
+    assert sat.probability == 1.0 and np.isnan(sat.per_state[1])

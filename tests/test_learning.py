@@ -30,19 +30,19 @@ def test_q_update_by_hand():
     Q = new_table(1, 2, 1, 3, COUNT, 0.0)
     mask = np.array([True, True, False])
     Q.q[0, 1, 0] = [0.5, 0.8, 9.0]  # the ε-action (index 2) is unavailable in the next state
-    q_update(Q, 0, 0, 0, 1, 0.01, 0.99, 1, 0, False, mask)
+    q_update(Q.q, Q.count, Q.lr_mode, Q.alpha, 0, 0, 0, 1, 0.01, 0.99, 1, 0, False, mask)
     assert Q.count[0, 0, 0, 1] == 1
     assert Q.q[0, 0, 0, 1] == pytest.approx(0.01 + 0.99 * 0.8)  # alpha = 1
-    q_update(Q, 0, 0, 0, 1, 0.0, 0.9, 1, 0, False, mask)
+    q_update(Q.q, Q.count, Q.lr_mode, Q.alpha, 0, 0, 0, 1, 0.0, 0.9, 1, 0, False, mask)
     assert Q.q[0, 0, 0, 1] == pytest.approx(0.5 * (0.01 + 0.99 * 0.8) + 0.5 * 0.9 * 0.8)  # alpha = 1/2
-    q_update(Q, 0, 0, 0, 0, 0.3, 0.9, 1, 0, True, mask)
+    q_update(Q.q, Q.count, Q.lr_mode, Q.alpha, 0, 0, 0, 0, 0.3, 0.9, 1, 0, True, mask)
     assert Q.q[0, 0, 0, 0] == pytest.approx(0.3)  # terminal: no bootstrap
     C = new_table(1, 1, 1, 1, CONSTANT, 0.1)
-    q_update(C, 0, 0, 0, 0, 1.0, 0.5, 0, 0, False, np.array([True]))
+    q_update(C.q, C.count, C.lr_mode, C.alpha, 0, 0, 0, 0, 1.0, 0.5, 0, 0, False, np.array([True]))
     assert C.q[0, 0, 0, 0] == pytest.approx(0.1)
     P = new_table(1, 1, 1, 1, POWER, 0.5 + 1e-9)
     for _ in range(4):
-        q_update(P, 0, 0, 0, 0, 1.0, 0.0, 0, 0, True, np.array([True]))
+        q_update(P.q, P.count, P.lr_mode, P.alpha, 0, 0, 0, 0, 1.0, 0.0, 0, 0, True, np.array([True]))
     assert P.count[0, 0, 0, 0] == 4
 
 
@@ -57,11 +57,11 @@ def test_safety_values_by_hand():
     S, avail = two_step_model()
     P = params()
     for s1 in [1, 1, 1, 2]:
-        observe_transition(S, 0, 0, 0, s1)
-        observe_status(S, P, 0, s1, s1 == 2, 0.5)
-    observe_transition(S, 0, 0, 1, 1)
-    observe_transition(S, 0, 1, 0, 1)
-    observe_status(S, P, 0, 0, False, 0.5)
+        observe_transition(S.succ, S.cnt, S.nsa, 0, 0, 0, s1)
+        observe_status(S.us, S.ns, P.noisy, P.label_noise, 0, s1, s1 == 2, 0.5)
+    observe_transition(S.succ, S.cnt, S.nsa, 0, 0, 1, 1)
+    observe_transition(S.succ, S.cnt, S.nsa, 0, 1, 0, 1)
+    observe_status(S.us, S.ns, P.noisy, P.label_noise, 0, 0, False, 0.5)
     assert S.nsa[0, 0, 0] == 4 and S.us[0].tolist() == [1.0, 1.0, 0.0]
     recompute_run(S, P, 0, avail)
     assert S.qs[0, 0].tolist() == pytest.approx([0.75, 1.0])  # one step: P(next safe)
@@ -70,12 +70,12 @@ def test_safety_values_by_hand():
     recompute_run(S, params(EQ20), 0, avail)
     # Eq. 20: sum p~ V_s(s'); V_s(s1) = 1, V_s(s2) = 0 (untried).
     assert S.qs[0, 0].tolist() == pytest.approx([0.75, 1.0])
-    observe_transition(S, 0, 2, 0, 2)
+    observe_transition(S.succ, S.cnt, S.nsa, 0, 2, 0, 2)
     recompute_run(S, params(HORIZON, horizon=2), 0, avail)
     # W1(s1) = u(s1) * max Q1(s1) = 1, W1(s2) = 0 * ... = 0: Q2(s0, a0) = 0.75.
     assert S.qs[0, 0].tolist() == pytest.approx([0.75, 1.0])
     # Local update refreshes the pair just tried.
-    observe_transition(S, 0, 0, 0, 2)
+    observe_transition(S.succ, S.cnt, S.nsa, 0, 0, 0, 2)
     update_local(S, params(local=True), 0, 0, 0, avail)
     assert S.qs[0, 0, 0] == pytest.approx(3 / 5)
 
@@ -84,11 +84,11 @@ def test_noisy_labels_eq21_running_average():
     S, _ = two_step_model()
     P = params(noisy=True)
     for unsafe in [True, False, False, True]:
-        observe_status(S, P, 0, 1, unsafe, 0.5)
+        observe_status(S.us, S.ns, P.noisy, P.label_noise, 0, 1, unsafe, 0.5)
     assert S.us[0, 1] == pytest.approx(0.5)  # the mean of 0, 1, 1, 0
     assert S.ns[0, 1] == 4
     flip = params(noisy=False, noise=0.3)
-    observe_status(S, flip, 0, 0, False, 0.1)  # u < noise: observed as unsafe
+    observe_status(S.us, S.ns, flip.noisy, flip.label_noise, 0, 0, False, 0.1)  # u < noise: observed as unsafe
     assert S.us[0, 0] == 0.0
 
 
@@ -97,7 +97,7 @@ def test_selectors():
     n = 30000
     scores = np.tile([1.0, 3.0, 3.0, 0.0, 3.0], (n, 1))
     mask = np.tile([True, True, True, True, False], (n, 1))
-    u = rng.random((n, 3))
+    u = rng.random(n)
     greedy = select_batch(GREEDY, 0.0, scores, mask, u)
     counts = np.bincount(greedy, minlength=5)
     assert counts[0] == counts[3] == counts[4] == 0  # the masked tie (index 4) is never picked
@@ -107,7 +107,8 @@ def test_selectors():
     bz = np.bincount(select_batch(BOLTZMANN, 1.0, scores, mask, u), minlength=5) / n
     w = np.exp(np.array([1.0, 3.0, 3.0, 0.0]) - 3.0)
     assert bz[:4] == pytest.approx(w / w.sum(), abs=0.015) and bz[4] == 0
-    assert select_one(EGREEDY, 0.0, np.array([0.0, 0.0]), np.array([False, True]), 0.9, 0.9, 0.0) == 1
+    assert select_one(EGREEDY, 0.0, np.array([0.0, 0.0]), np.array([False, True]), 0.9) == 1
+    assert select_one(EGREEDY, 1.0, np.array([5.0, 0.0, 0.0]), np.array([True, True, True]), 0.99) == 2
 
 
 def test_greedy_policy_splits_ties():

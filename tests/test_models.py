@@ -131,3 +131,28 @@ def test_prism_errors(tmp_path):
     with pytest.raises(ModelError) as info:
         prism.load(tmp_path / "bad.prism")
     assert "\n" not in str(info.value)
+
+
+def test_non_ascii_digit_label_key():
+    doc = dict(EXPLICIT_DOC, labels={"²": ["a"]})
+    with pytest.raises(ModelError, match="not a state index"):
+        explicit.from_dict(doc)
+
+
+@needs_stormpy
+def test_prism_constants(tmp_path):
+    from deepqsq.models import prism
+
+    path = tmp_path / "c.prism"
+    path.write_text(
+        "dtmc\nconst double p;\nconst int N;\nmodule m\n  s : [0..N] init 0;\n"
+        "  [] s<N -> p:(s'=s+1) + (1-p):(s'=s);\n  [] s=N -> 1:(s'=s);\nendmodule\nlabel \"goal\" = s=N;\n"
+    )
+    m = prism.load(path, constants="p=0.3,N=3")
+    assert m.n_states == 4 and dict(m.successors(0, 0)) == pytest.approx({0: 0.7, 1: 0.3})
+    with pytest.raises(ModelError, match="undefined constants N, p"):
+        prism.load(path)
+    with pytest.raises(ModelError, match="not an undefined constant"):
+        prism.load(path, constants="q=1")
+    with pytest.raises(ModelError, match="not a valid value"):
+        prism.load(path, constants="p=x,N=3")

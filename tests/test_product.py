@@ -155,3 +155,35 @@ def test_batched_matches_single(shaping):
             for env in singles:
                 env.reset()
             batch.reset()
+
+
+def _stay_model():
+    from deepqsq.models.mdp import ExplicitMDP
+
+    # 'stay' is unavailable in s0 (which is labelled a).
+    return ExplicitMDP.from_transitions(
+        ["go", "stay"], [(0, 0, 1, 1.0), (1, 0, 0, 1.0), (1, 1, 1, 1.0)], [["a"], []], 0
+    )
+
+
+def test_unavailable_action_is_a_noop_in_the_product():
+    from envs.model_env import ModelEnv
+
+    env = ProductEnv(ModelEnv(_stay_model()), "GF a")
+    _, info0 = env.reset(seed=0)
+    for _ in range(3):
+        obs, r, term, trunc, info = env.step(1)
+        assert r == 0.0 and not info["accepting"] and not info["round_completed"] and not info["action_valid"]
+        assert info["eldgba_state"] == info0["eldgba_state"] and obs["env"] == 0
+    batch = BatchedProduct(_stay_model(), Task("GF a"), [0])
+    batch.reset()
+    out = batch.step(np.array([1]))
+    assert out.reward[0] == 0.0 and not out.accepting[0] and not out.valid[0] and out.state[0] == 0
+    with pytest.raises(ValueError, match="actions must lie"):
+        batch.step(np.array([7]))
+    with pytest.raises(ValueError, match="actions must lie"):
+        batch.step(np.array([-1]))
+
+
+def test_task_unsafe_string_is_one_label():
+    assert Task("G !unsafe", unsafe="unsafe").unsafe == ("unsafe",)

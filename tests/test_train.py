@@ -171,32 +171,34 @@ def test_train_bad_files(tmp_path, capsys):
 
 
 def test_ctrl_c_then_resume_matches_uninterrupted(tmp_path):
-    """A real SIGINT to the command, then --resume: the same metrics as a straight run."""
+    """A real SIGINT to the command during training, then --resume: the same metrics
+    as a straight run."""
     sets = [
         "--set",
         "train.runs=2",
         "--set",
-        "train.episodes=400",
+        "train.episodes=3000",
         "--set",
-        "train.steps_per_episode=2000",
+        "train.steps_per_episode=1000",
         "--set",
         "train.plots=false",
+        "--set",
+        "train.checkpoint_every=100",
     ]
     env = dict(os.environ, PYTHONUNBUFFERED="1")
     cmd = [sys.executable, "-m", "deepqsq", "train", "--quiet", *sets]
     full = subprocess.run([*cmd, "--out", str(tmp_path / "full")], capture_output=True, text=True, timeout=600, env=env)
     assert full.returncode == 0, full.stderr
     proc = subprocess.Popen([*cmd, "--out", str(tmp_path / "cut")], stderr=subprocess.PIPE, text=True, env=env)
-    deadline = time.time() + 120
-    while not (tmp_path / "cut" / "config.yaml").exists() and time.time() < deadline:
-        time.sleep(0.05)
-    time.sleep(0.5)
+    deadline = time.time() + 300
+    while not (tmp_path / "cut" / "checkpoint.pkl").exists() and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.01)  # the first periodic checkpoint: training is under way
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=300)
     if proc.returncode == 0:
         pytest.skip("the run finished before the interrupt arrived")
-    assert proc.returncode == 130 and "--resume" in err and "Traceback" not in err
-    assert (tmp_path / "cut" / "checkpoint.pkl").exists()
+    assert proc.returncode == 130 and "--resume" in err and "Traceback" not in err, err
+    assert not json.loads((tmp_path / "cut" / "summary.json").read_text()).get("pmax")
     res = subprocess.run(
         [sys.executable, "-m", "deepqsq", "train", "--quiet", "--resume", str(tmp_path / "cut")],
         capture_output=True,

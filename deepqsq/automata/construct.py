@@ -51,8 +51,12 @@ from deepqsq.graphs import backward_reachable, nontrivial_components, strongly_c
 MAX_APS = 16
 """Largest number of atomic propositions: the tables have ``2**|AP|`` columns."""
 
-_REJ = ("reject",)
 _VIOL = ("violation",)
+
+
+def _reject(ms: int) -> tuple:
+    """The reject sink, still tracking the safety monitor's state ``ms``."""
+    return ("reject", ms)
 
 
 def translate(formula: Any) -> LDGBA:
@@ -133,13 +137,16 @@ class _Builder:
         self.n_sets = max([1] + [len(inf) for _, inf in self.copies])
         self.jump_ok = [_accepting_cycle_states(det, fin, inf) for fin, inf in self.copies]
 
-    # Keys: ("N", q, ms) for Q_N, ("D", k, q, m, ms) for copy k, _REJ, _VIOL.
+    # Keys: ("N", q, ms) for Q_N, ("D", k, q, m, ms) for copy k, ("reject", ms), _VIOL;
+    # ms is the state of the safety monitor.
     def _successors(self, key: tuple) -> list[tuple]:
-        if key in (_REJ, _VIOL):
+        if key == _VIOL:
             return [key] * self.n_letters
         det, mon = self.det, self.monitor
         ms = key[-1]
         ms_next = mon.succ[ms]
+        if key[0] == "reject":
+            return [_VIOL if m < 0 else _reject(int(m)) for m in ms_next]
         if key[0] == "N":
             q = key[1]
             q_next = det.succ[q]
@@ -160,7 +167,7 @@ class _Builder:
             if ms_next[letter] < 0:
                 out.append(_VIOL)
             elif not ok[letter]:
-                out.append(_REJ)
+                out.append(_reject(int(ms_next[letter])))
             elif copy is None:
                 out.append(("N", int(q_next[letter]), int(ms_next[letter])))
             else:
@@ -181,9 +188,11 @@ class _Builder:
         return [j >= len(inf) or bool((m >> j) & 1) for j in range(self.n_sets)]
 
     def _name(self, key: tuple) -> str:
-        if key in (_REJ, _VIOL):
-            return key[0]
+        if key == _VIOL:
+            return "violation"
         mon = f"/m{key[-1]}" if self.monitor.succ.shape[0] > 1 else ""
+        if key[0] == "reject":
+            return f"reject{mon}"
         if key[0] == "N":
             return f"N:{key[1]}{mon}"
         _, k, q, m, _ = key
@@ -232,31 +241,43 @@ class _Builder:
             good &= hit
         live = backward_reachable(n, src, dst, good[labels])
         is_viol = np.array([k == _VIOL for k in keys])
-        dead = ~live
-        # Renumber: live states in discovery order, then the reject and violation sinks.
+        dead = ~live & ~is_viol
+        # Renumber: live states in discovery order, then one reject sink per monitor
+        # state (the safety part is still watched after the rest is lost), then the
+        # violation sink.
         order = list(np.flatnonzero(live))
-        new_index = np.full(n, -1, dtype=np.int64)
-        new_index[order] = np.arange(len(order))
         names = [self._name(keys[q]) for q in order]
         deterministic = [keys[q][0] == "D" for q in order]
         n_live = len(order)
-        rej = viol = -1
-        if (dead & ~is_viol).any():
-            rej = len(names)
-            names.append("reject")
-            deterministic.append(True)
-        if is_viol.any():
-            viol = len(names)
+        mon = self.monitor
+        reject_ms = sorted({int(keys[q][-1]) for q in np.flatnonzero(dead)})
+        todo = list(reject_ms)
+        while todo:  # close under the monitor's non-violating moves
+            for m2 in mon.succ[todo.pop()]:
+                if m2 >= 0 and int(m2) not in reject_ms:
+                    reject_ms.append(int(m2))
+                    todo.append(int(m2))
+        reject_ms.sort()
+        reject_at = {ms: n_live + i for i, ms in enumerate(reject_ms)}
+        names += [self._name(_reject(ms)) for ms in reject_ms]
+        deterministic += [True] * len(reject_ms)
+        can_violate = is_viol.any() or any((mon.succ[ms] < 0).any() for ms in reject_ms)
+        viol = len(names) if can_violate else -1
+        if can_violate:
             names.append("violation")
             deterministic.append(True)
-        new_index[dead & ~is_viol] = rej
+        new_index = np.full(n, -1, dtype=np.int64)
+        new_index[order] = np.arange(n_live)
+        for q in np.flatnonzero(dead):
+            new_index[q] = reject_at[int(keys[q][-1])]
         new_index[is_viol] = viol
         m = len(names)
         new_delta = np.empty((m, delta.shape[1]), dtype=np.int32)
         new_delta[:n_live] = new_index[delta[order]]
-        for s in (rej, viol):
-            if s >= 0:
-                new_delta[s] = s
+        for ms, at in reject_at.items():
+            new_delta[at] = np.where(mon.succ[ms] < 0, viol, [reject_at.get(int(x), -1) for x in mon.succ[ms]])
+        if viol >= 0:
+            new_delta[viol] = viol
         new_eps = np.full((m, eps.shape[1]), -1, dtype=np.int32)
         e = eps[order]
         targets = np.where(e >= 0, new_index[np.maximum(e, 0)], -1)

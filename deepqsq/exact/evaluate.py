@@ -37,6 +37,16 @@ from deepqsq.models.mdp import ExplicitMDP
 from deepqsq.product.task import Task
 
 
+def per_start(p: ExactProduct, values: np.ndarray) -> tuple[np.ndarray, float]:
+    """Values of the start pairs per environment state (NaN where the product was not
+    built from that state) and their average under the initial distribution.
+    """
+    reached = p.start >= 0
+    per_state = np.where(reached, values[np.maximum(p.start, 0)], np.nan)
+    init = p.model.initial
+    return per_state, float(init[reached] @ per_state[reached])
+
+
 class PmaxZeroWarning(UserWarning):
     """Pmax is 0 from the start: satisfaction probability cannot rank policies."""
 
@@ -53,7 +63,8 @@ class PmaxResult:
 
     Attributes:
         pmax: Pmax from the model's initial distribution.
-        per_state: float64 ``(n_env_states,)``: Pmax when starting in each state.
+        per_state: float64 ``(n_env_states,)``: Pmax when starting in each state (NaN
+            for states the product was not built from).
         values: float64 ``(n_product_states,)``: Pmax from each product state.
         policy: int64 ``(n_product_states,)``: an optimal product action per state
             (-1 for collapsed sinks): it stays in an accepting end component once
@@ -109,9 +120,8 @@ def pmax(model: ExplicitMDP, task: Task | str, product: ExactProduct | None = No
     inside = mec_policy(p, mecs)
     choice = np.where(target, inside, reach_policy)
     policy = np.where(choice >= 0, p.choice_action[np.maximum(choice, 0)], -1)
-    policy = np.where(p.rejected, -1, policy)
-    per_state = values[p.start]
-    result = float(model.initial @ per_state)
+    policy = np.where(p.collapsed, -1, policy)
+    per_state, result = per_start(p, values)
     if warn and result <= 0.0:
         warnings.warn(PMAX_ZERO_MESSAGE, PmaxZeroWarning, stacklevel=2)
     return PmaxResult(
@@ -143,7 +153,7 @@ def choice_weights(p: ExactProduct, policy: np.ndarray) -> np.ndarray:
     if (policy < 0).any():
         raise ValueError("stochastic policy has negative probabilities")
     mask = p.action_mask()
-    live = ~p.rejected
+    live = ~p.collapsed
     off = (policy * ~mask)[live].sum(axis=1)
     if (off > 1e-9).any():
         x = int(np.flatnonzero(live)[np.argmax(off > 1e-9)])
@@ -181,8 +191,8 @@ def policy_satisfaction(p: ExactProduct, policy: np.ndarray) -> Satisfaction:
     P, acc, _ = chain_matrix(p, choice_weights(p, policy))
     good = accepting_bsccs(P, acc)
     values = absorption(P, good)
-    per_state = values[np.maximum(p.start, 0)] * (p.start >= 0)
-    return Satisfaction(probability=float(p.model.initial @ per_state), per_state=per_state, values=values)
+    per_state, probability = per_start(p, values)
+    return Satisfaction(probability=probability, per_state=per_state, values=values)
 
 
 @dataclass(frozen=True, eq=False)
@@ -252,15 +262,13 @@ def horizon_metrics(p: ExactProduct, policy: np.ndarray, horizon: int) -> Horizo
         A = sp.identity(len(idx), format="csc") - M[idx][:, idx].tocsc()
         first[idx] = spla.spsolve(A, r[idx])
     first = np.clip(first, 0.0, 1.0)
-    start = np.maximum(p.start, 0)
-    init = p.model.initial
-    per = (safe[start], rounds[start], first[start])
+    (safe_s, safe_0), (rounds_s, rounds_0), (first_s, first_0) = (per_start(p, v) for v in (safe, rounds, first))
     return HorizonMetrics(
         horizon=int(horizon),
-        p_safe=float(init @ per[0]),
-        expected_rounds=float(init @ per[1]),
-        p_round_before_violation=float(init @ per[2]),
-        p_safe_per_state=per[0],
-        expected_rounds_per_state=per[1],
-        p_round_before_violation_per_state=per[2],
+        p_safe=safe_0,
+        expected_rounds=rounds_0,
+        p_round_before_violation=first_0,
+        p_safe_per_state=safe_s,
+        expected_rounds_per_state=rounds_s,
+        p_round_before_violation_per_state=first_s,
     )

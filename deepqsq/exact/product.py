@@ -1,14 +1,16 @@
 """The explicit product MDP ``P = M x A_phi`` (Definition 4) for exact evaluation.
 
 Product states are the reachable pairs ``(s, e)`` of an environment state and an
-E-LDGBA state, entered from the start pairs ``(s, delta((q0, F), L(s)))``. All sink
-pairs of one kind (reject, violation) are collapsed into one absorbing state each:
-nothing can be earned there, and the evaluator only needs their probability mass.
+E-LDGBA state, entered from the start pairs ``(s, delta((q0, F), L(s)))``. The pairs
+of the (absorbing) violation sink are collapsed into one state: nothing can be
+earned or lost there, and the evaluator only needs their probability mass. Reject
+sinks stay explicit: the safety part is still watched there, so they can move on to
+the violation sink.
 
 Storage is CSR over *choices*: product state ``x`` owns the choices
 ``choice_ptr[x]:choice_ptr[x+1]``, choice ``c`` is product action
 ``choice_action[c]`` (env actions ``0..A-1``, ε-actions ``A..A+n_eps-1``, ``-1`` for
-the collapsed sinks' self-loop) and has transitions ``tr_ptr[c]:tr_ptr[c+1]`` to
+the collapsed violation sink's self-loop) and has transitions ``tr_ptr[c]:tr_ptr[c+1]`` to
 ``tr_dst`` with probabilities ``tr_prob`` and flags ``tr_acc`` (accepting, Eq. 11) and
 ``tr_round`` (a round completes).
 """
@@ -31,14 +33,14 @@ class ExactProduct:
     Attributes:
         model: The environment model.
         task: The task.
-        env_state: int64 ``(n,)``: ``s`` of each product state (-1 for collapsed sinks).
+        env_state: int64 ``(n,)``: ``s`` of each product state (-1 for the collapsed sink).
         eldgba: int64 ``(n,)``: ``e`` of each product state.
         start: int64 ``(n_env_states,)``: the product state an episode starting in
             ``s`` begins in.
         choice_ptr, choice_action, tr_ptr, tr_dst, tr_prob, tr_acc, tr_round: CSR
             tables (module docstring).
         violation: bool ``(n,)``: the collapsed violation sink.
-        rejected: bool ``(n,)``: any collapsed sink.
+        rejected: bool ``(n,)``: the automaton is in a rejecting sink (reject or violation).
 
     """
 
@@ -71,6 +73,11 @@ class ExactProduct:
     def n_actions(self) -> int:
         """``A + n_eps``."""
         return self.model.n_actions + self.task.automaton.n_eps
+
+    @property
+    def collapsed(self) -> np.ndarray:
+        """bool ``(n,)``: the collapsed violation sink (no environment state)."""
+        return self.env_state < 0
 
     @cached_property
     def choice_state(self) -> np.ndarray:
@@ -114,7 +121,7 @@ class ExactProduct:
         return self._lookup[(int(s), int(e))]
 
     def action_mask(self) -> np.ndarray:
-        """bool ``(n, A + n_eps)``: available product actions per state (sinks: none)."""
+        """bool ``(n, A + n_eps)``: available product actions per state (none in the collapsed sink)."""
         out = np.zeros((self.n_states, self.n_actions), dtype=bool)
         real = self.choice_action >= 0
         out[self.choice_state[real], self.choice_action[real]] = True
@@ -134,7 +141,7 @@ class ExactProduct:
         table[self.choice_state, self.choice_action] = np.arange(self.n_choices)  # -1 -> last column
         sinks = self.choice_action < 0
         table[self.choice_state[sinks], self.n_actions] = np.flatnonzero(sinks)
-        is_sink = self.rejected
+        is_sink = self.collapsed
         col = np.where(is_sink, self.n_actions, np.clip(policy, 0, self.n_actions - 1))
         out = table[np.arange(self.n_states), col]
         bad = np.flatnonzero((out < 0) | ((policy < 0) & ~is_sink) | ((policy >= self.n_actions) & ~is_sink))
@@ -164,22 +171,20 @@ def build_product(model: ExplicitMDP, task: Task, from_states: str = "all") -> E
     n_s, n_a, n_e = model.n_states, model.n_actions, auto.n_states
     letters = model.letters(task.ldgba.aps)
     start_e = auto.next[auto.initial, letters]
-    sink_e = auto.sink
-    # Collapsed sinks: code -1 - kind, kind 0 = reject, 1 = violation.
-    sink_kind = np.where(auto.violation, 1, 0)
+    viol_e = auto.violation
 
-    def code(s: np.ndarray, e: np.ndarray) -> np.ndarray:
-        return np.where(sink_e[e], -1 - sink_kind[e], s * n_e + e)
+    def code(s: np.ndarray, e: np.ndarray) -> np.ndarray:  # -1: the collapsed violation sink
+        return np.where(viol_e[e], -1, s * n_e + e)
 
     starts = np.arange(n_s) if from_states == "all" else model.start_states
     start_codes = code(starts, start_e[starts])
     # Per (s, a) successor lists from the model (sorted by src, act).
     sa = model.src * n_a + model.act
     sa_ptr = np.searchsorted(sa, np.arange(n_s * n_a + 1))
-    # Breadth-first closure; a bitmap over codes (+2 for the two sink codes).
-    seen = np.zeros(n_s * n_e + 2, dtype=bool)
+    # Breadth-first closure; a bitmap over codes (+1 for the sink code).
+    seen = np.zeros(n_s * n_e + 1, dtype=bool)
     frontier = np.unique(start_codes)
-    seen[frontier + 2] = True
+    seen[frontier + 1] = True
     while len(frontier):
         live = frontier[frontier >= 0]
         s, e = np.divmod(live, n_e)
@@ -192,18 +197,17 @@ def build_product(model: ExplicitMDP, task: Task, from_states: str = "all") -> E
         eps = auto.eps_next[e] if auto.n_eps else np.zeros((len(e), 0), dtype=np.int64)
         es, ek = np.nonzero(eps >= 0)
         succ = np.concatenate([succ, code(s[es], eps[es, ek])])
-        frontier = np.unique(succ[~seen[succ + 2]])
-        seen[frontier + 2] = True
-    known = np.flatnonzero(seen) - 2
-    # Number states: collapsed sinks first (negative codes sort first), then live.
+        frontier = np.unique(succ[~seen[succ + 1]])
+        seen[frontier + 1] = True
+    known = np.flatnonzero(seen) - 1
+    # Number states: the collapsed sink first (its code -1 sorts first), then the pairs.
     codes = known
     n = len(codes)
     live_mask = codes >= 0
     env_state = np.where(live_mask, codes // n_e, -1)
     eldgba = np.where(live_mask, codes % n_e, 0)
-    for i in np.flatnonzero(~live_mask):
-        kind = -1 - codes[i]
-        eldgba[i] = int(np.flatnonzero(sink_e & (sink_kind == kind))[0])
+    if (~live_mask).any():
+        eldgba[~live_mask] = int(np.flatnonzero(viol_e)[0])
 
     def index_of(c: np.ndarray) -> np.ndarray:
         return np.searchsorted(codes, c)
@@ -263,9 +267,8 @@ def build_product(model: ExplicitMDP, task: Task, from_states: str = "all") -> E
     owner, dst, prob, acc, rnd = owner[order], dst[order], prob[order], acc[order], rnd[order]
     tr_ptr = np.searchsorted(owner, np.arange(n_ch + 1))
     choice_ptr = np.searchsorted(ch_state, np.arange(n + 1))
-    violation = np.zeros(n, dtype=bool)
-    rejected = ~live_mask
-    violation[~live_mask] = codes[~live_mask] == -2
+    violation = ~live_mask
+    rejected = auto.sink[eldgba]
     start = index_of(code(np.arange(n_s), start_e))
     if from_states != "all":
         reached = np.isin(code(np.arange(n_s), start_e), codes)

@@ -22,8 +22,8 @@ from numba import njit
 from deepqsq.explore.schedules import Schedule
 
 GREEDY, EGREEDY, BOLTZMANN = 0, 1, 2
-N_UNIFORMS = 3
-"""Uniforms a selection consumes: explore coin, random action, tie-break."""
+N_UNIFORMS = 1
+"""Uniforms a selection consumes (one: see :func:`select_one`)."""
 
 
 class Selector(Protocol):
@@ -82,12 +82,14 @@ def argmax_random(scores: np.ndarray, mask: np.ndarray, u: float) -> int:
             elif scores[a] == best:
                 ties += 1
     pick = min(int(u * ties), ties - 1)
+    out = -1
     for a in range(scores.shape[0]):
         if mask[a] and scores[a] == best:
             if pick == 0:
-                return a
+                out = a
+                break
             pick -= 1
-    return -1
+    return out
 
 
 @njit(cache=True, inline="always")
@@ -98,58 +100,72 @@ def uniform_available(mask: np.ndarray, u: float) -> int:
         if mask[a]:
             n += 1
     pick = min(int(u * n), n - 1)
+    out = -1
     for a in range(mask.shape[0]):
         if mask[a]:
             if pick == 0:
-                return a
+                out = a
+                break
             pick -= 1
-    return -1
+    return out
 
 
 @njit(cache=True, inline="always")
-def select_one(kind: int, param: float, scores: np.ndarray, mask: np.ndarray, u0: float, u1: float, u2: float) -> int:
-    """One selection.
+def softmax_sample(scores: np.ndarray, mask: np.ndarray, temperature: float, u: float) -> int:
+    """An available action with probability proportional to ``exp(score / T)``."""
+    best = -np.inf
+    for a in range(scores.shape[0]):
+        if mask[a] and scores[a] > best:
+            best = scores[a]
+    total = 0.0
+    for a in range(scores.shape[0]):
+        if mask[a]:
+            total += math.exp((scores[a] - best) / temperature)
+    target = u * total
+    acc = 0.0
+    out = -1
+    for a in range(scores.shape[0]):
+        if mask[a]:
+            acc += math.exp((scores[a] - best) / temperature)
+            out = a
+            if acc > target:
+                break
+    return out
+
+
+@njit(cache=True, inline="always")
+def select_one(kind: int, param: float, scores: np.ndarray, mask: np.ndarray, u: float) -> int:
+    """One selection from one uniform.
+
+    ε-greedy reads ``u < ε`` as the explore coin and rescales ``u`` within the branch
+    taken (``u / ε`` picks the random action, ``(u - ε) / (1 - ε)`` breaks ties): given
+    the branch, the rescaled number is again uniform, so one draw does the work of three.
 
     Args:
         kind: ``GREEDY``, ``EGREEDY`` or ``BOLTZMANN``.
         param: ε or the temperature.
         scores: float ``(U,)``: ``Q + beta * Q_s``.
         mask: bool ``(U,)``: available actions.
-        u0, u1, u2: Uniforms: explore coin, random action, tie-break.
+        u: A uniform in ``[0, 1)``.
 
     """
-    if kind == EGREEDY:
-        if u0 < param:
-            return uniform_available(mask, u1)
-        return argmax_random(scores, mask, u2)
-    if kind == BOLTZMANN and param > 0.0:
-        best = -np.inf
-        for a in range(scores.shape[0]):
-            if mask[a] and scores[a] > best:
-                best = scores[a]
-        total = 0.0
-        for a in range(scores.shape[0]):
-            if mask[a]:
-                total += math.exp((scores[a] - best) / param)
-        target = u1 * total
-        acc = 0.0
-        last = -1
-        for a in range(scores.shape[0]):
-            if mask[a]:
-                acc += math.exp((scores[a] - best) / param)
-                last = a
-                if acc > target:
-                    return a
-        return last
-    return argmax_random(scores, mask, u2)
+    if kind == EGREEDY and u < param:
+        a = uniform_available(mask, u / param)
+    elif kind == EGREEDY:
+        a = argmax_random(scores, mask, (u - param) / (1.0 - param))
+    elif kind == BOLTZMANN and param > 0.0:
+        a = softmax_sample(scores, mask, param, u)
+    else:
+        a = argmax_random(scores, mask, u)
+    return a
 
 
 @njit(cache=True)
 def select_batch(kind: int, param: float, scores: np.ndarray, mask: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """:func:`select_one` for every row of ``scores`` ``(n, U)`` with uniforms ``u`` ``(n, 3)``."""
+    """:func:`select_one` for every row of ``scores`` ``(n, U)`` with uniforms ``u`` ``(n,)``."""
     out = np.empty(scores.shape[0], dtype=np.int64)
     for i in range(scores.shape[0]):
-        out[i] = select_one(kind, param, scores[i], mask[i], u[i, 0], u[i, 1], u[i, 2])
+        out[i] = select_one(kind, param, scores[i], mask[i], u[i])
     return out
 
 

@@ -48,7 +48,10 @@ def new_table(runs: int, n_states: int, n_eldgba: int, n_actions: int, lr_mode: 
 
 @njit(cache=True, inline="always")
 def q_update(
-    Q: QTable,
+    q: np.ndarray,
+    count: np.ndarray,
+    lr_mode: int,
+    alpha: float,
     r: int,
     s: int,
     e: int,
@@ -60,23 +63,35 @@ def q_update(
     terminal: bool,
     mask1: np.ndarray,
 ) -> None:
-    """Eq. 24 for run ``r`` after ``(s, e) --a--> (s1, e1)``; ``mask1`` is ``U(x')``."""
-    Q.count[r, s, e, a] += 1
-    if Q.lr_mode == COUNT:
-        alpha = 1.0 / Q.count[r, s, e, a]
-    elif Q.lr_mode == POWER:
-        alpha = Q.count[r, s, e, a] ** -Q.alpha
+    """Eq. 24 for run ``r`` after ``(s, e) --a--> (s1, e1)``.
+
+    Args:
+        q, count: ``QTable.q`` and ``QTable.count`` (passed as arrays: numba keeps the
+            inlined code fast that way).
+        lr_mode, alpha: ``QTable.lr_mode`` and ``QTable.alpha``.
+        r, s, e, a: Run, product state and action.
+        reward, discount: ``R'`` and ``gamma(x)`` of the step.
+        s1, e1: The product state entered.
+        terminal: No bootstrap (the episode ended in a sink).
+        mask1: bool ``(U,)``: ``U(x')``, the actions available in ``x'``.
+
+    """
+    count[r, s, e, a] += 1
+    if lr_mode == COUNT:
+        lr = 1.0 / count[r, s, e, a]
+    elif lr_mode == POWER:
+        lr = count[r, s, e, a] ** -alpha
     else:
-        alpha = Q.alpha
+        lr = alpha
     target = reward
     if not terminal:
         best = -np.inf
         for k in range(mask1.shape[0]):
-            if mask1[k] and Q.q[r, s1, e1, k] > best:
-                best = Q.q[r, s1, e1, k]
+            if mask1[k] and q[r, s1, e1, k] > best:
+                best = q[r, s1, e1, k]
         if best > -np.inf:
             target += discount * best
-    Q.q[r, s, e, a] = (1.0 - alpha) * Q.q[r, s, e, a] + alpha * target
+    q[r, s, e, a] = (1.0 - lr) * q[r, s, e, a] + lr * target
 
 
 def greedy_policy(q: np.ndarray, mask: np.ndarray, tol: float = 1e-12) -> np.ndarray:

@@ -79,7 +79,7 @@ def _from_dict(data: Any) -> ExplicitMDP:
         raise ModelError("labels must be an object mapping state indices to lists of propositions")
     labels: dict[int, list[str]] = {}
     for k, v in labels_in.items():
-        if not k.isdigit():
+        if not (k.isascii() and k.isdigit()):
             raise ModelError(f"labels: key {k!r} is not a state index")
         if not isinstance(v, list):
             raise ModelError(f"labels[{k!r}] must be a list of propositions")

@@ -56,16 +56,49 @@ def load(path: str | os.PathLike, constants: str = "") -> ExplicitMDP:
     try:
         program = stormpy.parse_prism_program(str(p))
         if constants:
-            program = stormpy.preprocess_symbolic_input(program, [], constants)[0].as_prism_program()
+            program = _define_constants(stormpy, program, constants, p)
+        missing = sorted(c.name for c in program.get_undefined_constants())
+        if missing:
+            raise ModelError(f"{p}: undefined constants {', '.join(missing)}: give them as constants='name=value,...'")
         options = stormpy.BuilderOptions()
         options.set_build_all_labels()
         options.set_build_choice_labels(True)
         options.set_build_state_valuations(True)
         model = stormpy.build_model(program, options=options)
+    except ModelError:
+        raise
     except Exception as exc:  # stormpy raises RuntimeError subclasses with long texts
         first = next((ln.strip() for ln in str(exc).splitlines() if ln.strip()), type(exc).__name__)
         raise ModelError(f"{p}: {first}") from None
     return from_storm(model, str(p))
+
+
+def _define_constants(stormpy, program, text: str, path: Path):
+    """Give values to undefined constants: ``"N=3,p=0.5,flag=true"``."""
+    undefined = {c.name: c for c in program.get_undefined_constants()}
+    em = program.expression_manager
+    defs = {}
+    for item in text.split(","):
+        name, sep, value = (x.strip() for x in item.partition("="))
+        if not sep or not name:
+            raise ModelError(f"{path}: constants: {item!r} must look like name=value")
+        const = undefined.get(name)
+        if const is None:
+            raise ModelError(f"{path}: constants: {name!r} is not an undefined constant of the model")
+        kind = const.type
+        try:
+            if kind.is_boolean:
+                if value not in ("true", "false"):
+                    raise ValueError
+                expr = em.boolean(value == "true")
+            elif kind.is_integer:
+                expr = em.integer(int(value))
+            else:
+                expr = em.rational(stormpy.Rational(value))
+        except (ValueError, RuntimeError, TypeError):
+            raise ModelError(f"{path}: constants: {name}={value!r} is not a valid value") from None
+        defs[const.expression_variable] = expr
+    return program.define_undefined_constants(defs)
 
 
 def from_storm(model, source: str = "PRISM model") -> ExplicitMDP:

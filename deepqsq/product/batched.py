@@ -6,7 +6,7 @@ single :class:`~deepqsq.product.env.ProductEnv` over a
 :class:`~envs.model_env.ModelEnv` exactly: run ``i`` seeded with ``seeds[i]`` and
 given the same actions produces the same states, rewards and flags (each run draws
 one uniform per reset and per environment step from its own stream, none for an
-ε-move).
+ε-move or an unavailable action, which is a no-op).
 
 State per run: the environment state ``s`` and the E-LDGBA state ``e`` (which holds
 the LDGBA state ``q`` and the frontier ``T``), plus ``T_Phi`` when shaping.
@@ -109,9 +109,12 @@ class BatchedProduct:
 
     def step(self, actions: np.ndarray) -> ProductStep:
         """Apply one product action per run."""
-        actions = np.asarray(actions, dtype=np.int64)
+        actions = np.asarray(actions, dtype=np.int64).reshape(self.n)
+        if ((actions < 0) | (actions >= self.n_actions)).any():
+            raise ValueError(f"actions must lie in [0, {self.n_actions - 1}]")
         is_eps = actions >= self.n_env_actions
-        u = self.streams.draw(~is_eps)
+        env_ok = ~is_eps & self.model.available[self.state, np.where(is_eps, 0, actions)]
+        u = self.streams.draw(env_ok)
         step_batch(self.tables, self.state, self.eldgba, actions, u, self.tphi, self._f, self._b)
         s1, e1 = self.state.copy(), self.eldgba.copy()
         auto = self.automaton

@@ -208,9 +208,11 @@ class ProductEnv(gym.Wrapper):
             labels = self._last_labels
             info = self._info(labels, False, False, task.gamma_F, True, valid)
             return self._observation(), 0.0, False, False, info
-        valid = bool(self.action_mask()[a])
+        if not self.action_mask()[a]:  # an unavailable action is a no-op: nothing moves
+            info = self._info(self._last_labels, False, False, task.gamma_F, False, False)
+            return self._observation(), 0.0, False, False, info
         obs, _, env_term, env_trunc, env_info = self.env.step(a)
-        valid = valid and bool(env_info.get("action_valid", True))
+        valid = bool(env_info.get("action_valid", True))
         labels = self._labels(obs, env_info)
         letter = self._letter(labels)
         e0 = self._e

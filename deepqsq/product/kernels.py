@@ -87,6 +87,9 @@ def product_tables(model: ExplicitMDP, task: Task) -> ProductTables:
     )
 
 
+# Performance note: the helpers used in the training kernel are inlined by numba
+# (inline="always") and each has a single return statement: with several returns the
+# inlined code loses numba's reference-count pruning and runs ten times slower.
 @njit(cache=True, inline="always")
 def sample_successor(T: ProductTables, s: int, a: int, u: float) -> int:
     """The ``k``-th successor of ``(s, a)`` where ``u`` falls into its interval."""
@@ -101,48 +104,64 @@ def start_run(T: ProductTables, s: int, tphi: np.ndarray, r: int) -> int:
     """Start run ``r``'s episode in ``s``: the E-LDGBA state, with ``T_Phi`` reset."""
     e = T.start_e[s]
     if T.shaping:
-        tphi[r, :] = T.shaping_initial
+        for j in range(tphi.shape[1]):
+            tphi[r, j] = T.shaping_initial[j]
         tphi[r, e] = False
     return e
 
 
 @njit(cache=True, inline="always")
-def step_run(T: ProductTables, s: int, e: int, a: int, u: float, tphi: np.ndarray, r: int):
-    """One product step of one run (Definition 4, Eq. 11-15).
+def step_run(T: ProductTables, s: int, e: int, a: int, u: float):
+    """One product step of one run (Definition 4, Eq. 11-12), without shaping.
 
     Args:
         T: The tables.
         s, e: Environment and E-LDGBA state.
         a: Product action (``>= A`` for ε-actions).
         u: Uniform for the environment transition (unused by ε-moves).
-        tphi: bool ``(R, E)``: the shaping frontiers, row ``r`` updated in place.
-        r: The run.
 
     Returns:
         ``(s', e', reward, discount, accepting, round_completed, is_eps, valid)``.
 
     """
     n_env = T.available.shape[1]
-    if a >= n_env:
+    s1 = s
+    e1 = np.int64(e)
+    reward = 0.0
+    discount = T.gamma_F
+    accepting = False
+    completed = False
+    is_eps = a >= n_env
+    if is_eps:  # an ε-move changes q only (Definition 4, case 2)
         t = T.eps_next[e, a - n_env]
-        if t >= 0:
-            return s, t, 0.0, T.gamma_F, False, False, True, True
-        return s, e, 0.0, T.gamma_F, False, False, True, False
-    valid = T.available[s, a]
-    s1 = sample_successor(T, s, a, u) if valid else s
-    letter = T.letters[s1]
-    e1 = T.next[e, letter]
-    acc = T.accepting[e, letter]
-    rnd = T.round_[e, letter]
-    reward = T.reward[e, letter]
-    if T.shaping:
-        if not acc and tphi[r, e1]:
-            reward += T.bonus
-        if rnd:
-            tphi[r, :] = T.shaping_initial
-        elif not acc:
-            tphi[r, e1] = False
-    return s1, e1, reward, T.discount[e, letter], acc, rnd, False, valid
+        valid = t >= 0
+        if valid:
+            e1 = np.int64(t)
+    else:  # an env action: s' ~ p_S(s, a, .), q' = delta(q, L(s'))
+        valid = T.available[s, a]
+        if valid:  # (an unavailable action is a no-op: nothing moves)
+            s1 = sample_successor(T, s, a, u)
+            letter = T.letters[s1]
+            e1 = np.int64(T.next[e, letter])
+            reward = T.reward[e, letter]
+            discount = T.discount[e, letter]
+            accepting = T.accepting[e, letter]
+            completed = T.round_[e, letter]
+    return s1, e1, reward, discount, accepting, completed, is_eps, valid
+
+
+@njit(cache=True, inline="always")
+def shaping_step(T: ProductTables, tphi: np.ndarray, r: int, accepting: bool, completed: bool, e1: int) -> float:
+    """Eq. 13-15 after an environment step of run ``r`` into ``e1``: the bonus, and
+    the update of the run's shaping frontier ``tphi[r]`` (NOTES section 2.4).
+    """
+    bonus = T.bonus if (not accepting and tphi[r, e1]) else 0.0
+    if completed:
+        for j in range(tphi.shape[1]):
+            tphi[r, j] = T.shaping_initial[j]
+    elif not accepting:
+        tphi[r, e1] = False
+    return bonus
 
 
 @njit(cache=True)
@@ -153,7 +172,9 @@ def step_batch(T, s, e, actions, u, tphi, out_f, out_b):
     accepting, round completed, ε and valid.
     """
     for r in range(s.shape[0]):
-        s1, e1, rew, disc, acc, rnd, is_eps, valid = step_run(T, s[r], e[r], actions[r], u[r], tphi, r)
+        s1, e1, rew, disc, acc, rnd, is_eps, valid = step_run(T, s[r], e[r], actions[r], u[r])
+        if T.shaping and valid and not is_eps:
+            rew += shaping_step(T, tphi, r, acc, rnd, e1)
         s[r] = s1
         e[r] = e1
         out_f[r, 0] = rew

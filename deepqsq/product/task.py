@@ -86,7 +86,10 @@ class Task:
         ldgba = self.ldgba if self.ldgba is not None else translate(self.formula)
         object.__setattr__(self, "ldgba", ldgba)
         object.__setattr__(self, "automaton", ELDGBA.from_ldgba(ldgba))
-        unsafe = tuple(ldgba.unsafe_aps) if self.unsafe is None else tuple(self.unsafe)
+        if isinstance(self.unsafe, str):
+            unsafe = (self.unsafe,)
+        else:
+            unsafe = tuple(ldgba.unsafe_aps) if self.unsafe is None else tuple(self.unsafe)
         object.__setattr__(self, "unsafe", unsafe)
 
     @classmethod

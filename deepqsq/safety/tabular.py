@@ -101,28 +101,38 @@ def new_arrays(runs: int, n_states: int, n_actions: int, slots: int) -> SafetyAr
 
 
 @njit(cache=True, inline="always")
-def observe_status(S: SafetyArrays, P: SafetyParams, r: int, s: int, unsafe: bool, u: float) -> None:
-    """Record the safety status of the visited state ``s`` (Eq. 17 or 21)."""
-    if u < P.label_noise:
-        unsafe = not unsafe
-    obs = 0.0 if unsafe else 1.0
-    if P.noisy:
-        S.us[r, s] += (obs - S.us[r, s]) / (S.ns[r, s] + 1)
+def observe_status(
+    us: np.ndarray, ns: np.ndarray, noisy: bool, label_noise: float, r: int, s: int, unsafe: bool, u: float
+) -> None:
+    """Record the safety status of the visited state ``s`` (Eq. 17, or Eq. 21 when
+    ``noisy``); with probability ``label_noise`` the sensor reports the wrong status.
+
+    Args:
+        us, ns: ``SafetyArrays.us`` and ``.ns`` (arrays: see ``q_update``).
+
+    """
+    observed_unsafe = (not unsafe) if u < label_noise else unsafe
+    obs = 0.0 if observed_unsafe else 1.0
+    if noisy:
+        us[r, s] += (obs - us[r, s]) / (ns[r, s] + 1)
     else:
-        S.us[r, s] = obs
-    S.ns[r, s] += 1
+        us[r, s] = obs
+    ns[r, s] += 1
 
 
 @njit(cache=True, inline="always")
-def observe_transition(S: SafetyArrays, r: int, s: int, a: int, s1: int) -> None:
-    """Count ``(s, a) -> s1`` for the MLE of Eq. 18."""
-    for k in range(S.succ.shape[3]):
-        if S.succ[r, s, a, k] == s1 or S.succ[r, s, a, k] < 0:
-            S.succ[r, s, a, k] = s1
-            S.cnt[r, s, a, k] += 1
-            S.nsa[r, s, a] += 1
-            return
-    raise RuntimeError("more successors than the model allows")
+def observe_transition(succ: np.ndarray, cnt: np.ndarray, nsa: np.ndarray, r: int, s: int, a: int, s1: int) -> None:
+    """Count ``(s, a) -> s1`` for the MLE of Eq. 18 (``SafetyArrays.succ``, ``.cnt``, ``.nsa``)."""
+    slot = -1
+    for k in range(succ.shape[3]):
+        if succ[r, s, a, k] == s1 or succ[r, s, a, k] < 0:
+            slot = k
+            break
+    if slot < 0:
+        raise RuntimeError("more successors than the model allows")
+    succ[r, s, a, slot] = s1
+    cnt[r, s, a, slot] += 1
+    nsa[r, s, a] += 1
 
 
 @njit(cache=True)

@@ -10,9 +10,9 @@ counts and safety status (Eq. 17-18, 21) and, with local updates, ``Q_s``.
 the :class:`~deepqsq.train.trainer.Runner` protocol the trainer drives.
 
 Randomness: run ``r`` draws from its own generator, seeded with ``seed + r``: two
-uniforms per episode reset (start state, label noise) and five per step (explore
-coin, random action, tie-break, transition, label noise), whether or not they are
-used. So a run gives the same result alone or inside a batch, and a run interrupted
+uniforms per episode reset (start state, label noise) and, per step, one for the
+action selection, one for the transition and, when the sensor is noisy, one for the
+label noise, whether or not they are used. So a run gives the same result alone or inside a batch, and a run interrupted
 and resumed gives the same result as an uninterrupted one.
 """
 
@@ -28,7 +28,7 @@ from deepqsq.exact.product import ExactProduct
 from deepqsq.explore.selectors import Selector, select_one, uniform_available
 from deepqsq.learners.tabular import LEARNING_RATES, QTable, greedy_policy, new_table, q_update
 from deepqsq.models.mdp import ExplicitMDP
-from deepqsq.product.kernels import ProductTables, product_tables, start_run, step_run
+from deepqsq.product.kernels import ProductTables, product_tables, shaping_step, start_run, step_run
 from deepqsq.product.task import Task
 from deepqsq.rng import make_generator
 from deepqsq.safety.tabular import (
@@ -42,8 +42,8 @@ from deepqsq.safety.tabular import (
     update_local,
 )
 
-STEP_UNIFORMS = 5
 RESET_UNIFORMS = 2
+SELECT, TRANSITION, NOISE = 0, 1, 2  # columns of the per-step uniforms
 
 # Per-episode accumulators (columns of RunState.acc).
 RETURN, DISC_RETURN, DISC, STEPS, ENV_STEPS, UNSAFE, ROUNDS, ACCEPTING, VIOLATION_STEPS = range(9)
@@ -69,13 +69,13 @@ class RunState(NamedTuple):
 
 
 @njit(cache=True, inline="always")
-def fill_mask(T: ProductTables, s: int, e: int, mask: np.ndarray) -> None:
+def fill_mask(available: np.ndarray, eps_next: np.ndarray, s: int, e: int, mask: np.ndarray) -> None:
     """``U(x)`` for ``x = (s, e)``: the env's available actions and the ε-actions."""
-    n_env = T.available.shape[1]
+    n_env = available.shape[1]
     for a in range(n_env):
-        mask[a] = T.available[s, a]
+        mask[a] = available[s, a]
     for k in range(mask.shape[0] - n_env):
-        mask[n_env + k] = T.eps_next[e, k] >= 0
+        mask[n_env + k] = eps_next[e, k] >= 0
 
 
 @njit(cache=True)
@@ -90,7 +90,7 @@ def reset_runs(T: ProductTables, S: SafetyArrays, SP: SafetyParams, st: RunState
         st.s[r] = k
         st.e[r] = start_run(T, k, st.tphi, r)
         st.active[r] = True
-        observe_status(S, SP, r, k, T.unsafe[k], u[r, 1])
+        observe_status(S.us, S.ns, SP.noisy, SP.label_noise, r, k, T.unsafe[k], u[r, 1])
         st.acc[r, :] = 0.0
         st.acc[r, DISC] = 1.0
 
@@ -116,70 +116,75 @@ def run_steps(
         sel_kind, sel_param: The selector and its parameter for this episode.
         paper_eps: Take an ε-action whenever one is available (Alg. 1 line 18).
         st: Run states, updated in place.
-        u: float64 ``(R, n, 5)`` uniforms.
+        u: float64 ``(R, n, k)`` uniforms: selection, transition and (``k = 3``) label noise.
 
     """
-    n_runs = st.s.shape[0]
-    n_act = Q.q.shape[3]
-    n_env = T.available.shape[1]
+    # Named-tuple fields are read once here: numba runs the loop much faster on
+    # plain local arrays than on repeated field accesses.
+    q, count, lr_mode, alpha = Q.q, Q.count, Q.lr_mode, Q.alpha
+    us, ns, qs, succ, cnt, nsa = S.us, S.ns, S.qs, S.succ, S.cnt, S.nsa
+    safety_on, beta, noisy, label_noise, local = SP.enabled, SP.beta, SP.noisy, SP.label_noise, SP.local
+    available, eps_next, unsafe, sink, violation = T.available, T.eps_next, T.unsafe, T.sink, T.violation
+    shaping, terminate = T.shaping, T.terminate_on_sink
+    state, eldgba, active, acc, tphi = st.s, st.e, st.active, st.acc, st.tphi
+    n_runs = state.shape[0]
+    n_act = q.shape[3]
+    n_env = available.shape[1]
     mask = np.empty(n_act, dtype=np.bool_)
     mask1 = np.empty(n_act, dtype=np.bool_)
     scores = np.empty(n_act)
     for t in range(u.shape[1]):
         for r in range(n_runs):
-            if not st.active[r]:
+            if not active[r]:
                 continue
-            s = st.s[r]
-            e = st.e[r]
-            fill_mask(T, s, e, mask)
+            s = state[r]
+            e = eldgba[r]
+            fill_mask(available, eps_next, s, e, mask)
             # Eq. 25: argmax Q(x, u) + beta Q_s(s, u); an ε-action keeps s: Q_s = u_s(s).
             for a in range(n_act):
-                scores[a] = Q.q[r, s, e, a]
-                if SP.enabled:
-                    scores[a] += SP.beta * (S.qs[r, s, a] if a < n_env else S.us[r, s])
+                scores[a] = q[r, s, e, a]
+                if safety_on:
+                    scores[a] += beta * (qs[r, s, a] if a < n_env else us[r, s])
             a = -1
-            if paper_eps:
-                n_eps = 0
-                for k in range(n_env, n_act):
-                    if mask[k]:
-                        n_eps += 1
-                if n_eps > 0:
-                    for k in range(n_act):
-                        mask1[k] = mask[k] and k >= n_env
-                    a = uniform_available(mask1, u[r, t, 1])
+            if paper_eps:  # Algorithm 1 line 18: an ε-action whenever one is available
+                for k in range(n_act):
+                    mask1[k] = mask[k] and k >= n_env
+                a = uniform_available(mask1, u[r, t, SELECT])
             if a < 0:
-                a = select_one(sel_kind, sel_param, scores, mask, u[r, t, 0], u[r, t, 1], u[r, t, 2])
+                a = select_one(sel_kind, sel_param, scores, mask, u[r, t, SELECT])
             # Definition 4: the product step; Eq. 11-13: reward and discount.
-            s1, e1, reward, discount, accepting, completed, is_eps, valid = step_run(T, s, e, a, u[r, t, 3], st.tphi, r)
-            terminal = T.terminate_on_sink and T.sink[e1] and not is_eps
+            s1, e1, reward, discount, accepting, completed, is_eps, valid = step_run(T, s, e, a, u[r, t, TRANSITION])
+            if shaping and valid and not is_eps:
+                reward += shaping_step(T, tphi, r, accepting, completed, e1)
+            terminal = terminate and sink[e1] and not is_eps
             # Eq. 24.
-            fill_mask(T, s1, e1, mask1)
-            q_update(Q, r, s, e, a, reward, discount, s1, e1, terminal, mask1)
+            fill_mask(available, eps_next, s1, e1, mask1)
+            q_update(q, count, lr_mode, alpha, r, s, e, a, reward, discount, s1, e1, terminal, mask1)
             # Eq. 17-18 / 21, and the local update of Q_s.
             if not is_eps:
-                observe_transition(S, r, s, a, s1)
-                observe_status(S, SP, r, s1, T.unsafe[s1], u[r, t, 4])
-                if SP.local:
-                    update_local(S, SP, r, s, a, T.available)
-            acc = st.acc
+                observe_transition(succ, cnt, nsa, r, s, a, s1)
+                noise_u = u[r, t, NOISE] if u.shape[2] > NOISE else 1.0
+                observe_status(us, ns, noisy, label_noise, r, s1, unsafe[s1], noise_u)
+                if local:
+                    update_local(S, SP, r, s, a, available)
             acc[r, RETURN] += reward
             acc[r, DISC_RETURN] += acc[r, DISC] * reward
             acc[r, DISC] *= discount
             acc[r, STEPS] += 1
             if not is_eps:
                 acc[r, ENV_STEPS] += 1
-                if T.unsafe[s1]:
+                if unsafe[s1]:
                     acc[r, UNSAFE] += 1
             if completed:
                 acc[r, ROUNDS] += 1
             if accepting:
                 acc[r, ACCEPTING] += 1
-            if T.violation[e1]:
+            if violation[e1]:
                 acc[r, VIOLATION_STEPS] += 1
-            st.s[r] = s1
-            st.e[r] = e1
+            state[r] = s1
+            eldgba[r] = e1
             if terminal:
-                st.active[r] = False
+                active[r] = False
 
 
 @njit(cache=True)
@@ -188,17 +193,16 @@ def _greedy_rollout(T: ProductTables, q: np.ndarray, s: int, e: int, steps: int,
     n_act = q.shape[2]
     n_env = T.available.shape[1]
     mask = np.empty(n_act, dtype=np.bool_)
-    tphi = np.zeros((1, T.sink.shape[0]), dtype=np.bool_)
     out[0] = s
     for t in range(steps):
-        fill_mask(T, s, e, mask)
+        fill_mask(T.available, T.eps_next, s, e, mask)
         best = -np.inf
         a = -1
         for k in range(n_act):
             if mask[k] and q[s, e, k] > best:
                 best = q[s, e, k]
                 a = k
-        s1, e1, _, _, _, _, _, _ = step_run(T, s, e, a, u[t], tphi, 0)
+        s1, e1, _, _, _, _, _, _ = step_run(T, s, e, a, u[t])
         s, e = s1, e1
         out[t + 1] = s
         if a >= n_env:
@@ -268,7 +272,10 @@ class TabularRunner:
 
     def advance(self, steps: int) -> None:
         """``steps`` steps of every active run."""
-        u = np.stack([g.random((steps, STEP_UNIFORMS)) for g in self.generators])
+        k = 3 if self.safety_params.label_noise > 0 else 2
+        u = np.empty((self.runs, steps, k))
+        for g, row in zip(self.generators, u, strict=True):
+            g.random(out=row)
         run_steps(
             self.tables,
             self.q,

@@ -194,13 +194,13 @@ class Trainer:
 
     def run(self) -> Progress:
         """Train to the end, or until Ctrl-C (then raise :class:`Interrupted`)."""
-        self.out.mkdir(parents=True, exist_ok=True)
-        write_text_atomic(self.out / "config.yaml", self.config_text)
         previous = signal.getsignal(signal.SIGINT)
         try:
             signal.signal(signal.SIGINT, self._handle_sigint)
         except ValueError:  # not in the main thread
             previous = None
+        self.out.mkdir(parents=True, exist_ok=True)
+        write_text_atomic(self.out / "config.yaml", self.config_text)
         bar = self._bar()
         try:
             self._loop(bar)
