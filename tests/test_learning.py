@@ -17,7 +17,7 @@ from deepqsq.safety.tabular import (
     new_arrays,
     observe_status,
     observe_transition,
-    recompute_run,
+    recompute,
     update_local,
 )
 
@@ -63,15 +63,15 @@ def test_safety_values_by_hand():
     observe_transition(S.succ, S.cnt, S.nsa, 0, 1, 0, 1)
     observe_status(S.us, S.ns, P.noisy, P.label_noise, 0, 0, False, 0.5)
     assert S.nsa[0, 0, 0] == 4 and S.us[0].tolist() == [1.0, 1.0, 0.0]
-    recompute_run(S, P, 0, avail)
+    recompute(S, P, avail)
     assert S.qs[0, 0].tolist() == pytest.approx([0.75, 1.0])  # one step: P(next safe)
     assert S.vs[0, 0] == pytest.approx(0.75)  # Eq. 19: the minimum over actions
     assert S.vs[0, 2] == 0.0 and S.qs[0, 2, 0] == 0.0  # untried pair: 0 (Algorithm 1)
-    recompute_run(S, params(EQ20), 0, avail)
+    recompute(S, params(EQ20), avail)
     # Eq. 20: sum p~ V_s(s'); V_s(s1) = 1, V_s(s2) = 0 (untried).
     assert S.qs[0, 0].tolist() == pytest.approx([0.75, 1.0])
     observe_transition(S.succ, S.cnt, S.nsa, 0, 2, 0, 2)
-    recompute_run(S, params(HORIZON, horizon=2), 0, avail)
+    recompute(S, params(HORIZON, horizon=2), avail)
     # W1(s1) = u(s1) * max Q1(s1) = 1, W1(s2) = 0 * ... = 0: Q2(s0, a0) = 0.75.
     assert S.qs[0, 0].tolist() == pytest.approx([0.75, 1.0])
     # Local update refreshes the pair just tried.

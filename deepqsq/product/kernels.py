@@ -117,11 +117,14 @@ def step_run(T: ProductTables, s: int, e: int, a: int, u: float):
     Args:
         T: The tables.
         s, e: Environment and E-LDGBA state.
-        a: Product action (``>= A`` for ε-actions).
+        a: Product action (``>= A`` for ε-actions). An environment action must be
+            available in ``s``; callers turn unavailable ones into no-ops (keeping
+            this function branch-light keeps it fast, see the note above).
         u: Uniform for the environment transition (unused by ε-moves).
 
     Returns:
-        ``(s', e', reward, discount, accepting, round_completed, is_eps, valid)``.
+        ``(s', e', reward, discount, accepting, round_completed, is_eps, valid)``;
+        ``valid`` is False only for an unavailable ε-action (then nothing moves).
 
     """
     n_env = T.available.shape[1]
@@ -131,6 +134,7 @@ def step_run(T: ProductTables, s: int, e: int, a: int, u: float):
     discount = T.gamma_F
     accepting = False
     completed = False
+    valid = True
     is_eps = a >= n_env
     if is_eps:  # an ε-move changes q only (Definition 4, case 2)
         t = T.eps_next[e, a - n_env]
@@ -138,15 +142,13 @@ def step_run(T: ProductTables, s: int, e: int, a: int, u: float):
         if valid:
             e1 = np.int64(t)
     else:  # an env action: s' ~ p_S(s, a, .), q' = delta(q, L(s'))
-        valid = T.available[s, a]
-        if valid:  # (an unavailable action is a no-op: nothing moves)
-            s1 = sample_successor(T, s, a, u)
-            letter = T.letters[s1]
-            e1 = np.int64(T.next[e, letter])
-            reward = T.reward[e, letter]
-            discount = T.discount[e, letter]
-            accepting = T.accepting[e, letter]
-            completed = T.round_[e, letter]
+        s1 = sample_successor(T, s, a, u)
+        letter = T.letters[s1]
+        e1 = np.int64(T.next[e, letter])
+        reward = T.reward[e, letter]
+        discount = T.discount[e, letter]
+        accepting = T.accepting[e, letter]
+        completed = T.round_[e, letter]
     return s1, e1, reward, discount, accepting, completed, is_eps, valid
 
 
@@ -171,10 +173,15 @@ def step_batch(T, s, e, actions, u, tphi, out_f, out_b):
     ``out_f[:, 0:2]`` receive reward and discount, ``out_b[:, 0:4]`` the flags
     accepting, round completed, ε and valid.
     """
+    n_env = T.available.shape[1]
     for r in range(s.shape[0]):
-        s1, e1, rew, disc, acc, rnd, is_eps, valid = step_run(T, s[r], e[r], actions[r], u[r])
-        if T.shaping and valid and not is_eps:
-            rew += shaping_step(T, tphi, r, acc, rnd, e1)
+        a = actions[r]
+        if a < n_env and not T.available[s[r], a]:  # an unavailable action is a no-op
+            s1, e1, rew, disc, acc, rnd, is_eps, valid = s[r], e[r], 0.0, T.gamma_F, False, False, False, False
+        else:
+            s1, e1, rew, disc, acc, rnd, is_eps, valid = step_run(T, s[r], e[r], a, u[r])
+            if T.shaping and not is_eps:
+                rew += shaping_step(T, tphi, r, acc, rnd, e1)
         s[r] = s1
         e[r] = e1
         out_f[r, 0] = rew

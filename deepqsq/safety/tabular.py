@@ -122,82 +122,88 @@ def observe_status(
 
 @njit(cache=True, inline="always")
 def observe_transition(succ: np.ndarray, cnt: np.ndarray, nsa: np.ndarray, r: int, s: int, a: int, s1: int) -> None:
-    """Count ``(s, a) -> s1`` for the MLE of Eq. 18 (``SafetyArrays.succ``, ``.cnt``, ``.nsa``)."""
-    slot = -1
-    for k in range(succ.shape[3]):
-        if succ[r, s, a, k] == s1 or succ[r, s, a, k] < 0:
-            slot = k
-            break
-    if slot < 0:
-        raise RuntimeError("more successors than the model allows")
+    """Count ``(s, a) -> s1`` for the MLE of Eq. 18 (``SafetyArrays.succ``, ``.cnt``, ``.nsa``).
+
+    There are as many slots as the model's largest branching, so a free or matching
+    slot always exists.
+    """
+    slot = 0
+    while succ[r, s, a, slot] != s1 and succ[r, s, a, slot] >= 0:
+        slot += 1
     succ[r, s, a, slot] = s1
     cnt[r, s, a, slot] += 1
     nsa[r, s, a] += 1
 
 
-@njit(cache=True)
-def expected(S: SafetyArrays, r: int, s: int, a: int, values: np.ndarray) -> float:
-    """``Σ_s' p̃(s, a, s') values[s']`` (0 for an untried pair)."""
-    n = S.nsa[r, s, a]
-    if n == 0:
-        return 0.0
+@njit(cache=True, inline="always")
+def expected(succ: np.ndarray, cnt: np.ndarray, nsa: np.ndarray, r: int, s: int, a: int, values: np.ndarray) -> float:
+    """``Σ_s' p̃(s, a, s') values[s']`` (0 for an untried pair), from the count arrays."""
+    n = nsa[r, s, a]
     total = 0.0
-    for k in range(S.succ.shape[3]):
-        d = S.succ[r, s, a, k]
-        if d < 0:
-            break
-        total += S.cnt[r, s, a, k] * values[d]
-    return total / n
+    if n > 0:
+        for k in range(succ.shape[3]):
+            d = succ[r, s, a, k]
+            if d < 0:
+                break
+            total += cnt[r, s, a, k] * values[d]
+        total /= n
+    return total
 
 
-@njit(cache=True)
-def _state_value(S: SafetyArrays, r: int, s: int, available: np.ndarray) -> float:
+@njit(cache=True, inline="always")
+def state_value(succ, cnt, nsa, us, r: int, s: int, available: np.ndarray) -> float:
     """Eq. 19 for one state: the minimum over available actions (untried: 0)."""
     v = np.inf
     for a in range(available.shape[1]):
         if available[s, a]:
-            q = expected(S, r, s, a, S.us[r])
+            q = expected(succ, cnt, nsa, r, s, a, us[r])
             if q < v:
                 v = q
     return 0.0 if v == np.inf else v
 
 
 @njit(cache=True)
-def recompute_run(S: SafetyArrays, P: SafetyParams, r: int, available: np.ndarray) -> None:
-    """Recompute ``V_s`` and ``Q_s`` of run ``r`` everywhere (global update)."""
+def recompute(S: SafetyArrays, P: SafetyParams, available: np.ndarray) -> None:
+    """Recompute ``V_s`` and ``Q_s`` of every run everywhere (the global update)."""
+    succ, cnt, nsa, us, vs, qs, w_out = S.succ, S.cnt, S.nsa, S.us, S.vs, S.qs, S.w
+    mode, horizon = P.mode, P.horizon
+    n_runs = us.shape[0]
     n_s, n_a = available.shape
-    for s in range(n_s):
-        S.vs[r, s] = _state_value(S, r, s, available)
-    if P.mode == ONE_STEP or P.mode == EQ20:
-        values = S.us[r] if P.mode == ONE_STEP else S.vs[r]
+    for r in range(n_runs):
         for s in range(n_s):
-            for a in range(n_a):
-                S.qs[r, s, a] = expected(S, r, s, a, values) if available[s, a] else 0.0
-        return
-    w = S.us[r].copy()
-    for h in range(P.horizon):
-        for s in range(n_s):
-            for a in range(n_a):
-                S.qs[r, s, a] = expected(S, r, s, a, w) if available[s, a] else 0.0
-        if h < P.horizon - 1:
-            new_w = np.empty(n_s)
+            vs[r, s] = state_value(succ, cnt, nsa, us, r, s, available)
+        if mode == ONE_STEP or mode == EQ20:
+            values = us[r] if mode == ONE_STEP else vs[r]
             for s in range(n_s):
-                best = 0.0
                 for a in range(n_a):
-                    if available[s, a] and S.qs[r, s, a] > best:
-                        best = S.qs[r, s, a]
-                new_w[s] = S.us[r, s] * best
-            w = new_w
-    S.w[r, :] = w
+                    qs[r, s, a] = expected(succ, cnt, nsa, r, s, a, values) if available[s, a] else 0.0
+        else:
+            w = us[r].copy()
+            for h in range(horizon):
+                for s in range(n_s):
+                    for a in range(n_a):
+                        qs[r, s, a] = expected(succ, cnt, nsa, r, s, a, w) if available[s, a] else 0.0
+                if h < horizon - 1:
+                    new_w = np.empty(n_s)
+                    for s in range(n_s):
+                        best = 0.0
+                        for a in range(n_a):
+                            if available[s, a] and qs[r, s, a] > best:
+                                best = qs[r, s, a]
+                        new_w[s] = us[r, s] * best
+                    w = new_w
+            w_out[r, :] = w
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def update_local(S: SafetyArrays, P: SafetyParams, r: int, s: int, a: int, available: np.ndarray) -> None:
     """After a step from ``(s, a)``: refresh ``V_s(s)`` and ``Q_s(s, a)`` (local update)."""
-    S.vs[r, s] = _state_value(S, r, s, available)
+    succ, cnt, nsa, us = S.succ, S.cnt, S.nsa, S.us
+    S.vs[r, s] = state_value(succ, cnt, nsa, us, r, s, available)
     if P.mode == ONE_STEP:
-        S.qs[r, s, a] = expected(S, r, s, a, S.us[r])
+        values = us[r]
     elif P.mode == EQ20:
-        S.qs[r, s, a] = expected(S, r, s, a, S.vs[r])
+        values = S.vs[r]
     else:
-        S.qs[r, s, a] = expected(S, r, s, a, S.w[r] if P.horizon > 1 else S.us[r])
+        values = S.w[r] if P.horizon > 1 else us[r]
+    S.qs[r, s, a] = expected(succ, cnt, nsa, r, s, a, values)

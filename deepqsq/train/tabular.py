@@ -21,7 +21,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from deepqsq.config.schema import Config
 from deepqsq.exact.product import ExactProduct
@@ -38,7 +38,7 @@ from deepqsq.safety.tabular import (
     new_arrays,
     observe_status,
     observe_transition,
-    recompute_run,
+    recompute,
     update_local,
 )
 
@@ -95,7 +95,7 @@ def reset_runs(T: ProductTables, S: SafetyArrays, SP: SafetyParams, st: RunState
         st.acc[r, DISC] = 1.0
 
 
-@njit(cache=True)
+@njit(cache=True, parallel=True)
 def run_steps(
     T: ProductTables,
     Q: QTable,
@@ -130,21 +130,27 @@ def run_steps(
     n_runs = state.shape[0]
     n_act = q.shape[3]
     n_env = available.shape[1]
-    mask = np.empty(n_act, dtype=np.bool_)
-    mask1 = np.empty(n_act, dtype=np.bool_)
-    scores = np.empty(n_act)
-    for t in range(u.shape[1]):
-        for r in range(n_runs):
+    # Runs are independent: each advances through the chunk on its own (in parallel
+    # threads), and all of them have advanced by the chunk when the call returns.
+    for r in prange(n_runs):
+        mask = np.empty(n_act, dtype=np.bool_)
+        mask1 = np.empty(n_act, dtype=np.bool_)
+        scores = np.empty(n_act)
+        for t in range(u.shape[1]):
             if not active[r]:
                 continue
             s = state[r]
             e = eldgba[r]
             fill_mask(available, eps_next, s, e, mask)
             # Eq. 25: argmax Q(x, u) + beta Q_s(s, u); an ε-action keeps s: Q_s = u_s(s).
-            for a in range(n_act):
-                scores[a] = q[r, s, e, a]
-                if safety_on:
-                    scores[a] += beta * (qs[r, s, a] if a < n_env else us[r, s])
+            if safety_on:
+                for a in range(n_env):
+                    scores[a] = q[r, s, e, a] + beta * qs[r, s, a]
+                for a in range(n_env, n_act):
+                    scores[a] = q[r, s, e, a] + beta * us[r, s]
+            else:
+                for a in range(n_act):
+                    scores[a] = q[r, s, e, a]
             a = -1
             if paper_eps:  # Algorithm 1 line 18: an ε-action whenever one is available
                 for k in range(n_act):
@@ -154,7 +160,7 @@ def run_steps(
                 a = select_one(sel_kind, sel_param, scores, mask, u[r, t, SELECT])
             # Definition 4: the product step; Eq. 11-13: reward and discount.
             s1, e1, reward, discount, accepting, completed, is_eps, valid = step_run(T, s, e, a, u[r, t, TRANSITION])
-            if shaping and valid and not is_eps:
+            if shaping and not is_eps:
                 reward += shaping_step(T, tphi, r, accepting, completed, e1)
             terminal = terminate and sink[e1] and not is_eps
             # Eq. 24.
@@ -263,8 +269,7 @@ class TabularRunner:
         """Global safety update (Algorithm 1 line 14), ε for the episode, reset."""
         sp = self.safety_params
         if sp.enabled and (not sp.local or sp.mode == MODES["horizon"]):
-            for r in range(self.runs):
-                recompute_run(self.safety, sp, r, self.model.available)
+            recompute(self.safety, sp, self.model.available)
         self._param = self.selector.parameter(episode)
         u = np.stack([g.random(RESET_UNIFORMS) for g in self.generators])
         reset_runs(self.tables, self.safety, sp, self.state, self._initial_cum, u)
@@ -346,8 +351,7 @@ class TabularRunner:
 
     def refresh_safety(self) -> None:
         """Recompute every run's safety values (for reports and plots)."""
-        for r in range(self.runs):
-            recompute_run(self.safety, self.safety_params, r, self.model.available)
+        recompute(self.safety, self.safety_params, self.model.available)
 
     # ------------------------------------------------------- checkpoints
     def state_dict(self) -> dict:
