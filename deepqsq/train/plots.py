@@ -124,6 +124,17 @@ def safety_maps(env, runner, path: Path) -> None:
     _save(fig, path)
 
 
+def _smooth(data: np.ndarray, window: int) -> np.ndarray:
+    """Moving average along the last axis (``window`` episodes, shorter at the start)."""
+    if window <= 1:
+        return data
+    c = np.cumsum(data, axis=-1)
+    out = c.copy()
+    out[..., window:] = c[..., window:] - c[..., :-window]
+    n = np.minimum(np.arange(1, data.shape[-1] + 1), window)
+    return out / n
+
+
 def _band(ax, x, data, label):
     mean = data.mean(axis=0)
     ax.plot(x, mean, label=label, lw=1)
@@ -147,21 +158,22 @@ def curves(rows: list[list], runs: int, out: Path) -> None:
         return m
 
     x = np.arange(1, episodes + 1)
-    fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
+    window = max(1, episodes // 100)
+    fig, axes = plt.subplots(1, 2, figsize=(9.5, 3.2), gridspec_kw={"wspace": 0.3})
     unsafe = per_run("unsafe_visits")
-    _band(axes[0], x, unsafe, "per episode")
+    _band(axes[0], x, _smooth(unsafe, window), "per episode")
     axes[0].set_xlabel("episode")
-    axes[0].set_ylabel("unsafe visits")
+    axes[0].set_ylabel(f"unsafe visits per episode ({window}-episode mean)" if window > 1 else "unsafe visits")
     axes[0].set_title(f"unsafe visits (mean and min-max over {runs} runs)", fontsize=9)
     _band(axes[1], x, np.cumsum(unsafe, axis=1), "cumulative")
     axes[1].set_xlabel("episode")
     axes[1].set_ylabel("unsafe visits so far")
     _save(fig, out / "unsafe_visits.png")
-    fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
+    fig, axes = plt.subplots(1, 2, figsize=(9.5, 3.2), gridspec_kw={"wspace": 0.3})
     _band(axes[0], x, per_run("value_start"), "U(x0)")
     axes[0].set_title("value at the start state, max_u Q(x0, u)", fontsize=9)
     axes[0].set_xlabel("episode")
-    _band(axes[1], x, per_run("return"), "return")
+    _band(axes[1], x, _smooth(per_run("return"), window), "return")
     axes[1].set_title("return per episode", fontsize=9)
     axes[1].set_xlabel("episode")
     _save(fig, out / "learning_curve.png")

@@ -63,6 +63,9 @@ def bench_steps(steps: int) -> None:
     wrapped = steps / (time.perf_counter() - t0)
     print(f"\nsingle env steps/s: raw grid {raw:,.0f}, product wrapper {wrapped:,.0f} (overhead x{raw / wrapped:.2f})")
     task = Task(PHI2)
+    warm = BatchedProduct(env.model, task, [0])
+    warm.reset()
+    warm.step(np.zeros(1, dtype=np.int64))  # compile (cached on disk after the first run)
     for n in (1, 10, 100, 1000):
         batch = BatchedProduct(env.model, task, list(range(n)))
         batch.reset()
