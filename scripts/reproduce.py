@@ -100,9 +100,8 @@ def main() -> None:
         results[name] = (summary, target)
         for fig in FIGURES.get(name, ()):
             shutil.copy(target / "plots" / f"{fig}.png", figures / f"{name}_{fig}.png")
-    print(
-        "| config | runs | unsafe visits: mean (min–max) | violation episodes | greedy policy satisfaction | Pmax | value error | time s |"
-    )
+    header = ["config", "runs", "unsafe visits: mean (min–max)", "violation episodes", "greedy policy satisfaction"]
+    print("| " + " | ".join([*header, "Pmax", "value error", "time s"]) + " |")
     print("|---|---|---|---|---|---|---|---|")
     for name, (s, _) in results.items():
         sat = fmt_prob(s["policy_satisfaction"])
@@ -121,9 +120,8 @@ def main() -> None:
             f"per run P(no violation) {[round(m['p_no_violation'], 3) for m in s['horizon_metrics']]}"
         )
     red = window_reduction(results["example1_stoch_q"][1], results["example1_stoch_safe"][1], 1000)
-    print(
-        f"\nExample 1 stochastic, unsafe visits saved by safety values per 1,000 episodes: {[round(float(x), 2) for x in red]}"
-    )
+    saved = [round(float(x), 2) for x in red]
+    print(f"\nExample 1 stochastic, unsafe visits saved by safety values per 1,000 episodes: {saved}")
     print("\n50 seeds:")
     for name in ("example1_det_q", "example1_det_safe", "example1_stoch_q", "example1_stoch_safe"):
         s, _ = run(name, out, ["train.runs=50", "train.plots=false"])
