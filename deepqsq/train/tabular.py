@@ -265,6 +265,30 @@ class TabularRunner:
         self._value_start = np.zeros(runs)
 
     # ------------------------------------------------------------ protocol
+    def warm_up(self) -> None:
+        """Compile the kernels (numba; cached on disk after the first use) without
+        touching the runs' tables or random streams.
+        """
+        k = 3 if self.safety_params.label_noise > 0 else 2
+        scratch = RunState(*(a.copy() for a in self.state))
+        safety = SafetyArrays(*(a.copy() for a in self.safety))
+        q = self.q._replace(q=self.q.q.copy(), count=self.q.count.copy())
+        reset_runs(
+            self.tables, safety, self.safety_params, scratch, self._initial_cum, np.zeros((self.runs, RESET_UNIFORMS))
+        )
+        recompute(safety, self.safety_params, self.model.available)
+        run_steps(
+            self.tables,
+            q,
+            safety,
+            self.safety_params,
+            self.selector.kind,
+            0.0,
+            self.paper_eps,
+            scratch,
+            np.zeros((self.runs, 1, k)),
+        )
+
     def begin_episode(self, episode: int) -> None:
         """Global safety update (Algorithm 1 line 14), ε for the episode, reset."""
         sp = self.safety_params

@@ -66,7 +66,11 @@ class Runner(Protocol):
     runs: int
 
     def begin_episode(self, episode: int) -> None:
-        """Prepare episode ``episode`` (counted from 1) and reset every run."""
+        """Prepare episode ``episode`` (counted from 1) and reset every run.
+
+        A runner may also define ``warm_up()`` (compile, load, ...), called once
+        before training starts and not counted in the wall time.
+        """
 
     def advance(self, steps: int) -> None:
         """Advance every run by ``steps`` product steps."""
@@ -201,6 +205,9 @@ class Trainer:
             previous = None
         self.out.mkdir(parents=True, exist_ok=True)
         write_text_atomic(self.out / "config.yaml", self.config_text)
+        warm_up = getattr(self.runner, "warm_up", None)
+        if warm_up is not None:
+            warm_up()  # compile before the clock starts
         bar = self._bar()
         try:
             self._loop(bar)
