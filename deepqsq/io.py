@@ -9,6 +9,15 @@ from pathlib import Path
 from typing import Any
 
 
+def read_text(path: str | os.PathLike, error: type[Exception]) -> str:
+    """A file's text, or ``error("PATH: cannot read (reason)")``."""
+    p = Path(path)
+    try:
+        return p.read_text()
+    except OSError as exc:
+        raise error(f"{p}: cannot read ({exc.strerror or exc})") from None
+
+
 def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> None:
     """Write ``data`` to a temporary file beside ``path`` and rename it into place."""
     path = Path(path)

@@ -207,11 +207,10 @@ def read_yaml(path: str | os.PathLike) -> dict[str, Any]:
     """
     import yaml
 
+    from deepqsq.io import read_text
+
     p = Path(path)
-    try:
-        text = p.read_text()
-    except OSError as exc:
-        raise ConfigError(f"{p}: cannot read ({exc.strerror or exc})") from None
+    text = read_text(p, ConfigError)
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:

@@ -109,11 +109,10 @@ def load(path: str | os.PathLike) -> ExplicitMDP:
         ModelError: If the file cannot be read, is not JSON, or is not a valid model.
 
     """
+    from deepqsq.io import read_text
+
     p = Path(path)
-    try:
-        text = p.read_text()
-    except OSError as exc:
-        raise ModelError(f"{p}: cannot read ({exc.strerror or exc})") from None
+    text = read_text(p, ModelError)
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
