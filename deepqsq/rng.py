@@ -62,24 +62,3 @@ class UniformStreams:
         for i in full:
             self._refill(int(i))
         return out
-
-    def draw_k(self, k: int, mask: np.ndarray | None = None) -> np.ndarray:
-        """``(n, k)`` uniforms: ``k`` consecutive draws per stream."""
-        return np.stack([self.draw(mask) for _ in range(k)], axis=1)
-
-    def state(self) -> dict:
-        """A picklable snapshot (generators and buffers) for checkpoints."""
-        return {
-            "generators": [g.bit_generator.state for g in self.generators],
-            "buf": self._buf.copy(),
-            "ptr": self._ptr.copy(),
-            "block": self.block,
-        }
-
-    def set_state(self, state: dict) -> None:
-        """Restore a snapshot made by :meth:`state`."""
-        for g, s in zip(self.generators, state["generators"], strict=True):
-            g.bit_generator.state = s
-        self._buf = state["buf"].copy()
-        self._ptr = state["ptr"].copy()
-        self.block = int(state["block"])

@@ -137,10 +137,9 @@ class ExactProduct:
         policy = np.asarray(policy, dtype=np.int64)
         if policy.shape != (self.n_states,):
             raise ValueError(f"policy has shape {policy.shape}, expected ({self.n_states},)")
+        # Column n_actions holds the collapsed sink's self-loop (its action is -1).
         table = np.full((self.n_states, self.n_actions + 1), -1, dtype=np.int64)
-        table[self.choice_state, self.choice_action] = np.arange(self.n_choices)  # -1 -> last column
-        sinks = self.choice_action < 0
-        table[self.choice_state[sinks], self.n_actions] = np.flatnonzero(sinks)
+        table[self.choice_state, self.choice_action] = np.arange(self.n_choices)
         is_sink = self.collapsed
         col = np.where(is_sink, self.n_actions, np.clip(policy, 0, self.n_actions - 1))
         out = table[np.arange(self.n_states), col]

@@ -48,8 +48,13 @@ def training_totals(rows: list[list[Any]], runs: int) -> dict[str, Any]:
     return out
 
 
-def exact_evaluation(runner, model, task, horizon: int) -> dict[str, Any]:
-    """Pmax, the runs' greedy-policy satisfaction and value errors (and horizon metrics)."""
+def exact_evaluation(runner, model, task, horizon: int):
+    """Pmax, the runs' greedy-policy satisfaction and value errors (and horizon metrics).
+
+    Returns:
+        ``(summary entries, PmaxResult, ExactProduct)``.
+
+    """
     product = build_product(model, task)
     res = pmax(model, task, product=product, warn=False)
     policies = runner.greedy_policy(product)
