@@ -7,7 +7,7 @@ import pytest
 from scipy import stats
 
 from deepqsq.explore import Schedule
-from deepqsq.explore.selectors import BOLTZMANN, EGREEDY, GREEDY, select_batch, select_one
+from deepqsq.explore.selectors import BOLTZMANN, EGREEDY, GREEDY, NO_TABLE, select_batch, select_one
 from deepqsq.learners.tabular import CONSTANT, COUNT, POWER, greedy_policy, new_table, q_update
 from deepqsq.safety.tabular import (
     EQ20,
@@ -97,18 +97,18 @@ def test_selectors():
     n = 30000
     scores = np.tile([1.0, 3.0, 3.0, 0.0, 3.0], (n, 1))
     mask = np.tile([True, True, True, True, False], (n, 1))
-    u = rng.random(n)
-    greedy = select_batch(GREEDY, 0.0, scores, mask, u)
+    u = rng.random((n, 1))
+    greedy = select_batch(GREEDY, 0.0, scores, mask, u, NO_TABLE)
     counts = np.bincount(greedy, minlength=5)
     assert counts[0] == counts[3] == counts[4] == 0  # the masked tie (index 4) is never picked
     assert stats.chisquare(counts[1:3]).pvalue > 1e-3  # ties uniform
-    eg = np.bincount(select_batch(EGREEDY, 0.4, scores, mask, u), minlength=5) / n
+    eg = np.bincount(select_batch(EGREEDY, 0.4, scores, mask, u, NO_TABLE), minlength=5) / n
     assert eg == pytest.approx([0.1, 0.3 + 0.1, 0.3 + 0.1, 0.1, 0.0], abs=0.015)
-    bz = np.bincount(select_batch(BOLTZMANN, 1.0, scores, mask, u), minlength=5) / n
+    bz = np.bincount(select_batch(BOLTZMANN, 1.0, scores, mask, u, NO_TABLE), minlength=5) / n
     w = np.exp(np.array([1.0, 3.0, 3.0, 0.0]) - 3.0)
     assert bz[:4] == pytest.approx(w / w.sum(), abs=0.015) and bz[4] == 0
-    assert select_one(EGREEDY, 0.0, np.array([0.0, 0.0]), np.array([False, True]), 0.9) == 1
-    assert select_one(EGREEDY, 1.0, np.array([5.0, 0.0, 0.0]), np.array([True, True, True]), 0.99) == 2
+    assert select_one(EGREEDY, 0.0, np.array([0.0, 0.0]), np.array([False, True]), 0.9, 0.0, NO_TABLE) == 1
+    assert select_one(EGREEDY, 1.0, np.array([5.0, 0.0, 0.0]), np.array([True, True, True]), 0.99, 0.0, NO_TABLE) == 2
 
 
 def test_greedy_policy_splits_ties():

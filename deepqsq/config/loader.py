@@ -135,9 +135,14 @@ def _check_ranges(c: Config) -> None:
     need(e.start >= 0, "explore.start", f"= {e.start} must be 0 or more")
     need(e.end >= 0, "explore.end", f"= {e.end} must be 0 or more")
     need(e.decay_episodes >= 0, "explore.decay_episodes", f"= {e.decay_episodes} must be 0 or more")
-    if e.kind == "egreedy":
-        need(e.start <= 1, "explore.start", f"= {e.start} is an ε and must be at most 1")
-        need(e.end <= 1, "explore.end", f"= {e.end} is an ε and must be at most 1")
+    if e.kind in ("egreedy", "quantum"):
+        what = "an ε" if e.kind == "egreedy" else "a noise probability"
+        need(e.start <= 1, "explore.start", f"= {e.start} is {what} and must be at most 1")
+        need(e.end <= 1, "explore.end", f"= {e.end} is {what} and must be at most 1")
+    qc = c.quantum
+    if qc.p_meas is not None:
+        need(0 <= qc.p_meas <= 1, "quantum.p_meas", f"= {qc.p_meas} must be a probability in [0, 1]")
+    need(0 < qc.resolution <= 1, "quantum.resolution", f"= {qc.resolution} must lie in (0, 1]")
     if e.schedule == "exponential":
         need(e.start > 0 and e.end > 0, "explore.end", "must be positive for an exponential schedule")
     s = c.safety

@@ -57,16 +57,28 @@ class AgentConfig:
 class ExploreConfig:
     """The action selector (Eq. 25) and its schedule."""
 
-    kind: Literal["egreedy", "boltzmann", "greedy"] = "egreedy"
-    """egreedy (Eq. 25), boltzmann (softmax of Q + beta Q_s) or greedy."""
+    kind: Literal["egreedy", "boltzmann", "quantum", "greedy"] = "egreedy"
+    """egreedy (Eq. 25), boltzmann (softmax of Q + beta Q_s), quantum (Algorithm 2) or greedy."""
     schedule: Literal["inverse", "constant", "linear", "exponential"] = "inverse"
     """inverse: start / episode (Algorithm 1's 1/episode); or constant, linear, exponential from start to end."""
     start: float = 1.0
-    """The exploration parameter (ε, or the Boltzmann temperature) at the first episode."""
+    """The exploration parameter (ε, the Boltzmann temperature, the quantum noise p) at the first episode."""
     end: float = 0.01
     """Its value at the end of the decay (linear, exponential)."""
     decay_episodes: int = 0
     """Episodes over which linear / exponential decay; 0: all episodes."""
+
+
+@dataclass(frozen=True)
+class QuantumConfig:
+    """Quantum action selection (Algorithm 2); the noise level p follows the explore schedule."""
+
+    method: Literal["exact", "circuit"] = "exact"
+    """exact: outcome tables from the density matrix; circuit: one simulator shot per selection."""
+    p_meas: float | None = None
+    """Readout flip probability; None: equal to the scheduled gate noise p (the paper)."""
+    resolution: float = 0.005
+    """Scheduled noise levels are rounded to multiples of this (one exact table per level)."""
 
 
 @dataclass(frozen=True)
@@ -117,6 +129,8 @@ class Config:
     """The learner."""
     explore: ExploreConfig = field(default_factory=ExploreConfig)
     """The action selector."""
+    quantum: QuantumConfig = field(default_factory=QuantumConfig)
+    """Quantum action selection (explore.kind: quantum)."""
     safety: SafetyConfig = field(default_factory=SafetyConfig)
     """Safety values."""
     train: TrainConfig = field(default_factory=TrainConfig)

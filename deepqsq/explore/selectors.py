@@ -21,9 +21,10 @@ from numba import njit
 
 from deepqsq.explore.schedules import Schedule
 
-GREEDY, EGREEDY, BOLTZMANN = 0, 1, 2
-N_UNIFORMS = 1
-"""Uniforms a selection consumes (one: see :func:`select_one`)."""
+GREEDY, EGREEDY, BOLTZMANN, QUANTUM = 0, 1, 2, 3
+
+NO_TABLE = np.zeros((1, 1, 1))
+"""The selector table of selectors that need none (see :meth:`Selector.table`)."""
 
 
 class Selector(Protocol):
@@ -32,8 +33,15 @@ class Selector(Protocol):
     kind: int
     """The code :func:`select_one` dispatches on."""
 
+    n_uniforms: int
+    """Uniforms one selection consumes (1, or 2 for the quantum selector)."""
+
     def parameter(self, episode: int) -> float:
-        """The selector's parameter (ε, temperature) for an episode counted from 1."""
+        """The selector's parameter (ε, temperature, noise level) for an episode counted from 1."""
+        ...
+
+    def table(self, parameter: float, n_actions: int) -> np.ndarray:
+        """float ``(U + 1, U, U)`` data for :func:`select_one` (``NO_TABLE`` if none)."""
         ...
 
 
@@ -42,9 +50,13 @@ class Greedy:
     """Always the best action (ties at random); for evaluation."""
 
     kind: int = GREEDY
+    n_uniforms: int = 1
 
     def parameter(self, episode: int) -> float:
         return 0.0
+
+    def table(self, parameter: float, n_actions: int) -> np.ndarray:
+        return NO_TABLE
 
 
 @dataclass(frozen=True)
@@ -53,9 +65,13 @@ class EpsilonGreedy:
 
     schedule: Schedule
     kind: int = EGREEDY
+    n_uniforms: int = 1
 
     def parameter(self, episode: int) -> float:
         return min(1.0, self.schedule(episode))
+
+    def table(self, parameter: float, n_actions: int) -> np.ndarray:
+        return NO_TABLE
 
 
 @dataclass(frozen=True)
@@ -64,9 +80,13 @@ class Boltzmann:
 
     schedule: Schedule
     kind: int = BOLTZMANN
+    n_uniforms: int = 1
 
     def parameter(self, episode: int) -> float:
         return self.schedule(episode)
+
+    def table(self, parameter: float, n_actions: int) -> np.ndarray:
+        return NO_TABLE
 
 
 @njit(cache=True, inline="always")
@@ -134,20 +154,50 @@ def softmax_sample(scores: np.ndarray, mask: np.ndarray, temperature: float, u: 
 
 
 @njit(cache=True, inline="always")
-def select_one(kind: int, param: float, scores: np.ndarray, mask: np.ndarray, u: float) -> int:
-    """One selection from one uniform.
+def quantum_sample(scores: np.ndarray, mask: np.ndarray, table: np.ndarray, u: float, u2: float) -> int:
+    """Algorithm 2 from its outcome table: mark the best available action (ties by
+    ``u``), then draw the measured one from ``table[M, marked]`` (cumulative, over the
+    ``M`` available actions in increasing order) with ``u2``."""
+    best = argmax_random(scores, mask, u)
+    n_avail = 0
+    marked = 0
+    for a in range(mask.shape[0]):
+        if mask[a]:
+            if a == best:
+                marked = n_avail
+            n_avail += 1
+    k = 0
+    while k < n_avail - 1 and table[n_avail, marked, k] <= u2:
+        k += 1
+    out = -1
+    for a in range(mask.shape[0]):
+        if mask[a]:
+            if k == 0:
+                out = a
+                break
+            k -= 1
+    return out
+
+
+@njit(cache=True, inline="always")
+def select_one(
+    kind: int, param: float, scores: np.ndarray, mask: np.ndarray, u: float, u2: float, table: np.ndarray
+) -> int:
+    """One selection.
 
     ε-greedy reads ``u < ε`` as the explore coin and rescales ``u`` within the branch
     taken (``u / ε`` picks the random action, ``(u - ε) / (1 - ε)`` breaks ties): given
     the branch, the rescaled number is again uniform, so one draw does the work of three.
 
     Args:
-        kind: ``GREEDY``, ``EGREEDY`` or ``BOLTZMANN``.
-        param: ε or the temperature.
+        kind: ``GREEDY``, ``EGREEDY``, ``BOLTZMANN`` or ``QUANTUM``.
+        param: ε, the temperature, or the noise level (informative only: the quantum
+            selector's distribution is in ``table``).
         scores: float ``(U,)``: ``Q + beta * Q_s``.
         mask: bool ``(U,)``: available actions.
         u: A uniform in ``[0, 1)``.
-
+        u2: A second uniform (used by the quantum selector only).
+        table: The selector's table (:meth:`Selector.table`).
     """
     if kind == EGREEDY and u < param:
         a = uniform_available(mask, u / param)
@@ -155,26 +205,37 @@ def select_one(kind: int, param: float, scores: np.ndarray, mask: np.ndarray, u:
         a = argmax_random(scores, mask, (u - param) / (1.0 - param))
     elif kind == BOLTZMANN and param > 0.0:
         a = softmax_sample(scores, mask, param, u)
+    elif kind == QUANTUM:
+        a = quantum_sample(scores, mask, table, u, u2)
     else:
         a = argmax_random(scores, mask, u)
     return a
 
 
 @njit(cache=True)
-def select_batch(kind: int, param: float, scores: np.ndarray, mask: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """:func:`select_one` for every row of ``scores`` ``(n, U)`` with uniforms ``u`` ``(n,)``."""
+def select_batch(
+    kind: int, param: float, scores: np.ndarray, mask: np.ndarray, u: np.ndarray, table: np.ndarray
+) -> np.ndarray:
+    """:func:`select_one` for every row of ``scores`` ``(n, U)``; ``u`` is ``(n, k)``
+    with ``k >= 1`` uniforms per row (the second one for the quantum selector)."""
     out = np.empty(scores.shape[0], dtype=np.int64)
     for i in range(scores.shape[0]):
-        out[i] = select_one(kind, param, scores[i], mask[i], u[i])
+        u2 = u[i, 1] if u.shape[1] > 1 else 0.0
+        out[i] = select_one(kind, param, scores[i], mask[i], u[i, 0], u2, table)
     return out
 
 
-def make_selector(kind: str, schedule: Schedule) -> Selector:
-    """A selector by name: ``egreedy``, ``boltzmann`` or ``greedy``."""
+def make_selector(kind: str, schedule: Schedule, **options) -> Selector:
+    """A selector by name: ``egreedy``, ``boltzmann``, ``greedy`` or ``quantum``
+    (``options`` go to :class:`deepqsq.quantum.selector.QuantumSelector`)."""
     if kind == "egreedy":
         return EpsilonGreedy(schedule)
     if kind == "boltzmann":
         return Boltzmann(schedule)
     if kind == "greedy":
         return Greedy()
+    if kind == "quantum":
+        from deepqsq.quantum.selector import QuantumSelector
+
+        return QuantumSelector(schedule, **options)
     raise ValueError(f"unknown selector {kind!r}")

@@ -73,7 +73,15 @@ def prepare(config: Config) -> Prepared:
     e = config.explore
     episodes = config.train.episodes
     schedule = Schedule(e.schedule, e.start, e.end, e.decay_episodes or episodes)
-    selector = make_selector(e.kind, schedule)
+    options = {}
+    if e.kind == "quantum":
+        if config.quantum.method == "circuit":
+            raise ConfigError(
+                "quantum.method: circuit runs one simulator shot per selection (about 1.5 ms); tabular training "
+                "samples the same distribution from the exact tables: use quantum.method: exact"
+            )
+        options = {"p_meas": config.quantum.p_meas, "resolution": config.quantum.resolution}
+    selector = make_selector(e.kind, schedule, **options)
     noise = float(getattr(env.unwrapped, "label_noise", 0.0))
     runner = TabularRunner(model, task, config, selector, label_noise=noise)
     return Prepared(config=config, env=env, model=model, task=task, runner=runner)

@@ -11,8 +11,9 @@ the :class:`~deepqsq.train.trainer.Runner` protocol the trainer drives.
 
 Randomness: run ``r`` draws from its own generator, seeded with ``seed + r``: two
 uniforms per episode reset (start state, label noise) and, per step, one for the
-action selection, one for the transition and, when the sensor is noisy, one for the
-label noise, whether or not they are used. So a run gives the same result alone or inside a batch, and a run interrupted
+action selection, one for the transition, a second one for the selection when the
+selector needs it (quantum) and one for the label noise when the sensor is noisy,
+whether or not they are used. So a run gives the same result alone or inside a batch, and a run interrupted
 and resumed gives the same result as an uninterrupted one.
 """
 
@@ -43,7 +44,7 @@ from deepqsq.safety.tabular import (
 )
 
 RESET_UNIFORMS = 2
-SELECT, TRANSITION, NOISE = 0, 1, 2  # columns of the per-step uniforms
+SELECT, TRANSITION = 0, 1  # columns of the per-step uniforms; then the selector's second and the noise
 
 # Per-episode accumulators (columns of RunState.acc).
 RETURN, DISC_RETURN, DISC, STEPS, ENV_STEPS, UNSAFE, ROUNDS, ACCEPTING, VIOLATION_STEPS = range(9)
@@ -103,9 +104,12 @@ def run_steps(
     SP: SafetyParams,
     sel_kind: int,
     sel_param: float,
+    sel_table: np.ndarray,
     paper_eps: bool,
     st: RunState,
     u: np.ndarray,
+    col_select2: int,
+    col_noise: int,
 ) -> None:
     """Advance every active run by ``u.shape[1]`` steps of Algorithm 1.
 
@@ -113,10 +117,12 @@ def run_steps(
         T: Product tables.
         Q: Q-table (Eq. 24).
         S, SP: Safety tables and parameters (Eq. 17-21).
-        sel_kind, sel_param: The selector and its parameter for this episode.
+        sel_kind, sel_param, sel_table: The selector, its parameter and table for this episode.
         paper_eps: Take an ε-action whenever one is available (Alg. 1 line 18).
         st: Run states, updated in place.
-        u: float64 ``(R, n, k)`` uniforms: selection, transition and (``k = 3``) label noise.
+        u: float64 ``(R, n, k)`` uniforms: selection, transition, then optional columns.
+        col_select2, col_noise: Columns of ``u`` with the selector's second uniform and
+            the label-noise uniform, -1 where there is none.
 
     """
     # Named-tuple fields are read once here: numba runs the loop much faster on
@@ -157,7 +163,8 @@ def run_steps(
                     mask1[k] = mask[k] and k >= n_env
                 a = uniform_available(mask1, u[r, t, SELECT])
             if a < 0:
-                a = select_one(sel_kind, sel_param, scores, mask, u[r, t, SELECT])
+                u2 = u[r, t, col_select2] if col_select2 >= 0 else 0.0
+                a = select_one(sel_kind, sel_param, scores, mask, u[r, t, SELECT], u2, sel_table)
             # Definition 4: the product step; Eq. 11-13: reward and discount.
             s1, e1, reward, discount, accepting, completed, is_eps, valid = step_run(T, s, e, a, u[r, t, TRANSITION])
             if shaping and not is_eps:
@@ -169,7 +176,7 @@ def run_steps(
             # Eq. 17-18 / 21, and the local update of Q_s.
             if not is_eps:
                 observe_transition(succ, cnt, nsa, r, s, a, s1)
-                noise_u = u[r, t, NOISE] if u.shape[2] > NOISE else 1.0
+                noise_u = u[r, t, col_noise] if col_noise >= 0 else 1.0
                 observe_status(us, ns, noisy, label_noise, r, s1, unsafe[s1], noise_u)
                 if local:
                     update_local(S, SP, r, s, a, available)
@@ -263,13 +270,17 @@ class TabularRunner:
         self._initial_cum = cum
         self._param = 0.0
         self._value_start = np.zeros(runs)
+        # Uniform columns per step: selection, transition, [selection 2], [label noise].
+        self._col_select2 = 2 if selector.n_uniforms > 1 else -1
+        self._col_noise = 2 + (selector.n_uniforms > 1) if label_noise > 0 else -1
+        self._n_uniforms = 2 + (selector.n_uniforms > 1) + (label_noise > 0)
+        self._sel_table = selector.table(selector.parameter(1), n_u)
 
     # ------------------------------------------------------------ protocol
     def warm_up(self) -> None:
         """Compile the kernels (numba; cached on disk after the first use) without
         touching the runs' tables or random streams.
         """
-        k = 3 if self.safety_params.label_noise > 0 else 2
         scratch = RunState(*(a.copy() for a in self.state))
         safety = SafetyArrays(*(a.copy() for a in self.safety))
         q = self.q._replace(q=self.q.q.copy(), count=self.q.count.copy())
@@ -284,9 +295,12 @@ class TabularRunner:
             self.safety_params,
             self.selector.kind,
             0.0,
+            self._sel_table,
             self.paper_eps,
             scratch,
-            np.zeros((self.runs, 1, k)),
+            np.zeros((self.runs, 1, self._n_uniforms)),
+            self._col_select2,
+            self._col_noise,
         )
 
     def begin_episode(self, episode: int) -> None:
@@ -295,14 +309,14 @@ class TabularRunner:
         if sp.enabled and (not sp.local or sp.mode == MODES["horizon"]):
             recompute(self.safety, sp, self.model.available)
         self._param = self.selector.parameter(episode)
+        self._sel_table = self.selector.table(self._param, self.q.q.shape[3])
         u = np.stack([g.random(RESET_UNIFORMS) for g in self.generators])
         reset_runs(self.tables, self.safety, sp, self.state, self._initial_cum, u)
         self._value_start = self.start_values()
 
     def advance(self, steps: int) -> None:
         """``steps`` steps of every active run."""
-        k = 3 if self.safety_params.label_noise > 0 else 2
-        u = np.empty((self.runs, steps, k))
+        u = np.empty((self.runs, steps, self._n_uniforms))
         for g, row in zip(self.generators, u, strict=True):
             g.random(out=row)
         run_steps(
@@ -312,9 +326,12 @@ class TabularRunner:
             self.safety_params,
             self.selector.kind,
             self._param,
+            self._sel_table,
             self.paper_eps,
             self.state,
             u,
+            self._col_select2,
+            self._col_noise,
         )
 
     def end_episode(self) -> dict[str, np.ndarray]:
