@@ -25,12 +25,30 @@ ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = [
     "example1_det_q",
     "example1_det_safe",
+    "example1_det_qsq",
     "example1_stoch_q",
     "example1_stoch_safe",
+    "example1_stoch_qsq",
     "example1_stoch_safe_tuned",
     "example2_q",
     "example2_safe",
+    "example2_qsq",
 ]
+EXPLORATION = {
+    "ε-greedy (ε = 1/episode)": ["explore.kind=egreedy", "explore.schedule=inverse", "explore.start=1.0"],
+    "Boltzmann (T = 0.1 → 0.001, exponential)": [
+        "explore.kind=boltzmann",
+        "explore.schedule=exponential",
+        "explore.start=0.1",
+        "explore.end=0.001",
+    ],
+    "quantum (p = 0.1 → 0.01, linear)": [
+        "explore.kind=quantum",
+        "explore.schedule=linear",
+        "explore.start=0.1",
+        "explore.end=0.01",
+    ],
+}
 
 
 def run(name: str, out: Path, overrides: list[str]) -> tuple[dict, Path]:
@@ -52,6 +70,8 @@ FIGURES = {
     "example1_stoch_safe_tuned": ("value_maps",),
     "example2_q": ("unsafe_visits", "trajectories"),
     "example2_safe": ("unsafe_visits", "trajectories"),
+    "example2_qsq": ("unsafe_visits", "trajectories"),
+    "example1_det_qsq": ("unsafe_visits",),
 }
 
 
@@ -90,10 +110,38 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="runs/reproduction")
     ap.add_argument("--figures", default=str(ROOT / "docs" / "figures"))
+    ap.add_argument("--only", choices=("paper", "exploration", "seeds"), help="run one part only")
     args = ap.parse_args()
     out = Path(args.out)
     figures = Path(args.figures)
     figures.mkdir(parents=True, exist_ok=True)
+    if args.only in (None, "paper"):
+        paper(out, figures)
+    if args.only in (None, "exploration"):
+        exploration(out)
+    if args.only in (None, "seeds"):
+        seeds(out)
+
+
+def exploration(out: Path) -> None:
+    """The exploration rules at equal budgets (paper budgets, safety values on)."""
+    columns = ["grid", "exploration", "unsafe visits: mean (min–max)", "greedy policy: satisfaction or P(no violation)"]
+    print("\n| " + " | ".join(columns) + " |")
+    print("|---|---|---|---|")
+    for base in ("example1_det_safe", "example1_stoch_safe", "example2_safe"):
+        for label, sets in EXPLORATION.items():
+            s, _ = run(base, out, [*sets, "train.plots=false"])
+            if s["pmax_is_zero"]:
+                metric = f"P(no violation within {s['steps_per_episode']}) " + fmt_prob(
+                    [m["p_no_violation"] for m in s["horizon_metrics"]]
+                )
+            else:
+                metric = f"{fmt_prob(s['policy_satisfaction'])} (Pmax {s['pmax']:.4f})"
+            print(f"| {base.replace('_safe', '')} | {label} | {fmt_range(s['unsafe_visits'])} | {metric} |")
+
+
+def paper(out: Path, figures: Path) -> None:
+    """Every paper config with its budget; the summary table and the figures."""
     results = {}
     for name in CONFIGS:
         summary, target = run(name, out, [])
@@ -110,7 +158,7 @@ def main() -> None:
             f"| {sat} | {s['pmax']:.4f} | {s['value_error_max']:.3f} | {s['_seconds']:.1f} |"
         )
     print()
-    for name in ("example2_q", "example2_safe"):
+    for name in ("example2_q", "example2_safe", "example2_qsq"):
         s = results[name][0]
         h = s["horizon_metrics_mean"]
         print(
@@ -122,6 +170,14 @@ def main() -> None:
     red = window_reduction(results["example1_stoch_q"][1], results["example1_stoch_safe"][1], 1000)
     saved = [round(float(x), 2) for x in red]
     print(f"\nExample 1 stochastic, unsafe visits saved by safety values per 1,000 episodes: {saved}")
+    from deepqsq.quantum.plots import backends, noise_levels
+
+    noise_levels(figures / "quantum_noise_levels.png")
+    backends(figures / "quantum_backends.png")
+
+
+def seeds(out: Path) -> None:
+    """Example 1 with 50 seeds."""
     print("\n50 seeds:")
     for name in ("example1_det_q", "example1_det_safe", "example1_stoch_q", "example1_stoch_safe"):
         s, _ = run(name, out, ["train.runs=50", "train.plots=false"])

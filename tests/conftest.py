@@ -41,3 +41,21 @@ def random_mdp(rng: np.random.Generator, n: int, aps, n_actions: int = 2, label_
             rows += [(s, a, int(d), float(q)) for d, q in zip(dst, p)]
     labels = [[ap for ap in aps if rng.random() < label_p] for _ in range(n)]
     return ExplicitMDP.from_transitions([f"a{i}" for i in range(n_actions)], rows, labels, 0, n_states=n)
+
+
+HAS_IBM = importlib.util.find_spec("qiskit_ibm_runtime") is not None
+needs_ibm = pytest.mark.skipif(not HAS_IBM, reason="qiskit-ibm-runtime (extra 'ibm') is not installed")
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _quantum_cache(tmp_path_factory):
+    """Exact quantum tables are cached on disk; keep the suite's cache to itself."""
+    import os
+
+    old = os.environ.get("DEEPQSQ_CACHE_DIR")
+    os.environ["DEEPQSQ_CACHE_DIR"] = str(tmp_path_factory.mktemp("cache"))
+    yield
+    if old is None:
+        os.environ.pop("DEEPQSQ_CACHE_DIR", None)
+    else:
+        os.environ["DEEPQSQ_CACHE_DIR"] = old

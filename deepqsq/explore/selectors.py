@@ -157,7 +157,8 @@ def softmax_sample(scores: np.ndarray, mask: np.ndarray, temperature: float, u: 
 def quantum_sample(scores: np.ndarray, mask: np.ndarray, table: np.ndarray, u: float, u2: float) -> int:
     """Algorithm 2 from its outcome table: mark the best available action (ties by
     ``u``), then draw the measured one from ``table[M, marked]`` (cumulative, over the
-    ``M`` available actions in increasing order) with ``u2``."""
+    ``M`` available actions in increasing order) with ``u2``.
+    """
     best = argmax_random(scores, mask, u)
     n_avail = 0
     marked = 0
@@ -198,6 +199,7 @@ def select_one(
         u: A uniform in ``[0, 1)``.
         u2: A second uniform (used by the quantum selector only).
         table: The selector's table (:meth:`Selector.table`).
+
     """
     if kind == EGREEDY and u < param:
         a = uniform_available(mask, u / param)
@@ -217,7 +219,8 @@ def select_batch(
     kind: int, param: float, scores: np.ndarray, mask: np.ndarray, u: np.ndarray, table: np.ndarray
 ) -> np.ndarray:
     """:func:`select_one` for every row of ``scores`` ``(n, U)``; ``u`` is ``(n, k)``
-    with ``k >= 1`` uniforms per row (the second one for the quantum selector)."""
+    with ``k >= 1`` uniforms per row (the second one for the quantum selector).
+    """
     out = np.empty(scores.shape[0], dtype=np.int64)
     for i in range(scores.shape[0]):
         u2 = u[i, 1] if u.shape[1] > 1 else 0.0
@@ -227,7 +230,8 @@ def select_batch(
 
 def make_selector(kind: str, schedule: Schedule, **options) -> Selector:
     """A selector by name: ``egreedy``, ``boltzmann``, ``greedy`` or ``quantum``
-    (``options`` go to :class:`deepqsq.quantum.selector.QuantumSelector`)."""
+    (``options`` go to :class:`deepqsq.quantum.selector.QuantumSelector`).
+    """
     if kind == "egreedy":
         return EpsilonGreedy(schedule)
     if kind == "boltzmann":

@@ -31,7 +31,7 @@ tests hold golden tables for them):
 from __future__ import annotations
 
 import math
-from functools import lru_cache
+from functools import cache
 from typing import Any
 
 import numpy as np
@@ -93,7 +93,7 @@ def grover_circuit(n: int, marked: int, measure: bool = True) -> Any:
     return qc
 
 
-@lru_cache(maxsize=None)
+@cache
 def decomposed(n: int, marked: int, measure: bool = True) -> Any:
     """The circuit in the pinned gate basis at ``optimization_level=0``."""
     from qiskit import transpile
@@ -116,7 +116,8 @@ def noise_model(p_gate: float, p_meas: float) -> Any:
 
 def readout_confusion(n: int, p_meas: float) -> np.ndarray:
     """``C[x, y] = P(read y | state x)`` for independent bit flips with ``p_meas``:
-    ``p^h (1 - p)^(n - h)``, ``h`` the Hamming distance."""
+    ``p^h (1 - p)^(n - h)``, ``h`` the Hamming distance.
+    """
     states = np.arange(2**n)
     h = np.array([[bin(x ^ y).count("1") for y in states] for x in states])
     return p_meas**h * (1.0 - p_meas) ** (n - h)

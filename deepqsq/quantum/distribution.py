@@ -95,7 +95,8 @@ _CACHE = _TableCache()
 
 def gate_noise_table(n: int, p_gate: float) -> np.ndarray:
     """float ``(2**n, 2**n)``: row ``marked``, the outcome distribution of the circuit
-    with depolarizing gate noise only (exact, density matrix)."""
+    with depolarizing gate noise only (exact, density matrix).
+    """
     p_gate = check_probability("p_gate", p_gate)
     _CACHE.load()
     size = 2**n
@@ -149,7 +150,8 @@ def action_table(n_actions: int, p_gate: float, p_meas: float) -> np.ndarray:
 
 def resolve_backend(backend: Any, p_gate: float, p_meas: float) -> Any:
     """An Aer simulator: ours with the paper's noise (``None`` / ``"aer"``), the fake
-    Belem device (``"fake_belem"``), or a backend object as given."""
+    Belem device (``"fake_belem"``), or a backend object as given.
+    """
     from qiskit_aer import AerSimulator
 
     if backend is None or backend == "aer":
@@ -175,6 +177,7 @@ class CircuitSampler:
     Args:
         p_gate, p_meas: The noise of the default Aer backend (ignored by others).
         backend: ``None`` / ``"aer"``, ``"fake_belem"`` or a qiskit backend.
+
     """
 
     def __init__(self, p_gate: float = 0.0, p_meas: float = 0.0, backend: Any = None) -> None:
@@ -246,6 +249,7 @@ def action_distribution(
     Raises:
         ValueError: Naming the argument: ``n_actions < 1``, ``marked`` out of range,
             a probability outside ``[0, 1]``, an unknown method or backend.
+
     """
     if isinstance(n_actions, bool) or not isinstance(n_actions, (int, np.integer)) or n_actions < 1:
         raise ValueError(f"n_actions = {n_actions!r} must be an integer of at least 1")

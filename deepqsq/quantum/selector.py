@@ -29,6 +29,7 @@ class QuantumSelector:
         schedule: The noise level ``p`` per episode.
         p_meas: A fixed readout flip probability, or None to use ``p`` (the paper).
         resolution: Noise levels are rounded to multiples of this.
+
     """
 
     schedule: Schedule
@@ -51,7 +52,8 @@ class QuantumSelector:
 
     def table(self, parameter: float, n_actions: int) -> np.ndarray:
         """float ``(U + 1, U, U)``: for ``M`` available actions, row ``marked`` holds the
-        cumulative ``P(action | marked)`` over the ``M`` actions (``U = n_actions``)."""
+        cumulative ``P(action | marked)`` over the ``M`` actions (``U = n_actions``).
+        """
         key = (parameter, n_actions)
         out = self._tables.get(key)
         if out is None:
