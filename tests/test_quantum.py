@@ -139,8 +139,16 @@ def test_qsq_training_runs(tmp_path):
 
     config = load_config(
         None,
-        ["explore.kind=quantum", "explore.schedule=linear", "explore.start=0.1", "explore.end=0.01",
-         "train.runs=2", "train.episodes=30", "train.steps_per_episode=100", "train.plots=false"],
+        [
+            "explore.kind=quantum",
+            "explore.schedule=linear",
+            "explore.start=0.1",
+            "explore.end=0.01",
+            "train.runs=2",
+            "train.episodes=30",
+            "train.steps_per_episode=100",
+            "train.plots=false",
+        ],
     )
     summary = train(config, tmp_path, progress=False)
     assert len(summary["policy_satisfaction"]) == 2
