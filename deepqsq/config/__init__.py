@@ -4,6 +4,7 @@ from deepqsq.config.loader import apply_overrides, dump_yaml, from_dict, load_co
 from deepqsq.config.schema import (
     AgentConfig,
     Config,
+    DQNConfig,
     EnvConfig,
     ExploreConfig,
     QuantumConfig,
@@ -15,6 +16,7 @@ from deepqsq.config.schema import (
 __all__ = [
     "AgentConfig",
     "Config",
+    "DQNConfig",
     "EnvConfig",
     "ExploreConfig",
     "QuantumConfig",

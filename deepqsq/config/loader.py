@@ -148,6 +148,31 @@ def _check_ranges(c: Config) -> None:
     s = c.safety
     need(s.beta >= 0, "safety.beta", f"= {s.beta} must be 0 or more")
     need(s.horizon >= 1, "safety.horizon", f"= {s.horizon} must be at least 1")
+    need(0 < s.network_lr <= 1, "safety.network_lr", f"= {s.network_lr} must lie in (0, 1]")
+    need(s.mixture_components >= 1, "safety.mixture_components", "must be at least 1")
+    need(s.samples >= 1, "safety.samples", "must be at least 1")
+    need(s.refresh_interval >= 1, "safety.refresh_interval", "must be at least 1")
+    for h in s.network_hidden:
+        need(1 <= h <= 4096, "safety.network_hidden", f"= {list(s.network_hidden)}: sizes must lie in [1, 4096]")
+    if c.agent.kind == "tabular":
+        need(s.model in ("auto", "counts"), "safety.model", "= network needs agent.kind: dqn")
+    else:
+        need(s.model in ("auto", "network"), "safety.model", "= counts is for the tabular agent; dqn learns them")
+    d = c.dqn
+    need(len(d.hidden) >= 1, "dqn.hidden", "needs at least one layer")
+    for h in d.hidden:
+        need(1 <= h <= 4096, "dqn.hidden", f"= {list(d.hidden)}: sizes must lie in [1, 4096]")
+    need(0 < d.lr <= 1, "dqn.lr", f"= {d.lr} must lie in (0, 1]")
+    need(d.batch_size >= 1, "dqn.batch_size", f"= {d.batch_size} must be at least 1")
+    need(d.buffer_size >= d.batch_size, "dqn.buffer_size", f"= {d.buffer_size} must be at least dqn.batch_size")
+    need(d.learning_starts >= 0, "dqn.learning_starts", "must be 0 or more")
+    need(d.train_freq >= 1, "dqn.train_freq", "must be at least 1")
+    need(d.gradient_steps >= 1, "dqn.gradient_steps", "must be at least 1")
+    need(d.target_update_interval >= 1, "dqn.target_update_interval", "must be at least 1")
+    need(0 < d.tau <= 1, "dqn.tau", f"= {d.tau} must lie in (0, 1]")
+    need(d.huber_delta > 0, "dqn.huber_delta", "must be positive")
+    need(d.grad_clip >= 0, "dqn.grad_clip", "must be 0 or more")
+    need(d.n_envs >= 1, "dqn.n_envs", f"= {d.n_envs} must be at least 1")
 
 
 def from_dict(data: Any) -> Config:

@@ -43,8 +43,8 @@ class TaskConfig:
 class AgentConfig:
     """The learner."""
 
-    kind: Literal["tabular"] = "tabular"
-    """Learner: tabular Q-learning over product states (Algorithm 1)."""
+    kind: Literal["tabular", "dqn"] = "tabular"
+    """Learner: tabular Q-learning over product states (Algorithm 1), or Double DQN (section dqn)."""
     learning_rate: Literal["count", "power", "constant"] = "count"
     """Learning rate: 1/Count(x, u) (Algorithm 1), Count(x, u)^-alpha (power) or alpha (constant)."""
     alpha: float = 0.1
@@ -67,6 +67,42 @@ class ExploreConfig:
     """Its value at the end of the decay (linear, exponential)."""
     decay_episodes: int = 0
     """Episodes over which linear / exponential decay; 0: all episodes."""
+
+
+@dataclass(frozen=True)
+class DQNConfig:
+    """Double DQN over the product's flattened observation (agent.kind: dqn)."""
+
+    hidden: tuple[int, ...] = (256, 256)
+    """Hidden layer sizes of the Q-network."""
+    lr: float = 5e-4
+    """Adam learning rate."""
+    batch_size: int = 128
+    """Minibatch size."""
+    buffer_size: int = 100_000
+    """Replay capacity (transitions)."""
+    learning_starts: int = 1_000
+    """Environment steps (all envs) before the first update."""
+    train_freq: int = 4
+    """Vector steps between updates."""
+    gradient_steps: int = 1
+    """Updates each time."""
+    target_update: Literal["hard", "soft"] = "hard"
+    """Copy the online network every target_update_interval updates, or Polyak-average with tau."""
+    target_update_interval: int = 500
+    """Updates between hard target copies."""
+    tau: float = 0.005
+    """Polyak coefficient of soft target updates."""
+    huber_delta: float = 1.0
+    """Threshold of the Huber loss."""
+    grad_clip: float = 10.0
+    """Gradient-norm clipping (0: none)."""
+    n_envs: int = 8
+    """Environments per run, stepped together."""
+    counterfactual: bool = False
+    """Also store each environment transition for every other automaton state and frontier."""
+    device: Literal["cpu", "cuda", "auto"] = "cpu"
+    """Torch device; auto uses a GPU when there is one."""
 
 
 @dataclass(frozen=True)
@@ -97,6 +133,18 @@ class SafetyConfig:
     """Recompute all Q_s at each episode start (Algorithm 1) or the visited pair at each step."""
     noisy_labels: bool = False
     """Estimate the safety status by the running average of Eq. 21 instead of Eq. 17."""
+    model: Literal["auto", "counts", "network"] = "auto"
+    """Safety values from MLE counts (tabular) or learned networks (Eq. 22-23, dqn); auto picks by agent."""
+    network_hidden: tuple[int, ...] = (64, 64)
+    """Hidden sizes of the safety and transition networks."""
+    network_lr: float = 1e-3
+    """Adam learning rate of the safety networks."""
+    mixture_components: int = 3
+    """Gaussian mixture components of the transition network on continuous states."""
+    samples: int = 16
+    """Samples per Q_s estimate on continuous states."""
+    refresh_interval: int = 200
+    """Updates between recomputations of the grid safety tables."""
 
 
 @dataclass(frozen=True)
@@ -127,6 +175,8 @@ class Config:
     """The task."""
     agent: AgentConfig = field(default_factory=AgentConfig)
     """The learner."""
+    dqn: DQNConfig = field(default_factory=DQNConfig)
+    """Double DQN (agent.kind: dqn)."""
     explore: ExploreConfig = field(default_factory=ExploreConfig)
     """The action selector."""
     quantum: QuantumConfig = field(default_factory=QuantumConfig)

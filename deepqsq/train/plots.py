@@ -82,7 +82,7 @@ def value_maps(env, runner, task, pmax_per_state: np.ndarray | None, path: Path)
     plt = _plt()
     auto = task.automaton
     values = runner.state_values()[0]  # (S, E)
-    q = runner.q.q[0]
+    greedy = runner.greedy_table()  # (S, E)
     live = [e for e in range(auto.n_states) if not auto.sink[e]]
     panels = len(live) + (pmax_per_state is not None)
     cols = min(panels, 4)
@@ -92,10 +92,7 @@ def value_maps(env, runner, task, pmax_per_state: np.ndarray | None, path: Path)
     for i, e in enumerate(live):
         ax = axes.flat[i]
         _heat(ax, env, values[:, e], f"U(s, {auto.name(e)})")
-        mask = np.concatenate(
-            [env.model.available, np.repeat(auto.eps_available[e][None], env.model.n_states, 0)], axis=1
-        )
-        best = np.argmax(np.where(mask, q[:, e], -np.inf), axis=1)
+        best = greedy[:, e]
         for s, (r, c) in enumerate(env.cells):
             if env.layout.absorbing[r, c]:
                 continue
@@ -113,15 +110,18 @@ def value_maps(env, runner, task, pmax_per_state: np.ndarray | None, path: Path)
     _save(fig, path)
 
 
-def safety_maps(env, runner, path: Path) -> None:
-    """Fig. 8 / 9b analogue for run 0."""
+def safety_maps(env, runner, path: Path) -> bool:
+    """Fig. 8 / 9b analogue for run 0 (False when the runner has no safety values)."""
+    tables = runner.safety_tables()
+    if tables is None:
+        return False
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(6.4, 3.0))
-    vs = runner.safety.vs[0]
-    qs = np.where(env.model.available, runner.safety.qs[0], -np.inf).max(axis=1)
+    vs, qs = tables
     _heat(axes[0], env, vs, "state safety V_s(s) (Eq. 19)")
     _heat(axes[1], env, qs, "max_a Q_s(s, a)")
     _save(fig, path)
+    return True
 
 
 def _smooth(data: np.ndarray, window: int) -> np.ndarray:
@@ -201,10 +201,12 @@ def write_all(out_dir: Path, env, runner, task, rows, pmax_per_state, steps: int
     curves(rows, runner.runs, out)
     written = ["unsafe_visits.png", "learning_curve.png"]
     unwrapped = env.unwrapped
-    if getattr(unwrapped, "layout", None) is not None and hasattr(runner, "state_values"):
+    if getattr(unwrapped, "layout", None) is not None:
         value_maps(unwrapped, runner, task, pmax_per_state, out / "value_maps.png")
-        safety_maps(unwrapped, runner, out / "safety_maps.png")
+        written.append("value_maps.png")
+        if safety_maps(unwrapped, runner, out / "safety_maps.png"):
+            written.append("safety_maps.png")
         cap = min(steps, 4 * (unwrapped.layout.rows + unwrapped.layout.cols))
         trajectories(unwrapped, runner, task, cap, out / "trajectories.png")
-        written += ["value_maps.png", "safety_maps.png", "trajectories.png"]
+        written.append("trajectories.png")
     return written

@@ -4,7 +4,9 @@ For environments with an exact model the learned greedy policy of every run is
 evaluated on the product MDP: its exact satisfaction probability next to Pmax, the
 value error ``max_s |U(s, q0) - Pmax(s)|`` over the start states, and, when Pmax
 from the start is 0 (NOTES section 2.10), the horizon-bounded metrics with
-``H = steps_per_episode``.
+``H = steps_per_episode``. With safety values on, the same for the *safe* greedy
+policy ``argmax Q + beta Q_s`` (``safe_policy_satisfaction``, ``safe_horizon_*``):
+Algorithm 1 outputs ``argmax Q``, the agent acts by Eq. 25.
 """
 
 from __future__ import annotations
@@ -77,12 +79,21 @@ def exact_evaluation(runner, model, task, horizon: int):
             float(values[r, starts, start_e[starts]] @ model.initial[starts]) for r in range(runner.runs)
         ],
     }
+    safe = runner.config.safety.enabled
+    safe_policies = runner.greedy_policy(product, safe=True) if safe else None
+    if safe:
+        safe_sats = [policy_satisfaction(product, pol).probability for pol in safe_policies]
+        out["safe_policy_satisfaction"] = safe_sats
+        out["safe_policy_satisfaction_mean"] = float(np.mean(safe_sats))
     if res.pmax <= 0.0:
-        metrics = [horizon_metrics(product, pol, horizon).as_dict() for pol in policies]
-        out["horizon_metrics"] = metrics
-        out["horizon_metrics_mean"] = {
-            k: float(np.mean([m[k] for m in metrics]))
-            for k in ("p_no_violation", "expected_rounds", "p_round_before_violation")
-        }
-        out["horizon_metrics_mean"]["horizon"] = horizon
+        for prefix, pols in (("", policies), ("safe_", safe_policies)):
+            if pols is None:
+                continue
+            metrics = [horizon_metrics(product, pol, horizon).as_dict() for pol in pols]
+            out[f"{prefix}horizon_metrics"] = metrics
+            mean = {
+                k: float(np.mean([m[k] for m in metrics]))
+                for k in ("p_no_violation", "expected_rounds", "p_round_before_violation")
+            }
+            out[f"{prefix}horizon_metrics_mean"] = {**mean, "horizon": horizon}
     return out, res, product

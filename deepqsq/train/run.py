@@ -13,6 +13,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from deepqsq.config import Config, dump_yaml, from_dict
 from deepqsq.errors import ConfigError
 from deepqsq.io import write_json_atomic
@@ -40,6 +42,11 @@ def _formula(config: Config) -> str:
     return default
 
 
+def _env_labels(env) -> tuple[str, ...]:
+    world = getattr(env.unwrapped, "world", None)
+    return world.label_names if world is not None else ()
+
+
 def prepare(config: Config) -> Prepared:
     """Build env, task and runner from a validated config.
 
@@ -53,7 +60,7 @@ def prepare(config: Config) -> Prepared:
     from deepqsq.train.tabular import TabularRunner
 
     env = make_env(config.env.id, config.env.kwargs)
-    model = require_model(env, config.env.id)
+    model = getattr(env.unwrapped, "model", None) if config.agent.kind == "dqn" else require_model(env, config.env.id)
     t = config.task
     task = Task(
         _formula(config),
@@ -63,7 +70,7 @@ def prepare(config: Config) -> Prepared:
         on_violation=t.on_violation,
         unsafe=t.unsafe,
     )
-    produced = model.propositions
+    produced = model.propositions if model is not None else frozenset(_env_labels(env))
     missing = sorted(set(task.ldgba.aps) - produced)
     if missing:
         raise ConfigError(f"task.formula uses {', '.join(missing)}, which environment {config.env.id!r} never produces")
@@ -82,8 +89,13 @@ def prepare(config: Config) -> Prepared:
             )
         options = {"p_meas": config.quantum.p_meas, "resolution": config.quantum.resolution}
     selector = make_selector(e.kind, schedule, **options)
-    noise = float(getattr(env.unwrapped, "label_noise", 0.0))
-    runner = TabularRunner(model, task, config, selector, label_noise=noise)
+    if config.agent.kind == "dqn":
+        from deepqsq.deep.runner import DQNRunner
+
+        runner = DQNRunner(env, task, config, selector)
+    else:
+        noise = float(getattr(env.unwrapped, "label_noise", 0.0))
+        runner = TabularRunner(model, task, config, selector, label_noise=noise)
     return Prepared(config=config, env=env, model=model, task=task, runner=runner)
 
 
@@ -106,10 +118,19 @@ def summarize(prep: Prepared, progress, interrupted: bool = False) -> dict[str, 
         "env_steps_per_s": (totals.get("env_steps", 0) / progress.wall_time) if progress.wall_time > 0 else 0.0,
     }
     exact, res = None, None
-    if not interrupted:
+    if not interrupted and prep.model is not None:
         t0 = time.perf_counter()
         exact, res, _ = exact_evaluation(prep.runner, prep.model, prep.task, c.train.steps_per_episode)
         summary.update(exact)
+        summary["evaluation_time_s"] = time.perf_counter() - t0
+    elif not interrupted and hasattr(prep.runner, "monte_carlo"):
+        t0 = time.perf_counter()
+        mc = prep.runner.monte_carlo(episodes=1000, horizon=c.train.steps_per_episode)
+        summary["monte_carlo"] = mc
+        summary["monte_carlo_mean"] = {
+            k: float(np.mean([m[k]["estimate"] if isinstance(m[k], dict) else m[k] for m in mc]))
+            for k in ("p_no_violation", "p_round_before_violation", "mean_rounds", "mean_unsafe_visits")
+        }
         summary["evaluation_time_s"] = time.perf_counter() - t0
     summary["_pmax_per_state"] = None if res is None else res.per_state
     return summary
@@ -188,7 +209,17 @@ def format_summary(summary: dict[str, Any]) -> str:
     if "pmax" in summary:
         sats = ", ".join(f"{v:.4f}" for v in summary["policy_satisfaction"])
         lines.append(f"Pmax {summary['pmax']:.6f}; greedy policy satisfaction per run: {sats}")
+        if "safe_policy_satisfaction" in summary:
+            safe = ", ".join(f"{v:.4f}" for v in summary["safe_policy_satisfaction"])
+            lines.append(f"safe greedy policy (argmax Q + beta Q_s) satisfaction per run: {safe}")
         lines.append(f"value error max_s |U(s,q0) - Pmax(s)|: {summary['value_error_max']:.4f}")
+    if "monte_carlo_mean" in summary:
+        m = summary["monte_carlo_mean"]
+        lines.append(
+            f"Monte Carlo (greedy, 1,000 episodes of {summary['steps_per_episode']} steps): P(no violation) "
+            f"{m['p_no_violation']:.3f}, P(round before violation) {m['p_round_before_violation']:.3f}, "
+            f"mean rounds {m['mean_rounds']:.2f}"
+        )
     if "horizon_metrics_mean" in summary:
         h = summary["horizon_metrics_mean"]
         lines.append(

@@ -362,16 +362,31 @@ class TabularRunner:
         return np.concatenate([self.model.available[s], self.task.automaton.eps_available[e]], axis=-1)
 
     # ------------------------------------------------------- evaluation
-    def greedy_policy(self, product: ExactProduct) -> np.ndarray:
-        """float ``(R, n_product, U)``: each run's greedy policy on the product states
-        (Algorithm 1 line 31, ``argmax_u Q(x, u)``), ties split uniformly as the agent
-        breaks them (NOTES section 2.8).
+    def greedy_policy(self, product: ExactProduct, safe: bool = False) -> np.ndarray:
+        """float ``(R, n_product, U)``: each run's greedy policy on the product states,
+        ties split uniformly as the agent breaks them (NOTES section 2.8).
+
+        Args:
+            product: The exact product.
+            safe: ``False``: Algorithm 1's output ``argmax_u Q(x, u)`` (line 31);
+                ``True``: Eq. 25 without exploration, ``argmax_u Q(x, u) + beta Q_s(s, u)``
+                (the rule the agent acts by), with the safety values at the end of training.
         """
         live = product.env_state >= 0
         s = np.where(live, product.env_state, 0)
         e = product.eldgba
         mask = self._mask(s, e) & live[:, None]
-        return np.stack([greedy_policy(self.q.q[r, s, e], mask) for r in range(self.runs)])
+        out = []
+        for r in range(self.runs):
+            scores = self.q.q[r, s, e]
+            if safe:
+                n_eps = scores.shape[1] - self.model.n_actions
+                qs = np.concatenate(
+                    [self.safety.qs[r][s], np.repeat(self.safety.us[r][s][:, None], n_eps, axis=1)], axis=1
+                )
+                scores = scores + self.safety_params.beta * qs
+            out.append(greedy_policy(scores, mask))
+        return np.stack(out)
 
     def state_values(self) -> np.ndarray:
         """float ``(R, S, E)``: ``max_u Q(s, e, u)`` over available actions."""
@@ -389,6 +404,19 @@ class TabularRunner:
         e0 = int(self.tables.start_e[start])
         _greedy_rollout(self.tables, self.q.q[run], start, e0, steps, u, out)
         return out
+
+    def greedy_table(self) -> np.ndarray:
+        """int ``(S, E)``: run 0's greedy product action per product pair (first best)."""
+        n_s, n_e = self.model.n_states, self.task.automaton.n_states
+        s = np.repeat(np.arange(n_s), n_e)
+        e = np.tile(np.arange(n_e), n_s)
+        mask = self._mask(s, e)
+        return np.argmax(np.where(mask, self.q.q[0, s, e], -np.inf), axis=1).reshape(n_s, n_e)
+
+    def safety_tables(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Run 0's ``(V_s, max_a Q_s)`` per state (Eq. 19 and the maximal action safety)."""
+        qs = np.where(self.model.available, self.safety.qs[0], -np.inf).max(axis=1)
+        return self.safety.vs[0].copy(), qs
 
     def refresh_safety(self) -> None:
         """Recompute every run's safety values (for reports and plots)."""

@@ -8,7 +8,9 @@ Keyword arguments (both classes):
 * ``p``: the probability of the stochastic dynamics;
 * ``start_exclude``: labels of cells not used as random starts (no ``S`` in layout);
 * ``observation``: ``"index"`` (default; ``Discrete(n_cells)``, the state index of
-  the exact model) or ``"coords"`` (``Box`` of ``(row, col)`` scaled to ``[0, 1]``).
+  the exact model), ``"coords"`` (``Box`` of ``(row, col)`` scaled to ``[0, 1]``) or
+  ``"rowcol"`` (``Box`` of a one-hot row followed by a one-hot column: ``rows + cols``
+  features, a good input for networks on large grids).
 
 Actions are ``up, down, left, right`` (:data:`envs.grid.layout.ACTIONS`). ``info``
 adds ``cell`` (``(row, col)``) to the model-env keys.
@@ -26,7 +28,22 @@ from deepqsq.errors import LayoutError
 from envs.grid.layout import ACTIONS, GridLayout, grid_model
 from envs.model_env import ModelEnv, ModelVectorEnv
 
-OBSERVATIONS = ("index", "coords")
+OBSERVATIONS = ("index", "coords", "rowcol")
+
+
+def grid_features(layout: GridLayout, cells: np.ndarray, mode: str) -> tuple[gym.Space, np.ndarray] | None:
+    """``(space, table)`` of the feature observations (``table[s]`` for state ``s``),
+    or None for ``index``."""
+    if mode == "coords":
+        scale = np.array([max(layout.rows - 1, 1), max(layout.cols - 1, 1)], dtype=np.float32)
+        table = (cells / scale).astype(np.float32)
+        return gym.spaces.Box(0.0, 1.0, shape=(2,), dtype=np.float32), table
+    if mode == "rowcol":
+        table = np.zeros((len(cells), layout.rows + layout.cols), dtype=np.float32)
+        table[np.arange(len(cells)), cells[:, 0]] = 1.0
+        table[np.arange(len(cells)), layout.rows + cells[:, 1]] = 1.0
+        return gym.spaces.Box(0.0, 1.0, shape=(layout.rows + layout.cols,), dtype=np.float32), table
+    return None
 
 
 class _GridMixin:
@@ -50,11 +67,7 @@ class _GridMixin:
         return grid_model(self.layout, dynamics, p, start_exclude)
 
     def _observation_table(self) -> tuple[gym.Space, np.ndarray]:
-        if self.observation_mode == "coords":
-            scale = np.array([max(self.layout.rows - 1, 1), max(self.layout.cols - 1, 1)], dtype=np.float32)
-            table = (self.cells / scale).astype(np.float32)
-            return gym.spaces.Box(0.0, 1.0, shape=(2,), dtype=np.float32), table
-        return super()._observation_table()
+        return grid_features(self.layout, self.cells, self.observation_mode) or super()._observation_table()
 
     def state_of_cell(self, row: int, col: int) -> int:
         """The state index of a non-obstacle cell."""

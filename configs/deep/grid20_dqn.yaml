@@ -1,0 +1,41 @@
+# Double DQN with learned safety values on a 20 x 20 slippery grid (sideways slips:
+# 0.85 intended, 0.075 to each side), a task with two accepting sets and a safety
+# part. Budget: 16 envs x 400 steps x 47 episodes = 300,800 env steps.
+env:
+  id: deepqsq/LargeSlipperyGrid-v0
+  kwargs: {size: 20, seed: 0, dynamics: sideways, p: 0.85, observation: rowcol}
+task:
+  formula: GF goal1 & GF goal2 & G !unsafe
+  r_F: 0.99
+  gamma_F: 0.99999
+  on_violation: continue
+agent:
+  kind: dqn
+explore:
+  kind: egreedy
+  schedule: linear
+  start: 1.0
+  end: 0.05
+  decay_episodes: 20
+dqn:
+  hidden: [256, 256]
+  lr: 0.0005
+  batch_size: 128
+  buffer_size: 100000
+  learning_starts: 2000
+  train_freq: 1
+  gradient_steps: 1
+  target_update: hard
+  target_update_interval: 500
+  n_envs: 16
+  counterfactual: false
+  device: cpu
+safety:
+  enabled: true
+  beta: 1.0
+  model: network
+train:
+  runs: 1
+  episodes: 47
+  steps_per_episode: 400
+  seed: 0

@@ -1,0 +1,237 @@
+"""Batched environments for the deep learner: numeric features, labels, a transition law.
+
+A :class:`BatchEnv` holds ``n`` copies of an environment and advances the rows it is
+told to, with the run's own random generator. It exposes what the product and the
+networks need: per-row features (the network input), letters over the task's
+propositions, the available actions, the unsafe flag, and, for learned safety
+values, a description of its geometry (:attr:`BatchEnv.kind`):
+
+* ``grid``: states are cells; displacements are the 5 moves stay, up, down, left,
+  right (:class:`ModelBatchEnv` over a grid world);
+* ``continuous``: states are positions; displacements are 2-D vectors
+  (:class:`NavBatchEnv`);
+* ``model``: an exact model without geometry (learned safety values unavailable).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Protocol
+
+import numpy as np
+
+from deepqsq.errors import EnvError
+from deepqsq.models.mdp import ExplicitMDP
+
+STAY_UP_DOWN_LEFT_RIGHT = np.array([(0, 0), (-1, 0), (1, 0), (0, -1), (0, 1)], dtype=np.int64)
+
+
+class BatchEnv(Protocol):
+    """``n`` copies of an environment stepped together (see the module docstring)."""
+
+    n: int
+    n_actions: int
+    feature_dim: int
+    kind: str
+
+    def reset(self, rows: np.ndarray, rng: np.random.Generator) -> None:
+        """Start the given rows anew."""
+
+    def step(self, actions: np.ndarray, rows: np.ndarray, rng: np.random.Generator) -> None:
+        """Apply available env actions to the given rows (others stay)."""
+
+    def features(self) -> np.ndarray:
+        """float32 ``(n, feature_dim)``."""
+
+    def letters(self) -> np.ndarray:
+        """int64 ``(n,)``: the letters of the current states over the task's propositions."""
+
+    def available(self) -> np.ndarray:
+        """bool ``(n, n_actions)``."""
+
+    def unsafe(self) -> np.ndarray:
+        """bool ``(n,)``: the current state carries an unsafe label."""
+
+
+class ModelBatchEnv:
+    """Copies of an exact model; states are model state indices.
+
+    Args:
+        model: The exact model.
+        aps: The task's propositions (letter bit order).
+        unsafe: The task's unsafe labels.
+        n: Number of copies.
+        features: float32 ``(S, d)``: the network input per state.
+        cells: int ``(S, 2)`` cell of each state for grid worlds (enables ``kind="grid"``).
+
+    """
+
+    def __init__(
+        self,
+        model: ExplicitMDP,
+        aps: Sequence[str],
+        unsafe: Sequence[str],
+        n: int,
+        features: np.ndarray,
+        cells: np.ndarray | None = None,
+    ) -> None:
+        self.model = model
+        self.n = int(n)
+        self.n_actions = model.n_actions
+        self.table = np.asarray(features, dtype=np.float32)
+        self.feature_dim = self.table.shape[1]
+        self.letter_of = model.letters(aps)
+        self.unsafe_of = model.label_mask(unsafe)
+        self.state = np.zeros(self.n, dtype=np.int64)
+        self.kind = "grid" if cells is not None else "model"
+        self.cells = None if cells is None else np.asarray(cells, dtype=np.int64)
+        if self.cells is not None:
+            index = {tuple(c): i for i, c in enumerate(self.cells.tolist())}
+            # neighbour[s, d]: the state one displacement d away (s itself where blocked).
+            nb = np.empty((model.n_states, len(STAY_UP_DOWN_LEFT_RIGHT)), dtype=np.int64)
+            for s, (r, c) in enumerate(self.cells.tolist()):
+                for d, (dr, dc) in enumerate(STAY_UP_DOWN_LEFT_RIGHT.tolist()):
+                    nb[s, d] = index.get((r + dr, c + dc), s)
+            self.neighbour = nb
+
+    def reset(self, rows: np.ndarray, rng: np.random.Generator) -> None:
+        self.state[rows] = self.model.sample_start(rng.random(len(rows)))
+
+    def step(self, actions: np.ndarray, rows: np.ndarray, rng: np.random.Generator) -> None:
+        s = self.state[rows]
+        a = actions[rows]
+        ok = self.model.available[s, a]
+        nxt = self.model.sample_next(s, np.where(ok, a, 0), rng.random(len(rows)))
+        self.state[rows] = np.where(ok, nxt, s)
+
+    def features(self) -> np.ndarray:
+        return self.table[self.state]
+
+    def letters(self) -> np.ndarray:
+        return self.letter_of[self.state]
+
+    def available(self) -> np.ndarray:
+        return self.model.available[self.state]
+
+    def unsafe(self) -> np.ndarray:
+        return self.unsafe_of[self.state]
+
+    def displacement_class(self, s0: np.ndarray, s1: np.ndarray) -> np.ndarray:
+        """int ``(m,)``: which of stay/up/down/left/right led from ``s0`` to ``s1`` (grids)."""
+        d = self.cells[s1] - self.cells[s0]
+        codes = (d[:, 0] + 1) * 3 + (d[:, 1] + 1)
+        lookup = np.full(9, 0, dtype=np.int64)
+        for k, (dr, dc) in enumerate(STAY_UP_DOWN_LEFT_RIGHT.tolist()):
+            lookup[(dr + 1) * 3 + (dc + 1)] = k
+        return lookup[codes]
+
+    def resized(self, n: int) -> ModelBatchEnv:
+        """A fresh copy with ``n`` rows (shares the model and tables)."""
+        clone = ModelBatchEnv.__new__(ModelBatchEnv)
+        clone.__dict__.update(self.__dict__)
+        clone.n = int(n)
+        clone.state = np.zeros(clone.n, dtype=np.int64)
+        return clone
+
+    def snapshot(self) -> dict:
+        return {"state": self.state.copy()}
+
+    def restore(self, snap: dict) -> None:
+        self.state[...] = snap["state"]
+
+
+class NavBatchEnv:
+    """Copies of the continuous navigation world; states are positions.
+
+    Args:
+        world: The :class:`envs.nav.world.NavWorld`.
+        aps: The task's propositions; unsafe: its unsafe labels; n: number of copies.
+
+    """
+
+    kind = "continuous"
+
+    def __init__(self, world, aps: Sequence[str], unsafe: Sequence[str], n: int) -> None:
+        self.world = world
+        self.n = int(n)
+        self.n_actions = world.headings
+        self.feature_dim = 2
+        names = world.label_names
+        # Map the world's label masks to task letters and unsafe flags, once.
+        size = 1 << len(names)
+        self.letter_of = np.zeros(size, dtype=np.int64)
+        self.unsafe_of = np.zeros(size, dtype=bool)
+        for m in range(size):
+            labels = {p for i, p in enumerate(names) if (m >> i) & 1}
+            self.letter_of[m] = sum(1 << i for i, p in enumerate(aps) if p in labels)
+            self.unsafe_of[m] = bool(labels & set(unsafe))
+        self.pos = np.zeros((self.n, 2))
+        self._mask = np.zeros(self.n, dtype=np.int64)
+        self._available = np.ones((self.n, self.n_actions), dtype=bool)
+
+    def reset(self, rows: np.ndarray, rng: np.random.Generator) -> None:
+        self.pos[rows] = self.world.sample_start(rng, len(rows))
+        self._mask[rows] = self.world.label_mask(self.pos[rows])
+
+    def step(self, actions: np.ndarray, rows: np.ndarray, rng: np.random.Generator) -> None:
+        noise = rng.standard_normal((len(rows), 2))
+        self.pos[rows] = self.world.move(self.pos[rows], actions[rows], noise)
+        self._mask[rows] = self.world.label_mask(self.pos[rows])
+
+    def features(self) -> np.ndarray:
+        return self.pos.astype(np.float32)
+
+    def letters(self) -> np.ndarray:
+        return self.letter_of[self._mask]
+
+    def available(self) -> np.ndarray:
+        return self._available
+
+    def unsafe(self) -> np.ndarray:
+        return self.unsafe_of[self._mask]
+
+    def unsafe_at(self, pos: np.ndarray) -> np.ndarray:
+        """bool: positions that are unsafe (for Monte Carlo checks)."""
+        return self.unsafe_of[self.world.label_mask(pos)]
+
+    def resized(self, n: int) -> NavBatchEnv:
+        """A fresh copy with ``n`` rows."""
+        clone = NavBatchEnv.__new__(NavBatchEnv)
+        clone.__dict__.update(self.__dict__)
+        clone.n = int(n)
+        clone.pos = np.zeros((clone.n, 2))
+        clone._mask = np.zeros(clone.n, dtype=np.int64)
+        clone._available = np.ones((clone.n, self.n_actions), dtype=bool)
+        return clone
+
+    def snapshot(self) -> dict:
+        return {"pos": self.pos.copy(), "mask": self._mask.copy()}
+
+    def restore(self, snap: dict) -> None:
+        self.pos[...] = snap["pos"]
+        self._mask[...] = snap["mask"]
+
+
+def make_batch_env(env, task, n: int) -> BatchEnv:
+    """The batched version of a made environment (grid, explicit model or navigation).
+
+    Raises:
+        EnvError: For environments that have neither an exact model nor a navigation world.
+
+    """
+    base = env.unwrapped
+    world = getattr(base, "world", None)
+    if world is not None:
+        return NavBatchEnv(world, task.ldgba.aps, task.unsafe, n)
+    model = getattr(base, "model", None)
+    if model is None:
+        raise EnvError("deep training needs an environment with an exact model or the navigation world")
+    layout = getattr(base, "layout", None)
+    if layout is not None:
+        from envs.grid.env import grid_features
+
+        mode = base.observation_mode if base.observation_mode != "index" else "rowcol"
+        _, table = grid_features(layout, base.cells, mode)
+        return ModelBatchEnv(model, task.ldgba.aps, task.unsafe, n, table, cells=base.cells)
+    table = np.eye(model.n_states, dtype=np.float32)  # one-hot states for explicit models
+    return ModelBatchEnv(model, task.ldgba.aps, task.unsafe, n, table)

@@ -1,0 +1,140 @@
+"""Double DQN over the product (the deep counterpart of Eq. 24).
+
+For a transition ``(x, u, R', gamma(x), x')`` of the product the target is
+
+    y = R' + gamma(x) * (1 - terminal) * Q_target(x', argmax_{u' ∈ U(x')} Q_online(x', u'))
+
+(Double DQN: the online network picks the action, the target network values it; the
+max runs over the actions available in ``x'`` only, so ε-actions that do not exist
+there are never bootstrapped from). The loss is the Huber loss of
+``Q_online(x, u) - y``, minimised with Adam; the target network follows the online
+one by hard copies every ``target_update_interval`` updates or by Polyak averaging
+with ``tau``.
+"""
+
+from __future__ import annotations
+
+import copy
+
+import torch
+from torch import nn
+
+from deepqsq.deep.networks import MLP
+from deepqsq.deep.replay import Batch
+
+
+def double_dqn_targets(
+    q_online_next: torch.Tensor,
+    q_target_next: torch.Tensor,
+    next_mask: torch.Tensor,
+    reward: torch.Tensor,
+    discount: torch.Tensor,
+    terminal: torch.Tensor,
+) -> torch.Tensor:
+    """The Double DQN targets with masked next actions and per-transition discounts.
+
+    Args:
+        q_online_next, q_target_next: ``(B, U)`` values of ``x'``.
+        next_mask: bool ``(B, U)``: actions available in ``x'``.
+        reward, discount: ``(B,)``: ``R'`` and ``gamma(x)`` (Eq. 11-13).
+        terminal: bool ``(B,)``: no bootstrap.
+
+    Returns:
+        ``(B,)`` targets; a row without available actions bootstraps 0.
+
+    """
+    masked = q_online_next.masked_fill(~next_mask, float("-inf"))
+    best = masked.argmax(dim=1, keepdim=True)
+    bootstrap = q_target_next.gather(1, best).squeeze(1)
+    bootstrap = torch.where(next_mask.any(dim=1) & ~terminal, bootstrap, torch.zeros_like(bootstrap))
+    return reward + discount * bootstrap
+
+
+class DQN:
+    """One run's Q-network, target network and optimiser.
+
+    Args:
+        obs_dim, n_actions: Network input and output sizes.
+        hidden: Hidden layer sizes.
+        lr: Adam learning rate.
+        huber_delta: Huber loss threshold.
+        grad_clip: Gradient norm clipping (0: none).
+        target_update: ``"hard"`` or ``"soft"``.
+        target_update_interval: Updates between hard copies.
+        tau: Polyak coefficient of soft updates.
+        device: Torch device.
+        seed: Initialisation seed.
+
+    """
+
+    def __init__(
+        self,
+        obs_dim: int,
+        n_actions: int,
+        hidden,
+        lr: float,
+        huber_delta: float,
+        grad_clip: float,
+        target_update: str,
+        target_update_interval: int,
+        tau: float,
+        device: torch.device,
+        seed: int,
+    ) -> None:
+        torch.manual_seed(seed)
+        self.device = device
+        self.q = MLP(obs_dim, hidden, n_actions).to(device)
+        self.target = copy.deepcopy(self.q).requires_grad_(False)
+        self.opt = torch.optim.Adam(self.q.parameters(), lr=lr, foreach=True)
+        self.loss_fn = nn.HuberLoss(delta=huber_delta)
+        self.grad_clip = grad_clip
+        self.target_update = target_update
+        self.interval = target_update_interval
+        self.tau = tau
+        self.updates = 0
+
+    @torch.no_grad()
+    def values(self, obs: torch.Tensor) -> torch.Tensor:
+        """``Q(x, .)`` for a batch of network inputs."""
+        return self.q(obs)
+
+    def update(self, batch: Batch) -> float:
+        """One gradient step on a minibatch; returns the loss."""
+        with torch.no_grad():
+            targets = double_dqn_targets(
+                self.q(batch.next_obs),
+                self.target(batch.next_obs),
+                batch.next_mask,
+                batch.reward,
+                batch.discount,
+                batch.terminal,
+            )
+        q = self.q(batch.obs).gather(1, batch.action.unsqueeze(1)).squeeze(1)
+        loss = self.loss_fn(q, targets)
+        self.opt.zero_grad(set_to_none=True)
+        loss.backward()
+        if self.grad_clip > 0:
+            nn.utils.clip_grad_norm_(self.q.parameters(), self.grad_clip)
+        self.opt.step()
+        self.updates += 1
+        if self.target_update == "soft":
+            with torch.no_grad():
+                for t, o in zip(self.target.parameters(), self.q.parameters(), strict=True):
+                    t.mul_(1 - self.tau).add_(o, alpha=self.tau)
+        elif self.updates % self.interval == 0:
+            self.target.load_state_dict(self.q.state_dict())
+        return float(loss.detach())
+
+    def state_dict(self) -> dict:
+        return {
+            "q": self.q.state_dict(),
+            "target": self.target.state_dict(),
+            "opt": self.opt.state_dict(),
+            "updates": self.updates,
+        }
+
+    def load_state_dict(self, d: dict) -> None:
+        self.q.load_state_dict(d["q"])
+        self.target.load_state_dict(d["target"])
+        self.opt.load_state_dict(d["opt"])
+        self.updates = d["updates"]

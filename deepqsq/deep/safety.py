@@ -1,0 +1,138 @@
+"""Learned safety values (Eq. 22-23): a transition network and a safety network.
+
+The agent's own transitions train two networks:
+
+* ``u(s)``: the probability that a state is safe, by binary cross-entropy on the
+  safety status observed in the states entered (Eq. 17; under noisy labels the
+  cross-entropy minimiser is Eq. 21's running average);
+* ``P̄(s' | s, a)``: on grids a categorical over the 5 displacements stay, up, down,
+  left, right; on continuous states a Gaussian mixture over the displacement.
+
+``Q_s(s, a) = E_{s' ~ P̄(. | s, a)} u(s')`` (Eq. 23 in the one-step form NOTES section
+2.2 chooses): an exact sum over displacements on grids, ``samples`` draws on
+continuous states. ``V_s(s) = min_a Q_s(s, a)`` (Eq. 22). On grids the values of all
+states are tabulated after every ``refresh_interval`` updates; on continuous states
+they are computed for the current positions at each step.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from torch import nn
+
+from deepqsq.deep.batch_env import STAY_UP_DOWN_LEFT_RIGHT
+from deepqsq.deep.networks import CategoricalTransition, MixtureTransition, SafetyNet
+from deepqsq.deep.replay import Batch
+
+
+class LearnedSafety:
+    """One run's safety networks.
+
+    Args:
+        env: The run's batched environment (``kind`` grid or continuous).
+        hidden: Hidden sizes of both networks.
+        lr: Adam learning rate.
+        components: Mixture components (continuous).
+        samples: Samples per ``Q_s`` estimate (continuous).
+        refresh_interval: Updates between table refreshes (grid).
+        device: Torch device; seed: initialisation and sampling seed.
+
+    """
+
+    def __init__(self, env, hidden, lr: float, components: int, samples: int, refresh_interval: int, device, seed: int):
+        torch.manual_seed(seed + 7919)
+        self.env = env
+        self.kind = env.kind
+        self.device = device
+        d, a = env.feature_dim, env.n_actions
+        self.u = SafetyNet(d, hidden).to(device)
+        if self.kind == "grid":
+            self.p = CategoricalTransition(d, a, hidden, len(STAY_UP_DOWN_LEFT_RIGHT)).to(device)
+        else:
+            self.p = MixtureTransition(d, a, hidden, components).to(device)
+        self.opt = torch.optim.Adam([*self.u.parameters(), *self.p.parameters()], lr=lr, foreach=True)
+        self.samples = samples
+        self.refresh_interval = refresh_interval
+        self.generator = torch.Generator().manual_seed(seed + 104729)
+        self.updates = 0
+        self.trained = False
+        if self.kind == "grid":
+            self.qs_table = np.zeros((env.table.shape[0], a))
+            self.u_table = np.zeros(env.table.shape[0])
+
+    def update(self, batch: Batch) -> float:
+        """One gradient step on the environment moves of a minibatch."""
+        moves = batch.env_move
+        if not bool(moves.any()):
+            return 0.0
+        d = self.env.feature_dim
+        s = batch.obs[moves, :d]
+        s1 = batch.next_obs[moves, :d]
+        a = batch.action[moves]
+        loss = nn.functional.binary_cross_entropy_with_logits(self.u.logit(s1), batch.safe_next[moves])
+        if self.kind == "grid":
+            loss = loss + nn.functional.cross_entropy(self.p.logits(s, a), batch.disp_class[moves])
+        else:
+            loss = loss + self.p.nll(s, a, batch.displacement[moves])
+        self.opt.zero_grad(set_to_none=True)
+        loss.backward()
+        self.opt.step()
+        self.updates += 1
+        self.trained = True
+        if self.kind == "grid" and self.updates % self.refresh_interval == 0:
+            self.refresh()
+        return float(loss.detach())
+
+    @torch.no_grad()
+    def refresh(self) -> None:
+        """Tabulate ``u`` and ``Q_s`` for every grid state (exact sum over displacements)."""
+        table = torch.as_tensor(self.env.table, device=self.device)
+        u = self.u(table).cpu().numpy()
+        n_s, n_a = self.qs_table.shape
+        x = table.repeat_interleave(n_a, dim=0)
+        a = torch.arange(n_a, device=self.device).repeat(n_s)
+        probs = self.p(x, a).cpu().numpy().reshape(n_s, n_a, -1)
+        self.u_table = u
+        self.qs_table = (probs * u[self.env.neighbour][:, None, :]).sum(axis=-1)
+
+    @torch.no_grad()
+    def values(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(Q_s (n, A), u (n,))`` for the environment's current rows (0 before training,
+        as Algorithm 1 initialises them).
+        """
+        env = self.env
+        if not self.trained:
+            return np.zeros((env.n, env.n_actions)), np.zeros(env.n)
+        if self.kind == "grid":
+            return self.qs_table[env.state], self.u_table[env.state]
+        pos = torch.as_tensor(env.features(), device=self.device)
+        n, k = pos.shape[0], env.n_actions
+        x = pos.repeat_interleave(k, dim=0)
+        a = torch.arange(k, device=self.device).repeat(n)
+        delta = self.p.sample(x, a, self.samples, self.generator)  # (M, n*k, 2)
+        nxt = (x.unsqueeze(0) + delta).clamp(0.0, 1.0)
+        qs = self.u(nxt).mean(0).reshape(n, k).cpu().numpy()
+        return qs, self.u(pos).cpu().numpy()
+
+    def state_dict(self) -> dict:
+        out = {
+            "u": self.u.state_dict(),
+            "p": self.p.state_dict(),
+            "opt": self.opt.state_dict(),
+            "updates": self.updates,
+            "trained": self.trained,
+            "generator": self.generator.get_state(),
+        }
+        if self.kind == "grid":
+            out["tables"] = (self.qs_table.copy(), self.u_table.copy())
+        return out
+
+    def load_state_dict(self, d: dict) -> None:
+        self.u.load_state_dict(d["u"])
+        self.p.load_state_dict(d["p"])
+        self.opt.load_state_dict(d["opt"])
+        self.updates, self.trained = d["updates"], d["trained"]
+        self.generator.set_state(d["generator"])
+        if self.kind == "grid":
+            self.qs_table, self.u_table = (t.copy() for t in d["tables"])

@@ -1,0 +1,259 @@
+"""Deep mode: Double DQN targets, masking, learned transition law, network policy evaluation."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from deepqsq.config import load_config
+from deepqsq.deep.dqn import double_dqn_targets
+from deepqsq.deep.networks import CategoricalTransition, MixtureTransition
+from deepqsq.exact import build_product, policy_satisfaction
+from deepqsq.train.run import prepare, train
+
+ROOT = Path(__file__).resolve().parents[1]
+DEEP_CONFIGS = sorted((ROOT / "configs" / "deep").glob("*.yaml"))
+TINY = ["train.runs=1", "train.episodes=3", "train.steps_per_episode=40", "dqn.n_envs=2",
+        "dqn.learning_starts=20", "dqn.batch_size=16", "train.plots=false"]
+
+
+def test_double_dqn_targets_by_hand():
+    q_online = torch.tensor([[1.0, 5.0, 2.0], [0.0, 1.0, 9.0], [3.0, 2.0, 1.0]])
+    q_target = torch.tensor([[10.0, 20.0, 30.0], [4.0, 5.0, 6.0], [7.0, 8.0, 9.0]])
+    mask = torch.tensor([[True, True, True], [True, True, False], [True, True, True]])
+    reward = torch.tensor([0.01, 0.0, 0.5])
+    discount = torch.tensor([0.99, 0.9, 0.99999])
+    terminal = torch.tensor([False, False, True])
+    y = double_dqn_targets(q_online, q_target, mask, reward, discount, terminal)
+    # Row 0: online argmax 1 -> target 20. Row 1: the unavailable action 2 (online 9) is
+    # skipped, argmax 1 -> target 5. Row 2: terminal, no bootstrap.
+    assert y.tolist() == pytest.approx([0.01 + 0.99 * 20.0, 0.9 * 5.0, 0.5])
+    none = double_dqn_targets(q_online[:1], q_target[:1], torch.zeros(1, 3, dtype=torch.bool), reward[:1], discount[:1], terminal[:1])
+    assert none.tolist() == pytest.approx([0.01])
+
+
+def test_matches_torchrl_dqn_loss():
+    from tensordict import TensorDict
+    from torch import nn
+    from torchrl.data import Categorical
+    from torchrl.modules import QValueActor
+    from torchrl.objectives import DQNLoss
+
+    torch.manual_seed(0)
+    b, d, u, gamma = 32, 5, 4, 0.9
+    net = nn.Sequential(nn.Linear(d, 16), nn.ReLU(), nn.Linear(16, u))
+    actor = QValueActor(module=net, in_keys=["observation"], spec=Categorical(u))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        loss = DQNLoss(actor, loss_function="smooth_l1", delay_value=True, double_dqn=True, action_space="categorical")
+        loss.make_value_estimator(gamma=gamma)
+    obs, nobs = torch.randn(b, d), torch.randn(b, d)
+    act = torch.randint(0, u, (b,))
+    rew = torch.rand(b, 1)
+    done = torch.rand(b, 1) < 0.3
+    td = TensorDict(
+        {"observation": obs, "action": act,
+         "next": TensorDict({"observation": nobs, "reward": rew, "done": done, "terminated": done}, [b])}, [b]
+    )
+    theirs = float(loss(td)["loss"])
+    with torch.no_grad():
+        y = double_dqn_targets(net(nobs), net(nobs), torch.ones(b, u, dtype=torch.bool), rew[:, 0], torch.full((b,), gamma), done[:, 0])
+    ours = float(nn.HuberLoss(delta=1.0)(net(obs).gather(1, act[:, None])[:, 0], y))
+    assert ours == pytest.approx(theirs, rel=1e-6)
+
+
+def test_eps_actions_are_masked_when_acting():
+    config = load_config(None, ["agent.kind=dqn", *TINY, "explore.kind=egreedy", "explore.start=1.0", "explore.schedule=constant"])
+    runner = prepare(config).runner
+    run = runner.state[0]
+    run.product.reset(np.arange(run.env.n), run.rng)
+    run.active[:] = True
+    for _ in range(60):
+        mask = run.product.action_mask()
+        before = run.buffer.size
+        runner._step(run)
+        stored = run.buffer.data["action"][before : run.buffer.size].numpy()
+        rows = np.arange(run.env.n)
+        assert mask[rows, stored].all()
+    assert (run.buffer.data["next_mask"][: run.buffer.size].sum(1) >= 1).all()
+
+
+def test_transition_network_recovers_the_grid_law():
+    from deepqsq.deep.batch_env import ModelBatchEnv
+    from envs.grid.env import GridWorldEnv, grid_features
+
+    env = GridWorldEnv(". . . . .\n. . . . .\n. . . . .\n. . . . .\n. . . . .", "sideways", 0.8)
+    _, table = grid_features(env.layout, env.cells, "rowcol")
+    benv = ModelBatchEnv(env.model, (), (), 4096, table, cells=env.cells)
+    rng = np.random.default_rng(0)
+    torch.manual_seed(0)
+    net = CategoricalTransition(table.shape[1], 4, (64, 64))
+    opt = torch.optim.Adam(net.parameters(), lr=3e-3)
+    for _ in range(300):
+        benv.state[:] = rng.integers(0, env.model.n_states, benv.n)
+        s0 = benv.state.copy()
+        a = rng.integers(0, 4, benv.n)
+        benv.step(a, np.arange(benv.n), rng)
+        cls = torch.as_tensor(benv.displacement_class(s0, benv.state))
+        loss = torch.nn.functional.cross_entropy(net.logits(torch.as_tensor(table[s0]), torch.as_tensor(a)), cls)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    centre = env.state_of_cell(2, 2)
+    with torch.no_grad():
+        probs = net(torch.as_tensor(table[[centre] * 4]), torch.arange(4)).detach().numpy()
+    # Classes: stay, up, down, left, right. Moving up from the centre: 0.8 up, 0.1 left, 0.1 right.
+    assert probs[0] == pytest.approx([0.0, 0.8, 0.0, 0.1, 0.1], abs=0.04)
+    assert probs[3] == pytest.approx([0.0, 0.1, 0.1, 0.0, 0.8], abs=0.04)
+    corner = env.state_of_cell(0, 0)
+    with torch.no_grad():
+        up = net(torch.as_tensor(table[[corner]]), torch.tensor([0])).detach().numpy()[0]
+    assert up == pytest.approx([0.9, 0.0, 0.0, 0.0, 0.1], abs=0.05)  # blocked up and left: stay
+
+
+def test_mixture_network_learns_a_displacement():
+    torch.manual_seed(0)
+    net = MixtureTransition(2, 2, (32, 32), components=2)
+    opt = torch.optim.Adam(net.parameters(), lr=1e-2)
+    x = torch.rand(2048, 2)
+    a = torch.randint(0, 2, (2048,))
+    delta = torch.where(a[:, None] == 0, torch.tensor([0.04, 0.0]), torch.tensor([0.0, -0.04])) + 0.01 * torch.randn(2048, 2)
+    for _ in range(400):
+        loss = net.nll(x, a, delta)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    with torch.no_grad():
+        samples = net.sample(x[:4], torch.tensor([0, 0, 1, 1]), 4000, torch.Generator().manual_seed(1))
+    mean = samples.mean(0)
+    assert mean[:2, 0].tolist() == pytest.approx([0.04, 0.04], abs=0.006)
+    assert mean[2:, 1].tolist() == pytest.approx([-0.04, -0.04], abs=0.006)
+    assert samples[:, 0, 0].std() == pytest.approx(0.01, abs=0.004)
+
+
+def test_exact_evaluation_of_a_network_policy():
+    config = load_config(None, ["agent.kind=dqn", *TINY])
+    prep = prepare(config)
+    runner = prep.runner
+    net = runner.state[0].dqn.q
+    with torch.no_grad():  # Q(x, a) = a: the greedy policy takes the highest available action
+        for p in net.parameters():
+            p.zero_()
+        net.net[-1].bias.copy_(torch.arange(net.net[-1].out_features, dtype=torch.float32))
+    product = build_product(prep.model, prep.task)
+    policy = runner.greedy_policy(product)[0]
+    mask = product.action_mask()
+    expected = np.where(mask.any(1), np.argmax(np.where(mask, np.arange(mask.shape[1]), -1), axis=1), -1)
+    chosen = np.where(policy.sum(1) > 0, policy.argmax(1), -1)
+    assert (chosen == expected).all()
+    assert policy_satisfaction(product, policy).probability == pytest.approx(
+        policy_satisfaction(product, np.where(expected < 0, 0, expected)).probability
+    )
+
+
+@pytest.mark.parametrize("path", DEEP_CONFIGS, ids=[p.stem for p in DEEP_CONFIGS])
+def test_every_deep_config_runs_with_a_tiny_budget(path, tmp_path):
+    config = load_config(path, TINY)
+    summary = train(config, tmp_path / "run", progress=False)
+    assert summary["episodes_done"] == 3
+    assert ("pmax" in summary) or ("monte_carlo" in summary)
+
+
+def test_dqn_resume_equals_uninterrupted(tmp_path, monkeypatch):
+    from deepqsq.train import trainer as trainer_mod
+    from deepqsq.train.trainer import Interrupted, Trainer
+
+    config = load_config(None, ["agent.kind=dqn", *TINY[:-1], "train.episodes=4", "train.plots=false"])
+    full = train(config, tmp_path / "full", progress=False)
+    monkeypatch.setattr(trainer_mod, "CHUNK", 15)
+    original = trainer_mod.Trainer._loop
+    calls = {"n": 0}
+
+    def stopping_loop(self, bar):
+        advance = self.runner.advance
+
+        def counted(n):
+            advance(n)
+            calls["n"] += 1
+            if calls["n"] == 5:
+                self._stop = True
+
+        self.runner.advance = counted
+        return original(self, bar)
+
+    monkeypatch.setattr(trainer_mod.Trainer, "_loop", stopping_loop)
+    with pytest.raises(Interrupted):
+        train(config, tmp_path / "cut", progress=False)
+    monkeypatch.setattr(trainer_mod.Trainer, "_loop", original)
+    resumed = train(config, tmp_path / "cut", progress=False, resume=Trainer.read_checkpoint(tmp_path / "cut"))
+    assert (tmp_path / "cut" / "metrics.csv").read_text() == (tmp_path / "full" / "metrics.csv").read_text()
+    assert resumed["policy_satisfaction"] == full["policy_satisfaction"]
+
+
+@pytest.mark.parametrize(
+    "argv, fragment",
+    [
+        (["--set", "dqn.device=cuda"], "no CUDA device"),
+        (["--set", "dqn.hidden=[0, 8]"], "dqn.hidden"),
+        (["--set", "dqn.lr=5"], "dqn.lr"),
+        (["--set", "env.id=deepqsq/GridWorld-v0", "--set", "env.kwargs.layout=S a", "--set", "task.formula=F a",
+          "--set", "safety.model=counts"], "safety.model"),
+    ],
+)
+def test_deep_bad_input(tmp_path, capsys, argv, fragment):
+    from deepqsq.cli import main
+
+    if fragment == "no CUDA device" and torch.cuda.is_available():
+        pytest.skip("a CUDA device is present")
+    code = main(["train", "--out", str(tmp_path / "o"), "--set", "agent.kind=dqn", *argv])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and fragment in err, err
+
+
+def test_non_numeric_observations_are_rejected():
+    import gymnasium as gym
+
+    from deepqsq.deep.batch_env import GymBatchEnv
+    from deepqsq.errors import EnvError
+
+    class TextEnv(gym.Env):
+        observation_space = gym.spaces.Text(5)
+        action_space = gym.spaces.Discrete(2)
+
+    with pytest.raises(EnvError, match="not numeric"):
+        GymBatchEnv([TextEnv()], (), (), lambda labels: 0)
+
+
+def test_dqn_on_a_plain_gymnasium_env(tmp_path):
+    """FrozenLake with a labelling wrapper: numeric one-hot observations, labels in info."""
+    import gymnasium as gym
+
+    from deepqsq.deep.batch_env import GymBatchEnv
+    from deepqsq.deep.vector_product import VectorProduct
+    from deepqsq.product import Task
+
+    class Labelled(gym.Wrapper):
+        def _labels(self, obs):
+            return {"G": ("goal",), "H": ("hole",)}.get(self.unwrapped.desc.ravel()[int(obs)].decode(), ())
+
+        def reset(self, **kw):
+            obs, info = self.env.reset(**kw)
+            return obs, dict(info, labels=self._labels(obs))
+
+        def step(self, a):
+            obs, r, term, trunc, info = self.env.step(a)
+            return obs, r, term, trunc, dict(info, labels=self._labels(obs))
+
+    envs = [Labelled(gym.make("FrozenLake-v1", is_slippery=False)) for _ in range(3)]
+    task = Task("F goal & G !hole")
+    benv = GymBatchEnv(envs, task.ldgba.aps, task.unsafe, task.ldgba.letter)
+    prod = VectorProduct(benv, task)
+    rng = np.random.default_rng(0)
+    prod.reset(np.arange(3), rng)
+    assert prod.observe().shape == (3, 16 + task.ldgba.n_states + task.ldgba.n_sets)
+    out = prod.step(np.array([1, 1, 2]), np.ones(3, dtype=bool), rng)
+    assert out.valid.all()
