@@ -2,6 +2,8 @@
 
 * ``deepqsq/SafeAbsorbingGrid-v0`` (or any gymnasium id): made with ``gymnasium.make``;
   the ``envs`` package is imported first so that deepqsq's ids are registered.
+* ``package.module:Name-v0``: the module is imported first (it registers the id),
+  as with ``gymnasium.make``; for your own environments.
 * ``explicit:PATH``: an explicit-MDP JSON file (:mod:`deepqsq.models.explicit`).
 * ``prism:PATH``: a PRISM model through stormpy (:mod:`deepqsq.models.prism`).
 """
@@ -41,6 +43,14 @@ def make_env(spec: str, kwargs: dict[str, Any] | None = None, **make_kwargs: Any
         if make_kwargs.get("max_episode_steps"):
             env = gym.wrappers.TimeLimit(env, make_kwargs["max_episode_steps"])
         return env
+    if ":" in spec:  # "package.module:Name-v0": import the module that registers the id
+        module, spec = spec.split(":", 1)
+        import importlib
+
+        try:
+            importlib.import_module(module)
+        except ImportError as exc:
+            raise EnvError(f"cannot import module {module!r} for environment {spec!r}: {one_line(exc)}") from None
     if spec not in gym.registry:
         close = difflib.get_close_matches(spec, list(gym.registry), n=1)
         hint = f"; did you mean {close[0]!r}?" if close else ""

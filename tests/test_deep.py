@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import warnings
 from pathlib import Path
 
@@ -17,8 +18,15 @@ from deepqsq.train.run import prepare, train
 
 ROOT = Path(__file__).resolve().parents[1]
 DEEP_CONFIGS = sorted((ROOT / "configs" / "deep").glob("*.yaml"))
-TINY = ["train.runs=1", "train.episodes=3", "train.steps_per_episode=40", "dqn.n_envs=2",
-        "dqn.learning_starts=20", "dqn.batch_size=16", "train.plots=false"]
+TINY = [
+    "train.runs=1",
+    "train.episodes=3",
+    "train.steps_per_episode=40",
+    "dqn.n_envs=2",
+    "dqn.learning_starts=20",
+    "dqn.batch_size=16",
+    "train.plots=false",
+]
 
 
 def test_double_dqn_targets_by_hand():
@@ -32,10 +40,13 @@ def test_double_dqn_targets_by_hand():
     # Row 0: online argmax 1 -> target 20. Row 1: the unavailable action 2 (online 9) is
     # skipped, argmax 1 -> target 5. Row 2: terminal, no bootstrap.
     assert y.tolist() == pytest.approx([0.01 + 0.99 * 20.0, 0.9 * 5.0, 0.5])
-    none = double_dqn_targets(q_online[:1], q_target[:1], torch.zeros(1, 3, dtype=torch.bool), reward[:1], discount[:1], terminal[:1])
+    none = double_dqn_targets(
+        q_online[:1], q_target[:1], torch.zeros(1, 3, dtype=torch.bool), reward[:1], discount[:1], terminal[:1]
+    )
     assert none.tolist() == pytest.approx([0.01])
 
 
+@pytest.mark.filterwarnings("ignore:No target network updater")
 def test_matches_torchrl_dqn_loss():
     from tensordict import TensorDict
     from torch import nn
@@ -56,18 +67,26 @@ def test_matches_torchrl_dqn_loss():
     rew = torch.rand(b, 1)
     done = torch.rand(b, 1) < 0.3
     td = TensorDict(
-        {"observation": obs, "action": act,
-         "next": TensorDict({"observation": nobs, "reward": rew, "done": done, "terminated": done}, [b])}, [b]
+        {
+            "observation": obs,
+            "action": act,
+            "next": TensorDict({"observation": nobs, "reward": rew, "done": done, "terminated": done}, [b]),
+        },
+        [b],
     )
-    theirs = float(loss(td)["loss"])
+    theirs = float(loss(td)["loss"].detach())
     with torch.no_grad():
-        y = double_dqn_targets(net(nobs), net(nobs), torch.ones(b, u, dtype=torch.bool), rew[:, 0], torch.full((b,), gamma), done[:, 0])
+        y = double_dqn_targets(
+            net(nobs), net(nobs), torch.ones(b, u, dtype=torch.bool), rew[:, 0], torch.full((b,), gamma), done[:, 0]
+        )
     ours = float(nn.HuberLoss(delta=1.0)(net(obs).gather(1, act[:, None])[:, 0], y))
     assert ours == pytest.approx(theirs, rel=1e-6)
 
 
 def test_eps_actions_are_masked_when_acting():
-    config = load_config(None, ["agent.kind=dqn", *TINY, "explore.kind=egreedy", "explore.start=1.0", "explore.schedule=constant"])
+    config = load_config(
+        None, ["agent.kind=dqn", *TINY, "explore.kind=egreedy", "explore.start=1.0", "explore.schedule=constant"]
+    )
     runner = prepare(config).runner
     run = runner.state[0]
     run.product.reset(np.arange(run.env.n), run.rng)
@@ -121,7 +140,9 @@ def test_mixture_network_learns_a_displacement():
     opt = torch.optim.Adam(net.parameters(), lr=1e-2)
     x = torch.rand(2048, 2)
     a = torch.randint(0, 2, (2048,))
-    delta = torch.where(a[:, None] == 0, torch.tensor([0.04, 0.0]), torch.tensor([0.0, -0.04])) + 0.01 * torch.randn(2048, 2)
+    delta = torch.where(a[:, None] == 0, torch.tensor([0.04, 0.0]), torch.tensor([0.0, -0.04])) + 0.01 * torch.randn(
+        2048, 2
+    )
     for _ in range(400):
         loss = net.nll(x, a, delta)
         opt.zero_grad()
@@ -200,8 +221,19 @@ def test_dqn_resume_equals_uninterrupted(tmp_path, monkeypatch):
         (["--set", "dqn.device=cuda"], "no CUDA device"),
         (["--set", "dqn.hidden=[0, 8]"], "dqn.hidden"),
         (["--set", "dqn.lr=5"], "dqn.lr"),
-        (["--set", "env.id=deepqsq/GridWorld-v0", "--set", "env.kwargs.layout=S a", "--set", "task.formula=F a",
-          "--set", "safety.model=counts"], "safety.model"),
+        (
+            [
+                "--set",
+                "env.id=deepqsq/GridWorld-v0",
+                "--set",
+                "env.kwargs.layout=S a",
+                "--set",
+                "task.formula=F a",
+                "--set",
+                "safety.model=counts",
+            ],
+            "safety.model",
+        ),
     ],
 )
 def test_deep_bad_input(tmp_path, capsys, argv, fragment):
@@ -257,3 +289,96 @@ def test_dqn_on_a_plain_gymnasium_env(tmp_path):
     assert prod.observe().shape == (3, 16 + task.ldgba.n_states + task.ldgba.n_sets)
     out = prod.step(np.array([1, 1, 2]), np.ones(3, dtype=bool), rng)
     assert out.valid.all()
+
+
+BYO_MODULE = '''
+import gymnasium as gym
+
+
+class LabelledLake(gym.Wrapper):
+    """FrozenLake 3x3 (not slippery, one hole) with goal/hole labels in info."""
+
+    label_names = ("goal", "hole")
+
+    def __init__(self):
+        super().__init__(gym.make("FrozenLake-v1", desc=["SFF", "FHF", "FFG"], is_slippery=False))
+
+    def _labels(self, obs):
+        return {"G": ("goal",), "H": ("hole",)}.get(self.unwrapped.desc.ravel()[int(obs)].decode(), ())
+
+    def reset(self, **kw):
+        obs, info = self.env.reset(**kw)
+        return obs, dict(info, labels=self._labels(obs))
+
+    def step(self, a):
+        obs, r, term, trunc, info = self.env.step(a)
+        return obs, r, term, trunc, dict(info, labels=self._labels(obs))
+
+
+gym.register("byo/LabelledLake-v0", entry_point=LabelledLake)
+'''
+
+
+def test_bring_your_own_gymnasium_env_through_the_cli(tmp_path, monkeypatch, capsys):
+    """A user module registers an env; ``module:id`` imports it; DQN learns the task."""
+    from deepqsq.cli import main
+
+    (tmp_path / "byo_lake.py").write_text(BYO_MODULE)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    argv = [
+        "train",
+        "--out",
+        str(tmp_path / "run"),
+        "--set",
+        "env.id=byo_lake:byo/LabelledLake-v0",
+        "--set",
+        "task.formula=F goal & G !hole",
+        "--set",
+        "task.r_F=0.9",  # gamma_B = 0.9: the accepting loop's value converges in tens of target updates
+        "--set",
+        "agent.kind=dqn",
+        "--set",
+        "safety.enabled=false",
+        "--set",
+        "dqn.n_envs=8",
+        "--set",
+        "dqn.learning_starts=200",
+        "--set",
+        "dqn.target_update_interval=25",
+        "--set",
+        "explore.schedule=linear",
+        "--set",
+        "explore.end=0.05",
+        "--set",
+        "explore.decay_episodes=30",
+        "--set",
+        "train.episodes=40",
+        "--set",
+        "train.steps_per_episode=30",
+        "--set",
+        "train.plots=false",
+        "--set",
+        "train.runs=1",
+        "--quiet",
+    ]
+    assert main(argv) == 0
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    (mc,) = summary["monte_carlo"]
+    # The goal is terminal: the run stutters there, so the greedy policy completes rounds
+    # (4 moves to the goal) and never enters the hole.
+    assert mc["p_round_before_violation"]["estimate"] == 1.0
+    assert mc["p_no_violation"]["estimate"] == 1.0
+
+    # A proposition the env does not declare (label_names) is named before anything is written.
+    bad = [a.replace("F goal & G !hole", "F lava") for a in argv]
+    bad[2] = str(tmp_path / "bad")
+    assert main(bad) == 2
+    assert "lava" in capsys.readouterr().err and not (tmp_path / "bad").exists()
+
+
+def test_unknown_module_is_named(tmp_path, capsys):
+    from deepqsq.cli import main
+
+    code = main(["train", "--out", str(tmp_path / "o"), "--set", "env.id=no_such_mod:x/Y-v0", "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and "no_such_mod" in err and err.count("\n") == 1

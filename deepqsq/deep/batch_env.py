@@ -10,7 +10,9 @@ values, a description of its geometry (:attr:`BatchEnv.kind`):
   right (:class:`ModelBatchEnv` over a grid world);
 * ``continuous``: states are positions; displacements are 2-D vectors
   (:class:`NavBatchEnv`);
-* ``model``: an exact model without geometry (learned safety values unavailable).
+* ``model``: an exact model without geometry (learned safety values unavailable);
+* ``generic``: any gymnasium environment, copies stepped one by one
+  (:class:`GymBatchEnv`; learned safety values unavailable).
 """
 
 from __future__ import annotations
@@ -213,10 +215,16 @@ class NavBatchEnv:
 
 
 def make_batch_env(env, task, n: int) -> BatchEnv:
-    """The batched version of a made environment (grid, explicit model or navigation).
+    """The batched version of a made environment.
+
+    Grid worlds and explicit models step as arrays (:class:`ModelBatchEnv`), the
+    navigation world too (:class:`NavBatchEnv`); any other registered gymnasium
+    environment runs as ``n`` copies made from its spec (:class:`GymBatchEnv`, labels
+    in ``info["labels"]``).
 
     Raises:
-        EnvError: For environments that have neither an exact model nor a navigation world.
+        EnvError: For an environment without a spec to copy, or with a non-numeric
+            observation or non-discrete action space.
 
     """
     base = env.unwrapped
@@ -225,7 +233,15 @@ def make_batch_env(env, task, n: int) -> BatchEnv:
         return NavBatchEnv(world, task.ldgba.aps, task.unsafe, n)
     model = getattr(base, "model", None)
     if model is None:
-        raise EnvError("deep training needs an environment with an exact model or the navigation world")
+        spec = env.spec
+        if spec is None:
+            raise EnvError("deep training on a generic environment needs a registered gymnasium id to copy it")
+        import gymnasium as gym
+
+        def factory():
+            return gym.make(spec, disable_env_checker=True)
+
+        return GymBatchEnv([factory() for _ in range(n)], task.ldgba.aps, task.unsafe, task.ldgba.letter, factory)
     layout = getattr(base, "layout", None)
     if layout is not None:
         from envs.grid.env import grid_features
@@ -235,3 +251,132 @@ def make_batch_env(env, task, n: int) -> BatchEnv:
         return ModelBatchEnv(model, task.ldgba.aps, task.unsafe, n, table, cells=base.cells)
     table = np.eye(model.n_states, dtype=np.float32)  # one-hot states for explicit models
     return ModelBatchEnv(model, task.ldgba.aps, task.unsafe, n, table)
+
+
+class GymBatchEnv:
+    """Copies of any gymnasium environment with numeric observations and labels in ``info``.
+
+    The bring-your-own-environment path of deep mode: each copy is a plain
+    ``gymnasium.Env`` with a ``Discrete`` action space whose ``reset`` and ``step``
+    put the labels of the state entered in ``info["labels"]`` (an iterable of
+    proposition names). Observations become features: ``Discrete`` one-hot, ``Box``
+    and ``MultiBinary`` flattened to float32. The copies are stepped one after another
+    (no geometry, so learned safety values are unavailable: ``kind = "generic"``).
+
+    LTL is read over infinite words, so a copy whose environment *terminates* is
+    continued as the absorbing stutter of its terminal state (the usual finite-trace
+    extension): it is no longer stepped, its features and labels repeat, and the
+    automaton goes on reading that letter (a task met in the terminal state, such as
+    ``F goal`` with a terminating goal, keeps collecting its reward; one that is not
+    met never will be). A *truncated* copy shows in :attr:`last_truncated`, which the
+    product reports as a cut-off (no terminal flag, the run waits for the next episode).
+
+    Args:
+        envs: ``n`` environment copies.
+        aps: The task's propositions; unsafe: its unsafe labels.
+        letter: Maps an iterable of labels to a letter (``task.ldgba.letter``).
+        factory: Makes one more copy (for :meth:`resized`, used by Monte Carlo
+            evaluation); ``None``: resizing is unavailable.
+
+    Raises:
+        EnvError: For a non-discrete action space or a non-numeric observation space.
+
+    """
+
+    kind = "model"
+
+    def __init__(self, envs: Sequence, aps: Sequence[str], unsafe: Sequence[str], letter, factory=None) -> None:
+        import gymnasium as gym
+
+        if not envs:
+            raise EnvError("GymBatchEnv needs at least one environment")
+        self.envs = list(envs)
+        self.n = len(self.envs)
+        space = self.envs[0].observation_space
+        act = self.envs[0].action_space
+        if not isinstance(act, gym.spaces.Discrete):
+            raise EnvError(f"deep mode needs a Discrete action space, got {type(act).__name__}")
+        if isinstance(space, gym.spaces.Discrete):
+            self._encode = lambda obs: np.eye(space.n, dtype=np.float32)[int(obs) - space.start]
+            self.feature_dim = int(space.n)
+        elif isinstance(space, gym.spaces.Box | gym.spaces.MultiBinary) and np.issubdtype(space.dtype, np.number):
+            self._encode = lambda obs: np.asarray(obs, dtype=np.float32).ravel()
+            self.feature_dim = int(np.prod(space.shape))
+        else:
+            raise EnvError(
+                f"observation space {type(space).__name__} is not numeric; deep mode needs Discrete, Box or MultiBinary"
+            )
+        self.n_actions = int(act.n)
+        self._offset = int(act.start)
+        self._letter = letter
+        self._aps = tuple(aps)
+        self._unsafe = frozenset(unsafe)
+        self._factory = factory
+        self._feats = np.zeros((self.n, self.feature_dim), dtype=np.float32)
+        self._letters = np.zeros(self.n, dtype=np.int64)
+        self._is_unsafe = np.zeros(self.n, dtype=bool)
+        self._available = np.ones((self.n, self.n_actions), dtype=bool)
+        self.absorbed = np.zeros(self.n, dtype=bool)
+        self.last_truncated = np.zeros(self.n, dtype=bool)
+
+    def _record(self, i: int, obs, info: dict) -> None:
+        labels = info.get("labels", ())
+        if isinstance(labels, str):
+            labels = (labels,)
+        self._feats[i] = self._encode(obs)
+        self._letters[i] = self._letter(labels)
+        self._is_unsafe[i] = bool(self._unsafe.intersection(labels))
+
+    def reset(self, rows: np.ndarray, rng: np.random.Generator) -> None:
+        seeds = rng.integers(0, 2**31 - 1, size=len(rows))
+        for i, seed in zip(rows, seeds, strict=True):
+            obs, info = self.envs[i].reset(seed=int(seed))
+            self._record(int(i), obs, info)
+        self.absorbed[rows] = False
+        self.last_truncated[rows] = False
+
+    def step(self, actions: np.ndarray, rows: np.ndarray, rng: np.random.Generator) -> None:
+        self.last_truncated[:] = False
+        for i in rows:
+            if self.absorbed[i]:
+                continue  # stutter: the terminal state repeats
+            obs, _, term, trunc, info = self.envs[i].step(int(actions[i]) + self._offset)
+            self._record(int(i), obs, info)
+            self.absorbed[i] = bool(term)
+            self.last_truncated[i] = bool(trunc) and not term
+
+    def features(self) -> np.ndarray:
+        return self._feats
+
+    def letters(self) -> np.ndarray:
+        return self._letters
+
+    def available(self) -> np.ndarray:
+        return self._available
+
+    def unsafe(self) -> np.ndarray:
+        return self._is_unsafe
+
+    def resized(self, n: int) -> GymBatchEnv:
+        """``n`` fresh copies from the factory."""
+        if self._factory is None:
+            raise EnvError("this GymBatchEnv has no factory, so it cannot make more copies")
+        envs = [self._factory() for _ in range(int(n))]
+        return GymBatchEnv(envs, self._aps, self._unsafe, self._letter, self._factory)
+
+    def snapshot(self) -> dict:
+        """Deep copies of the environments and the row arrays (for checkpoints)."""
+        import copy
+
+        try:
+            envs = copy.deepcopy(self.envs)
+        except Exception as exc:  # noqa: BLE001 - any copy failure has the same remedy
+            raise EnvError(f"the environment cannot be copied for a checkpoint: {exc}") from None
+        arrays = ("_feats", "_letters", "_is_unsafe", "absorbed", "last_truncated")
+        return {"envs": envs, **{k: getattr(self, k).copy() for k in arrays}}
+
+    def restore(self, snap: dict) -> None:
+        self.envs = snap["envs"]
+        for k, v in snap.items():
+            if k != "envs":
+                getattr(self, k)[...] = v

@@ -171,7 +171,7 @@ class DQNRunner:
         uniforms = run.rng.random((env.n, 2))
         actions = select_batch(self.selector.kind, self._param, scores, mask, uniforms, self._table)
         e0 = prod.e.copy()
-        before = env.snapshot()
+        before = env.snapshot() if env.kind in ("grid", "continuous") else None
         feats0 = env.features().copy()
         active = run.active.copy()
         out = prod.step(actions, active, run.rng)
@@ -197,7 +197,7 @@ class DQNRunner:
         acc[ACCEPTING] += int(out.accepting.sum())
         acc[VIOLATION_STEPS] += int((out.violated & active).sum())
         run.violated = out.violated.copy()
-        run.active &= ~out.terminated
+        run.active &= ~(out.terminated | out.truncated)
         run.env_steps += int(move.sum())
         run.vector_steps += 1
         if run.buffer.size >= max(cfg.learning_starts, cfg.batch_size) and run.vector_steps % cfg.train_freq == 0:
@@ -294,7 +294,8 @@ class DQNRunner:
 
     def greedy_policy(self, product, safe: bool = False) -> np.ndarray:
         """float ``(R, n_product, U)``: each run's greedy policy (ties within 1e-7 split);
-        ``safe``: by ``Q + beta Q_s`` with the learned safety values (grids)."""
+        ``safe``: by ``Q + beta Q_s`` with the learned safety values (grids).
+        """
         obs, mask = self._product_obs(product)
         live = product.env_state >= 0
         s = np.where(live, product.env_state, 0)
@@ -348,7 +349,7 @@ class DQNRunner:
                 violated |= out.violated
                 rounds += out.round_completed
                 unsafe += out.unsafe
-                active &= ~out.terminated
+                active &= ~(out.terminated | out.truncated)
             results.append(
                 {
                     "episodes": episodes,

@@ -28,6 +28,7 @@ class VectorStep:
     epsilon: np.ndarray
     valid: np.ndarray
     terminated: np.ndarray
+    truncated: np.ndarray
     unsafe: np.ndarray
     violated: np.ndarray
 
@@ -104,9 +105,8 @@ class VectorProduct:
             self.tphi[visit, e1[visit]] = False
         self.e = e1
         terminated = env_ok & auto.sink[e1] & task.terminate_on_sink
-        env_done = getattr(self.env, "last_terminated", None)
-        if env_done is not None:  # a generic env that ended its episode
-            terminated = terminated | (env_ok & env_done)
+        cut = getattr(self.env, "last_truncated", None)  # a generic env that cut its episode off
+        truncated = np.zeros(self.n, dtype=bool) if cut is None else env_ok & cut & ~terminated
         return VectorStep(
             reward=reward,
             discount=discount,
@@ -115,6 +115,7 @@ class VectorProduct:
             epsilon=is_eps & active,
             valid=env_ok | eps_ok,
             terminated=terminated,
+            truncated=truncated,
             unsafe=env_ok & self.env.unsafe(),
             violated=auto.violation[e1],
         )

@@ -42,9 +42,16 @@ def _formula(config: Config) -> str:
     return default
 
 
-def _env_labels(env) -> tuple[str, ...]:
+def _env_labels(env) -> frozenset[str] | None:
+    """The labels a model-free environment declares (``None``: it declares none)."""
     world = getattr(env.unwrapped, "world", None)
-    return world.label_names if world is not None else ()
+    if world is not None:
+        return frozenset(world.label_names)
+    try:  # declared by the env or any of its wrappers
+        names = env.get_wrapper_attr("label_names")
+    except AttributeError:
+        return None
+    return frozenset(names)
 
 
 def prepare(config: Config) -> Prepared:
@@ -70,13 +77,16 @@ def prepare(config: Config) -> Prepared:
         on_violation=t.on_violation,
         unsafe=t.unsafe,
     )
-    produced = model.propositions if model is not None else frozenset(_env_labels(env))
-    missing = sorted(set(task.ldgba.aps) - produced)
-    if missing:
-        raise ConfigError(f"task.formula uses {', '.join(missing)}, which environment {config.env.id!r} never produces")
-    bad_unsafe = sorted(set(task.unsafe) - produced)
-    if bad_unsafe:
-        raise ConfigError(f"task.unsafe label {bad_unsafe[0]!r} does not occur in environment {config.env.id!r}")
+    produced = model.propositions if model is not None else _env_labels(env)
+    if produced is not None:  # a generic env that declares no label_names is taken on trust
+        missing = sorted(set(task.ldgba.aps) - produced)
+        if missing:
+            raise ConfigError(
+                f"task.formula uses {', '.join(missing)}, which environment {config.env.id!r} never produces"
+            )
+        bad_unsafe = sorted(set(task.unsafe) - produced)
+        if bad_unsafe:
+            raise ConfigError(f"task.unsafe label {bad_unsafe[0]!r} does not occur in environment {config.env.id!r}")
     e = config.explore
     episodes = config.train.episodes
     schedule = Schedule(e.schedule, e.start, e.end, e.decay_episodes or episodes)

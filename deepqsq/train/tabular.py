@@ -371,6 +371,7 @@ class TabularRunner:
             safe: ``False``: Algorithm 1's output ``argmax_u Q(x, u)`` (line 31);
                 ``True``: Eq. 25 without exploration, ``argmax_u Q(x, u) + beta Q_s(s, u)``
                 (the rule the agent acts by), with the safety values at the end of training.
+
         """
         live = product.env_state >= 0
         s = np.where(live, product.env_state, 0)

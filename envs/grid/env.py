@@ -33,7 +33,8 @@ OBSERVATIONS = ("index", "coords", "rowcol")
 
 def grid_features(layout: GridLayout, cells: np.ndarray, mode: str) -> tuple[gym.Space, np.ndarray] | None:
     """``(space, table)`` of the feature observations (``table[s]`` for state ``s``),
-    or None for ``index``."""
+    or None for ``index``.
+    """
     if mode == "coords":
         scale = np.array([max(layout.rows - 1, 1), max(layout.cols - 1, 1)], dtype=np.float32)
         table = (cells / scale).astype(np.float32)

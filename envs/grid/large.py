@@ -20,7 +20,9 @@ from envs.grid.env import GridWorldEnv, GridWorldVectorEnv
 from envs.grid.generate import random_layout
 
 
-def _kwargs(size, seed, layout, dynamics, p, unsafe_fraction, obstacle_fraction, random_start, kwargs) -> dict[str, Any]:
+def _kwargs(
+    size, seed, layout, dynamics, p, unsafe_fraction, obstacle_fraction, random_start, kwargs
+) -> dict[str, Any]:
     text = layout if layout is not None else random_layout(size, size, seed, unsafe_fraction, obstacle_fraction)
     if random_start:  # no S: episodes start in a random cell that is not unsafe
         text = "\n".join(" ".join("." if t == "S" else t for t in row.split()) for row in text.splitlines())

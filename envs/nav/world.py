@@ -51,7 +51,8 @@ class Region:
     @classmethod
     def parse(cls, spec: dict) -> Region:
         """A region from ``{"label": "goal", "circle": [x, y, r]}`` or
-        ``{"label": "unsafe", "polygon": [[x, y], ...]}``."""
+        ``{"label": "unsafe", "polygon": [[x, y], ...]}``.
+        """
         if not isinstance(spec, dict) or "label" not in spec:
             raise EnvError(f"region {spec!r} needs a label and a circle or polygon")
         label = spec["label"]
@@ -87,6 +88,7 @@ class NavWorld:
         sigma: Standard deviation of the motion noise per coordinate.
         regions: Region specs (see :meth:`Region.parse`).
         start: Fixed start position, or None for uniform starts outside unsafe regions.
+
     """
 
     def __init__(
