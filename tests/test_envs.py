@@ -168,3 +168,62 @@ def test_explicit_mdp_id_and_module_prefix(tmp_path):
     assert vec.step(np.array([0, 1, 0]))[0].tolist() == [1, 0, 1]
     grid = gym.make("envs:deepqsq/GridWorld-v0", layout="S a")
     assert grid.unwrapped.model.n_states == 2
+
+
+@pytest.mark.parametrize("size", [20, 50, 100])
+def test_large_slippery_grids(size):
+    env = gym.make("deepqsq/LargeSlipperyGrid-v0", size=size, seed=7)
+    base = env.unwrapped
+    if size <= 50:
+        check_env(base)
+    m = base.model
+    assert m.n_states <= size * size and {"goal1", "goal2", "unsafe"} <= m.propositions
+    # The layout is a function of the seed; the dynamics are the sideways law.
+    again = gym.make("deepqsq/LargeSlipperyGrid-v0", size=size, seed=7).unwrapped
+    assert again.layout.labels == base.layout.labels
+    assert gym.make("deepqsq/LargeSlipperyGrid-v0", size=size, seed=8).unwrapped.layout.labels != base.layout.labels
+    s = base.state_of_cell(size // 2, size // 2)
+    succ = dict(m.successors(s, 3))  # right, from an interior cell
+    assert sorted(succ.values(), reverse=True)[:1] == pytest.approx([0.85]) and sum(succ.values()) == pytest.approx(1)
+
+
+def test_large_grid_given_layout_and_random_start():
+    layout = "S . goal1\n. unsafe .\n. . goal2"
+    env = gym.make("deepqsq/LargeSlipperyGrid-v0", layout=layout, random_start=True).unwrapped
+    starts = set(env.model.start_states.tolist())
+    assert env.state_of_cell(1, 1) not in starts and len(starts) == 8
+
+
+@pytest.mark.parametrize("headings", [4, 8, 16, 32])
+def test_continuous_nav(headings):
+    env = gym.make("deepqsq/ContinuousNav-v0", headings=headings, sigma=0.01)
+    check_env(env.unwrapped)
+    assert env.action_space.n == headings
+    obs, info = env.reset(seed=0)
+    assert obs.tolist() == pytest.approx([0.1, 0.1]) and info["labels"] == ()
+    # Heading 0 points along +x: the mean displacement is (step, 0), the spread sigma.
+    world = env.unwrapped.world
+    rng = np.random.default_rng(1)
+    pos = np.full((20000, 2), 0.5)
+    d = world.move(pos, np.zeros(20000, dtype=np.int64), rng.standard_normal((20000, 2))) - pos
+    assert d.mean(0) == pytest.approx([0.04, 0.0], abs=5e-4)
+    assert d.std(0) == pytest.approx([0.01, 0.01], rel=0.03)
+
+
+def test_continuous_nav_regions_and_vector_env():
+    regions = [
+        {"label": "goal1", "circle": [0.5, 0.5, 0.1]},
+        {"label": "unsafe", "polygon": [[0, 0], [0.2, 0], [0, 0.2]]},
+    ]
+    env = gym.make("deepqsq/ContinuousNav-v0", regions=regions, start=None).unwrapped
+    w = env.world
+    assert w.labels(int(w.label_mask(np.array([[0.52, 0.5]]))[0])) == ("goal1",)
+    assert w.labels(int(w.label_mask(np.array([[0.05, 0.05]]))[0])) == ("unsafe",)
+    for seed in range(20):  # random starts avoid unsafe regions
+        assert "unsafe" not in env.reset(seed=seed)[1]["labels"]
+    vec = gym.make_vec("deepqsq/ContinuousNav-v0", num_envs=4, max_episode_steps=3)
+    vec.reset(seed=0)
+    truncs = [vec.step(np.zeros(4, dtype=np.int64))[3].tolist() for _ in range(3)]
+    assert truncs[-1] == [True] * 4 and truncs[0] == [False] * 4
+    with pytest.raises(Exception, match="headings"):
+        gym.make("deepqsq/ContinuousNav-v0", headings=5)
