@@ -52,7 +52,10 @@ def test_a_run_is_the_same_alone_or_in_a_batch(extra):
 
 
 def test_resume_equals_uninterrupted(tmp_path, monkeypatch):
-    config = load_config(None, ["train.runs=2", "train.episodes=6", "train.steps_per_episode=300", "train.plots=false"])
+    config = load_config(
+        None,
+        ["train.runs=2", "train.episodes=6", "train.steps_per_episode=300", "train.plots=false", "train.eval_every=2"],
+    )
     full = train(config, tmp_path / "full", progress=False)
     monkeypatch.setattr(trainer_mod, "CHUNK", 70)
     calls = {"n": 0}
@@ -80,8 +83,30 @@ def test_resume_equals_uninterrupted(tmp_path, monkeypatch):
     assert blob["progress"].step > 0  # it stopped mid-episode
     resumed = train(config, tmp_path / "cut", progress=False, resume=blob)
     assert (tmp_path / "cut" / "metrics.csv").read_text() == (tmp_path / "full" / "metrics.csv").read_text()
+    evals = (tmp_path / "full" / "evaluations.csv").read_text()
+    assert (tmp_path / "cut" / "evaluations.csv").read_text() == evals and len(evals.splitlines()) == 1 + 3 * 2
     for key in ("unsafe_visits", "policy_satisfaction", "value_error", "env_steps"):
         assert resumed[key] == full[key], key
+
+
+def test_periodic_evaluation_matches_the_final_summary(tmp_path):
+    import csv
+
+    config = load_config(
+        None, ["train.runs=2", "train.episodes=5", "train.steps_per_episode=200", "train.eval_every=2"]
+    )
+    summary = train(config, tmp_path / "run", progress=False)
+    rows = list(csv.DictReader((tmp_path / "run" / "evaluations.csv").open()))
+    assert [int(r["episode"]) for r in rows] == [2, 2, 4, 4, 5, 5]  # every 2nd episode and the last
+    last = rows[-2:]
+    assert [int(r["env_steps"]) for r in last] == summary["env_steps_per_run"]
+    for r, run in zip(last, range(2), strict=True):
+        assert float(r["satisfaction"]) == pytest.approx(summary["policy_satisfaction"][run])
+        assert float(r["safe_satisfaction"]) == pytest.approx(summary["safe_policy_satisfaction"][run])
+        expected = summary["horizon_metrics"][run]["expected_rounds"]
+        assert float(r["expected_rounds"]) == pytest.approx(expected)
+        assert float(r["pmax"]) == pytest.approx(summary["pmax"])
+    assert "satisfaction.png" in summary["plots"]
 
 
 @pytest.mark.parametrize("path", CONFIGS, ids=[p.stem for p in CONFIGS])

@@ -3,7 +3,7 @@
 # part. Budget: 16 envs x 400 steps x 47 episodes = 300,800 env steps.
 env:
   id: deepqsq/LargeSlipperyGrid-v0
-  kwargs: {size: 20, seed: 0, dynamics: sideways, p: 0.85, observation: rowcol}
+  kwargs: {size: 20, seed: 0, dynamics: sideways, p: 0.85, random_start: true, observation: rowcol}
 task:
   formula: GF goal1 & GF goal2 & G !unsafe
   r_F: 0.99

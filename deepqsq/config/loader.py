@@ -126,6 +126,8 @@ def _check_ranges(c: Config) -> None:
     need(t.episodes >= 1, "train.episodes", f"= {t.episodes} must be at least 1")
     need(t.steps_per_episode >= 1, "train.steps_per_episode", f"= {t.steps_per_episode} must be at least 1")
     need(t.checkpoint_every >= 0, "train.checkpoint_every", f"= {t.checkpoint_every} must be 0 or more")
+    need(t.eval_every >= 0, "train.eval_every", f"= {t.eval_every} must be 0 or more")
+    need(t.eval_episodes >= 1, "train.eval_episodes", f"= {t.eval_episodes} must be at least 1")
     need(0 < c.task.r_F < 1, "task.r_F", f"= {c.task.r_F} must lie in (0, 1)")
     need(0 < c.task.gamma_F <= 1, "task.gamma_F", f"= {c.task.gamma_F} must lie in (0, 1]")
     need(0 < c.agent.alpha <= 1, "agent.alpha", f"= {c.agent.alpha} must lie in (0, 1]")

@@ -163,6 +163,12 @@ class TrainConfig:
     """Write a checkpoint every this many episodes (0: only on Ctrl-C and at the end)."""
     plots: bool = True
     """Write the PNG figures."""
+    eval_every: int = 0
+    """Evaluate the greedy policies every this many episodes (0: only at the end) into
+    ``evaluations.csv``: exact satisfaction for environments with a model, Monte Carlo
+    otherwise (not counted in the wall time)."""
+    eval_episodes: int = 200
+    """Monte Carlo episodes per periodic evaluation (environments without a model)."""
 
 
 @dataclass(frozen=True)

@@ -8,6 +8,8 @@
 * ``unsafe_visits.png`` (Fig. 11): unsafe visits per episode, mean over runs with the
   min-max band, and their running total;
 * ``learning_curve.png``: value at the start state and return per episode;
+* ``satisfaction.png`` (with ``train.eval_every``): the greedy policies' exact
+  satisfaction (or Monte Carlo success and unsafe visits) against env steps;
 * ``trajectories.png`` (Figs. 12-13): greedy trajectories of the first runs from the
   start, until the first completed round (or a step cap).
 
@@ -194,12 +196,47 @@ def trajectories(env, runner, task, steps: int, path: Path, runs: int = 2) -> No
     _save(fig, path)
 
 
-def write_all(out_dir: Path, env, runner, task, rows, pmax_per_state, steps: int) -> list[str]:
+def satisfaction_curve(evaluations: list[dict], runs: int, path: Path) -> None:
+    """Periodic evaluations against env steps, one line per run (and Pmax)."""
+    plt = _plt()
+    exact = evaluations[0]["method"] == "exact"
+    fig, axes = plt.subplots(1, 1 if exact else 2, figsize=(6 if exact else 11, 3.8), squeeze=False)
+    for r in range(runs):
+        mine = [e for e in evaluations if e["run"] == r]
+        x = [e["env_steps"] for e in mine]
+        if exact:
+            axes[0, 0].plot(x, [e["satisfaction"] for e in mine], "-o", ms=3, color=f"C{r}", label=f"run {r}: argmax Q")
+            safe = [e["safe_satisfaction"] for e in mine]
+            if not np.isnan(safe).all():
+                axes[0, 0].plot(x, safe, "--s", ms=3, color=f"C{r}", label=f"run {r}: argmax Q + beta Q_s")
+        else:
+            axes[0, 0].plot(x, [e["mc_p_round_before_violation"] for e in mine], "-o", ms=3, label=f"run {r}")
+            axes[0, 1].plot(x, [e["mc_mean_unsafe_visits"] for e in mine], "-o", ms=3, label=f"run {r}")
+    if exact:
+        axes[0, 0].axhline(evaluations[0]["pmax"], color="k", lw=0.8, ls=":", label="Pmax")
+        axes[0, 0].set_ylabel("exact satisfaction probability")
+    else:
+        axes[0, 0].set_ylabel("P(round before violation), Monte Carlo")
+        axes[0, 1].set_ylabel("unsafe visits per greedy episode")
+        axes[0, 1].set_xlabel("env steps per run")
+    axes[0, 0].set_xlabel("env steps per run")
+    axes[0, 0].set_ylim(-0.03, 1.03)
+    axes[0, 0].legend(fontsize=7)
+    fig.tight_layout()
+    _save(fig, path)
+
+
+def write_all(
+    out_dir: Path, env, runner, task, rows, pmax_per_state, steps: int, evaluations: list[dict] | None = None
+) -> list[str]:
     """Every figure that applies; returns the file names written."""
     out = Path(out_dir) / "plots"
     out.mkdir(parents=True, exist_ok=True)
     curves(rows, runner.runs, out)
     written = ["unsafe_visits.png", "learning_curve.png"]
+    if evaluations:
+        satisfaction_curve(evaluations, runner.runs, out / "satisfaction.png")
+        written.append("satisfaction.png")
     unwrapped = env.unwrapped
     if getattr(unwrapped, "layout", None) is not None:
         value_maps(unwrapped, runner, task, pmax_per_state, out / "value_maps.png")

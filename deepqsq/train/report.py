@@ -85,15 +85,17 @@ def exact_evaluation(runner, model, task, horizon: int):
         safe_sats = [policy_satisfaction(product, pol).probability for pol in safe_policies]
         out["safe_policy_satisfaction"] = safe_sats
         out["safe_policy_satisfaction_mean"] = float(np.mean(safe_sats))
-    if res.pmax <= 0.0:
-        for prefix, pols in (("", policies), ("safe_", safe_policies)):
-            if pols is None:
-                continue
-            metrics = [horizon_metrics(product, pol, horizon).as_dict() for pol in pols]
-            out[f"{prefix}horizon_metrics"] = metrics
-            mean = {
-                k: float(np.mean([m[k] for m in metrics]))
-                for k in ("p_no_violation", "expected_rounds", "p_round_before_violation")
-            }
-            out[f"{prefix}horizon_metrics_mean"] = {**mean, "horizon": horizon}
+    # Horizon-bounded metrics always: with Pmax = 0 they are what ranks policies, and
+    # with Pmax = 1 (any safe, recurrent policy satisfies the task) E[rounds within H]
+    # is what separates a policy that works the task from a safe random walk.
+    for prefix, pols in (("", policies), ("safe_", safe_policies)):
+        if pols is None:
+            continue
+        metrics = [horizon_metrics(product, pol, horizon).as_dict() for pol in pols]
+        out[f"{prefix}horizon_metrics"] = metrics
+        mean = {
+            k: float(np.mean([m[k] for m in metrics]))
+            for k in ("p_no_violation", "expected_rounds", "p_round_before_violation")
+        }
+        out[f"{prefix}horizon_metrics_mean"] = {**mean, "horizon": horizon}
     return out, res, product

@@ -161,6 +161,7 @@ def train(
         Interrupted: On Ctrl-C, after writing the checkpoint, metrics and a partial summary.
 
     """
+    from deepqsq.train.evaluations import PeriodicEvaluation
     from deepqsq.train.plots import write_all
     from deepqsq.train.trainer import Interrupted, Trainer
 
@@ -175,6 +176,7 @@ def train(
         dump_yaml(config),
         checkpoint_every=config.train.checkpoint_every,
         progress=progress,
+        on_episode=PeriodicEvaluation(prep, out) if config.train.eval_every else None,
     )
     if resume is not None:
         tr.restore(resume)
@@ -191,7 +193,14 @@ def train(
     if config.train.plots:
         prep.runner.refresh_safety()
         summary["plots"] = write_all(
-            out, prep.env, prep.runner, prep.task, tr.progress.rows, pmax_per_state, config.train.steps_per_episode
+            out,
+            prep.env,
+            prep.runner,
+            prep.task,
+            tr.progress.rows,
+            pmax_per_state,
+            config.train.steps_per_episode,
+            evaluations=tr.progress.evaluations,
         )
     write_json_atomic(out / "summary.json", summary)
     return summary
@@ -230,12 +239,13 @@ def format_summary(summary: dict[str, Any]) -> str:
             f"{m['p_no_violation']:.3f}, P(round before violation) {m['p_round_before_violation']:.3f}, "
             f"mean rounds {m['mean_rounds']:.2f}"
         )
-    if "horizon_metrics_mean" in summary:
-        h = summary["horizon_metrics_mean"]
-        lines.append(
-            f"Pmax = 0: horizon H={h['horizon']}: P(no violation) {h['p_no_violation']:.4f}, "
-            f"E[rounds] {h['expected_rounds']:.3f}, P(round before violation) {h['p_round_before_violation']:.4f}"
-        )
+    for prefix, name in (("", "greedy"), ("safe_", "safe greedy")):
+        h = summary.get(f"{prefix}horizon_metrics_mean")
+        if h is not None:
+            lines.append(
+                f"{name} policy within H={h['horizon']} steps: P(no violation) {h['p_no_violation']:.4f}, "
+                f"E[rounds] {h['expected_rounds']:.3f}, P(round before violation) {h['p_round_before_violation']:.4f}"
+            )
     return "\n".join(lines)
 
 

@@ -92,6 +92,8 @@ class Progress:
     rows: list[list[Any]] = field(default_factory=list)
     wall_time: float = 0.0
     done: bool = False
+    evaluations: list[dict[str, Any]] = field(default_factory=list)
+    """Rows written by periodic evaluation callbacks (``evaluations.csv``)."""
 
 
 class Interrupted(Exception):
@@ -120,7 +122,8 @@ class Trainer:
         config_text: The resolved configuration (written as ``config.yaml``).
         checkpoint_every: Episodes between checkpoints (0: only on Ctrl-C and at the end).
         progress: Show a progress bar.
-        on_episode: Called after each episode with ``(episode, stats)``.
+        on_episode: Called after each episode with ``(episode, stats, progress)``; its
+            time is not counted in the wall time (periodic evaluation hooks here).
 
     """
 
@@ -133,7 +136,7 @@ class Trainer:
         config_text: str,
         checkpoint_every: int = 0,
         progress: bool = True,
-        on_episode: Callable[[int, dict[str, np.ndarray]], None] | None = None,
+        on_episode: Callable[[int, dict[str, np.ndarray], Progress], None] | None = None,
     ) -> None:
         self.runner = runner
         self.episodes = episodes
@@ -246,7 +249,9 @@ class Trainer:
             for r in range(self.runner.runs):
                 p.rows.append([r, p.episode, *(stats[c][r] for c in METRIC_COLUMNS[2:])])
             if self.on_episode is not None:
-                self.on_episode(p.episode, stats)
+                t_hook = time.perf_counter()
+                self.on_episode(p.episode, stats, p)
+                started += time.perf_counter() - t_hook  # evaluation is not training time
             if bar is not None:
                 bar.update(1)
                 bar.set_postfix(
