@@ -10,7 +10,7 @@ import pytest
 import spot
 from conftest import needs_stormpy, random_mdp
 
-from deepqsq.exact import build_product, horizon_metrics, pmax, policy_satisfaction
+from deepqsq.exact import build_product, horizon_metrics, max_expected_rounds, pmax, policy_satisfaction
 from deepqsq.exact.evaluate import PmaxZeroWarning
 from deepqsq.models.mdp import ExplicitMDP
 from deepqsq.product import Task
@@ -114,6 +114,50 @@ def test_horizon_metrics_by_hand():
     assert h.p_round_before_violation == pytest.approx(0.5)
     with pytest.raises(ValueError):
         horizon_metrics(p, pol, 0)
+
+
+def test_max_expected_rounds_by_hand():
+    # A round completes on each step that (re-)enters the goal cell. "slow" returns to
+    # the goal every 2 steps; "fast" stays every step but falls into unsafe w.p. 0.2.
+    rows = [
+        (0, 0, 1, 1.0),  # slow: goal -> corridor
+        (1, 0, 0, 1.0),  # corridor -> goal
+        (0, 1, 0, 0.8),  # fast: stay in goal w.p. 0.8
+        (0, 1, 2, 0.2),  # ... or fall into unsafe
+        (2, 0, 2, 1.0),
+        (1, 1, 0, 1.0),
+        (2, 1, 2, 1.0),
+    ]
+    m = ExplicitMDP.from_transitions(["slow", "fast"], rows, [["goal"], [], ["unsafe"]], 0)
+    p = build_product(m, Task("GF goal & G !unsafe"))
+    # H = 1: fast expects 0.8 round, slow 0. H = 2: slow-then-back = 1, fast twice = 0.8 + 0.64.
+    assert max_expected_rounds(p, 1)[0] == pytest.approx(0.8)
+    assert max_expected_rounds(p, 2)[0] == pytest.approx(0.8 + 0.64)
+    # V_t = max(0.8 (1 + V_{t-1}), W_{t-1}) with W_t = 1 + V_{t-1} from the corridor.
+    v, w = 0.0, 0.0
+    for _ in range(30):
+        v, w = max(0.8 * (1 + v), w), 1 + v
+    assert max_expected_rounds(p, 30)[0] == pytest.approx(v)
+    with pytest.raises(ValueError):
+        max_expected_rounds(p, 0)
+
+
+def test_max_expected_rounds_bounds_every_policy():
+    rng = np.random.default_rng(0)
+    m = slippery_grid().unwrapped.model
+    task = Task(PHI2)
+    p = build_product(m, task)
+    best, per_state = max_expected_rounds(p, 60)
+    mask = p.action_mask()
+    for _ in range(5):
+        pol = rng.random(mask.shape) * mask
+        pol[~mask.any(1), 0] = 1.0
+        pol = pol / pol.sum(1, keepdims=True)
+        pol[p.collapsed] = 0
+        assert horizon_metrics(p, pol, 60).expected_rounds <= best + 1e-9
+    r = pmax(m, PHI2, product=p, warn=False)
+    assert horizon_metrics(p, r.policy, 60).expected_rounds <= best + 1e-9
+    assert np.nanmax(per_state) >= best
 
 
 def test_slippery_horizon_metrics_are_proper_probabilities():

@@ -6,6 +6,7 @@ from deepqsq.exact.evaluate import (
     PmaxZeroWarning,
     Satisfaction,
     horizon_metrics,
+    max_expected_rounds,
     pmax,
     policy_satisfaction,
 )
@@ -19,6 +20,7 @@ __all__ = [
     "Satisfaction",
     "build_product",
     "horizon_metrics",
+    "max_expected_rounds",
     "pmax",
     "policy_satisfaction",
 ]

@@ -272,3 +272,28 @@ def horizon_metrics(p: ExactProduct, policy: np.ndarray, horizon: int) -> Horizo
         expected_rounds_per_state=rounds_s,
         p_round_before_violation_per_state=first_s,
     )
+
+
+def max_expected_rounds(p: ExactProduct, horizon: int) -> tuple[float, np.ndarray]:
+    """The most completed rounds any policy expects within ``horizon`` product steps.
+
+    Finite-horizon dynamic programming over the product:
+    ``V_0 = 0``, ``V_{t+1}(x) = max_c sum_x' P(x' | c) (round(c, x') + V_t(x'))``;
+    the violation sink earns nothing, so risk is priced in. With ``Pmax = 1`` (any
+    safe recurrent policy satisfies the task) this is the yardstick for how well a
+    learned policy works the task: :func:`horizon_metrics` gives its own figure.
+
+    Returns:
+        ``(from the initial distribution, per environment start state)``.
+
+    """
+    if horizon < 1:
+        raise ValueError(f"horizon must be at least 1, got {horizon}")
+    M = p.matrix
+    gain = np.bincount(p.tr_choice, weights=p.tr_prob * p.tr_round, minlength=p.n_choices)
+    starts = p.choice_ptr[:-1]
+    v = np.zeros(p.n_states)
+    for _ in range(horizon):
+        v = np.maximum.reduceat(gain + M @ v, starts)
+    per_state, value = per_start(p, v)
+    return value, per_state

@@ -8,8 +8,9 @@ run's greedy policy is evaluated and one row per run is appended to
   policy ``argmax Q`` (``satisfaction``) and, with safety values, of
   ``argmax Q + beta Q_s`` (``safe_satisfaction``), next to ``pmax``; and the exact
   expected number of completed rounds within ``steps_per_episode`` steps
-  (``expected_rounds``, ``safe_expected_rounds``), which tells a policy that works
-  the task from a safe random walk when both satisfy it with probability 1;
+  (``expected_rounds``, ``safe_expected_rounds``) next to the most any policy can
+  expect (``max_expected_rounds``), which tells a policy that works the task from a
+  safe random walk when both satisfy it with probability 1;
 * environments without a model (the navigation world, generic gymnasium envs):
   Monte Carlo rollouts of ``train.eval_episodes`` episodes (``mc_*`` columns, point
   estimates; ``summary.json`` has the confidence intervals of the final ones).
@@ -33,6 +34,7 @@ COLUMNS = (
     "env_steps",
     "method",
     "pmax",
+    "max_expected_rounds",
     "satisfaction",
     "safe_satisfaction",
     "expected_rounds",
@@ -82,11 +84,12 @@ class PeriodicEvaluation:
         prep, runner = self.prep, self.prep.runner
         nan = math.nan
         if prep.model is not None:
-            from deepqsq.exact import build_product, horizon_metrics, pmax, policy_satisfaction
+            from deepqsq.exact import build_product, horizon_metrics, max_expected_rounds, pmax, policy_satisfaction
 
             if self._product is None:
                 self._product = build_product(prep.model, prep.task)
                 self._pmax = pmax(prep.model, prep.task, product=self._product, warn=False).pmax
+                self._max_rounds = max_expected_rounds(self._product, self.horizon)[0]
             product = self._product
             policies = {"": runner.greedy_policy(product)}
             if prep.config.safety.enabled:
@@ -105,6 +108,7 @@ class PeriodicEvaluation:
             {
                 "method": "monte_carlo",
                 "pmax": nan,
+                "max_expected_rounds": nan,
                 "satisfaction": nan,
                 "safe_satisfaction": nan,
                 "expected_rounds": nan,

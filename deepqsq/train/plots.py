@@ -197,31 +197,39 @@ def trajectories(env, runner, task, steps: int, path: Path, runs: int = 2) -> No
 
 
 def satisfaction_curve(evaluations: list[dict], runs: int, path: Path) -> None:
-    """Periodic evaluations against env steps, one line per run (and Pmax)."""
+    """Periodic evaluations against env steps, one colour per run: exact satisfaction
+    and expected rounds within the episode length (with Pmax and the best possible),
+    or Monte Carlo success and unsafe visits.
+    """
     plt = _plt()
     exact = evaluations[0]["method"] == "exact"
-    fig, axes = plt.subplots(1, 1 if exact else 2, figsize=(6 if exact else 11, 3.8), squeeze=False)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8), squeeze=False)
+    left, right = axes[0]
     for r in range(runs):
         mine = [e for e in evaluations if e["run"] == r]
         x = [e["env_steps"] for e in mine]
         if exact:
-            axes[0, 0].plot(x, [e["satisfaction"] for e in mine], "-o", ms=3, color=f"C{r}", label=f"run {r}: argmax Q")
-            safe = [e["safe_satisfaction"] for e in mine]
-            if not np.isnan(safe).all():
-                axes[0, 0].plot(x, safe, "--s", ms=3, color=f"C{r}", label=f"run {r}: argmax Q + beta Q_s")
+            left.plot(x, [e["satisfaction"] for e in mine], "-o", ms=3, color=f"C{r}", label=f"run {r}: argmax Q")
+            right.plot(x, [e["expected_rounds"] for e in mine], "-o", ms=3, color=f"C{r}", label=f"run {r}: argmax Q")
+            if not np.isnan([e["safe_satisfaction"] for e in mine]).all():
+                kw = {"ms": 3, "color": f"C{r}", "label": f"run {r}: argmax Q + beta Q_s"}
+                left.plot(x, [e["safe_satisfaction"] for e in mine], "--s", **kw)
+                right.plot(x, [e["safe_expected_rounds"] for e in mine], "--s", **kw)
         else:
-            axes[0, 0].plot(x, [e["mc_p_round_before_violation"] for e in mine], "-o", ms=3, label=f"run {r}")
-            axes[0, 1].plot(x, [e["mc_mean_unsafe_visits"] for e in mine], "-o", ms=3, label=f"run {r}")
+            left.plot(x, [e["mc_p_round_before_violation"] for e in mine], "-o", ms=3, label=f"run {r}")
+            right.plot(x, [e["mc_mean_unsafe_visits"] for e in mine], "-o", ms=3, label=f"run {r}")
     if exact:
-        axes[0, 0].axhline(evaluations[0]["pmax"], color="k", lw=0.8, ls=":", label="Pmax")
-        axes[0, 0].set_ylabel("exact satisfaction probability")
+        left.axhline(evaluations[0]["pmax"], color="k", lw=0.8, ls=":", label="Pmax")
+        right.axhline(evaluations[0]["max_expected_rounds"], color="k", lw=0.8, ls=":", label="best possible")
+        left.set_ylabel("exact satisfaction probability")
+        right.set_ylabel("expected rounds within an episode")
     else:
-        axes[0, 0].set_ylabel("P(round before violation), Monte Carlo")
-        axes[0, 1].set_ylabel("unsafe visits per greedy episode")
-        axes[0, 1].set_xlabel("env steps per run")
-    axes[0, 0].set_xlabel("env steps per run")
-    axes[0, 0].set_ylim(-0.03, 1.03)
-    axes[0, 0].legend(fontsize=7)
+        left.set_ylabel("P(round before violation), Monte Carlo")
+        right.set_ylabel("unsafe visits per greedy episode")
+    left.set_ylim(-0.03, 1.03)
+    for ax in (left, right):
+        ax.set_xlabel("env steps per run")
+        ax.legend(fontsize=7)
     fig.tight_layout()
     _save(fig, path)
 

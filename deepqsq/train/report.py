@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from deepqsq.exact import build_product, horizon_metrics, pmax, policy_satisfaction
+from deepqsq.exact import build_product, horizon_metrics, max_expected_rounds, pmax, policy_satisfaction
 
 
 def _stats(values: np.ndarray) -> dict[str, float]:
@@ -88,6 +88,7 @@ def exact_evaluation(runner, model, task, horizon: int):
     # Horizon-bounded metrics always: with Pmax = 0 they are what ranks policies, and
     # with Pmax = 1 (any safe, recurrent policy satisfies the task) E[rounds within H]
     # is what separates a policy that works the task from a safe random walk.
+    out["max_expected_rounds"] = max_expected_rounds(product, horizon)[0]
     for prefix, pols in (("", policies), ("safe_", safe_policies)):
         if pols is None:
             continue

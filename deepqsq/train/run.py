@@ -239,6 +239,9 @@ def format_summary(summary: dict[str, Any]) -> str:
             f"{m['p_no_violation']:.3f}, P(round before violation) {m['p_round_before_violation']:.3f}, "
             f"mean rounds {m['mean_rounds']:.2f}"
         )
+    if "max_expected_rounds" in summary:
+        h = summary["horizon_metrics_mean"]["horizon"]
+        lines.append(f"best possible within H={h} steps: E[rounds] {summary['max_expected_rounds']:.3f}")
     for prefix, name in (("", "greedy"), ("safe_", "safe greedy")):
         h = summary.get(f"{prefix}horizon_metrics_mean")
         if h is not None:
