@@ -101,6 +101,45 @@ def test_eps_actions_are_masked_when_acting():
     assert (run.buffer.data["next_mask"][: run.buffer.size].sum(1) >= 1).all()
 
 
+@pytest.mark.parametrize("headings, noise", [(4, 0.1), (32, 0.001)])  # 2 and 5 qubits
+def test_quantum_selection_in_batch_follows_the_exact_table(headings, noise, monkeypatch):
+    """DQN acting through the quantum selector: chi-square of the chosen actions
+    against the exact Grover-with-noise distribution (argmax at heading 1)."""
+    from scipy import stats
+
+    from deepqsq.quantum.distribution import action_table
+
+    config = load_config(
+        ROOT / "configs" / "deep" / "nav_dqn.yaml",
+        [
+            *TINY,
+            f"env.kwargs.headings={headings}",
+            "dqn.n_envs=64",
+            "dqn.learning_starts=1000000000",
+        ]
+        + ["explore.kind=quantum", "explore.schedule=constant", f"explore.start={noise}", "quantum.resolution=0.0005"],
+    )
+    runner = prepare(config).runner
+    run = runner.state[0]
+    n_act = run.product.n_actions
+    scores = np.zeros((run.env.n, n_act))
+    scores[:, 1] = 1.0
+    monkeypatch.setattr(runner, "_q", lambda run, obs: scores)
+    runner.begin_episode(1)
+    for _ in range(40):
+        runner._step(run)
+    picks = run.buffer.data["action"][: run.buffer.size].numpy()
+    mask = run.product.action_mask()[0]
+    assert mask.all()  # no ε-actions for this task: every heading is available
+    expected = action_table(n_act, noise, noise)[1]  # P(action | marked = 1)
+    counts = np.bincount(picks, minlength=n_act)
+    keep = expected * len(picks) >= 5
+    obs = np.append(counts[keep], counts[~keep].sum())
+    exp = np.append(expected[keep], expected[~keep].sum()) * len(picks)
+    assert stats.chisquare(obs[exp > 0], exp[exp > 0]).pvalue > 1e-3
+    assert np.argmax(expected) == 1 and np.argmax(counts) == 1
+
+
 def test_transition_network_recovers_the_grid_law():
     from deepqsq.deep.batch_env import ModelBatchEnv
     from envs.grid.env import GridWorldEnv, grid_features
