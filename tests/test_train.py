@@ -106,6 +106,7 @@ def test_periodic_evaluation_matches_the_final_summary(tmp_path):
         expected = summary["horizon_metrics"][run]["expected_rounds"]
         assert float(r["expected_rounds"]) == pytest.approx(expected)
         assert float(r["pmax"]) == pytest.approx(summary["pmax"])
+        assert float(r["max_expected_rounds"]) == pytest.approx(summary["max_expected_rounds"])
     assert "satisfaction.png" in summary["plots"]
 
 

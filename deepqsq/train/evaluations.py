@@ -95,9 +95,8 @@ class PeriodicEvaluation:
             if prep.config.safety.enabled:
                 runner.refresh_safety()
                 policies["safe_"] = runner.greedy_policy(product, safe=True)
-            rows = [
-                {"method": "exact", "pmax": self._pmax} | dict.fromkeys(COLUMNS[5:], nan) for _ in range(runner.runs)
-            ]
+            head = {"method": "exact", "pmax": self._pmax, "max_expected_rounds": self._max_rounds}
+            rows = [head | dict.fromkeys(COLUMNS[6:], nan) for _ in range(runner.runs)]
             for prefix, pols in policies.items():
                 for row, pol in zip(rows, pols, strict=True):
                     row[f"{prefix}satisfaction"] = policy_satisfaction(product, pol).probability
