@@ -1,0 +1,263 @@
+"""Measure the deep-mode results of docs/deep.md and draw its figures.
+
+Run: python scripts/deep_results.py [--out runs/deep] [--figures docs/figures]
+[--only grid20|grid100|nav|safety] [--seeds 3]
+
+Parts (each prints a Markdown table):
+
+* ``grid20``: Double DQN on the 20 x 20 slippery grid (``configs/deep/grid20_dqn.yaml``,
+  300,800 env steps), plain replay against counterfactual replay; exact satisfaction
+  and expected rounds within an episode against env steps (``deep_grid20.png``).
+* ``grid100``: the 100 x 100 grid, DQN against tabular QSQ-style learning (Algorithm 1
+  with count-based safety values) at equal env steps; exact evaluation of both.
+* ``nav``: the continuous navigation world with and without learned safety values at
+  equal budgets: unsafe visits during training and the greedy policy's Monte Carlo
+  success (``deep_nav.png``).
+* ``safety``: on the 20 x 20 grid, the learned ``Q_s`` (transition and safety
+  networks) against the tabular MLE ``Q_s`` and the exact one-step safety probability
+  from the true model, at equal env steps (``deep_safety.png``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+
+from deepqsq.config import load_config
+from deepqsq.train.run import prepare, train
+from deepqsq.train.trainer import column
+
+ROOT = Path(__file__).resolve().parents[1]
+DEEP = ROOT / "configs" / "deep"
+
+
+def run(config_path: Path | None, name: str, out: Path, overrides: list[str]):
+    """Train one config into ``out/name``; returns (summary, prepared run, seconds)."""
+    config = load_config(config_path, overrides)
+    target = out / name
+    if target.exists():
+        shutil.rmtree(target)
+    prep = prepare(config)
+    t0 = time.perf_counter()
+    summary = train(prep, target, progress=False)
+    return summary, prep, time.perf_counter() - t0, target
+
+
+def read_evaluations(target: Path) -> list[dict]:
+    with (target / "evaluations.csv").open() as fh:
+        return [{k: (float(v) if v not in ("", "exact", "monte_carlo") else v) for k, v in r.items()} for r in csv.DictReader(fh)]
+
+
+def mean_sd(values) -> str:
+    v = np.asarray(values, dtype=float)
+    return f"{v.mean():.3f} ± {v.std():.3f}" if len(v) > 1 else f"{v.mean():.3f}"
+
+
+# --------------------------------------------------------------------------- grid20
+def grid20(out: Path, figures: Path, seeds: int) -> None:
+    variants = {"plain replay": ["dqn.counterfactual=false"], "counterfactual replay": ["dqn.counterfactual=true"]}
+    print("\n| variant | seeds | env steps | Pmax | safe greedy satisfaction | greedy satisfaction "
+          "| E[rounds] safe greedy | E[rounds] greedy | best E[rounds] | unsafe visits | time s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    curves = {}
+    for label, sets in variants.items():
+        summary, _, seconds, target = run(
+            DEEP / "grid20_dqn.yaml", "grid20-" + label.split()[0], out, [*sets, f"train.runs={seeds}", "train.eval_every=5"]
+        )
+        curves[label] = read_evaluations(target)
+        s = summary
+        safe_rounds = [m["expected_rounds"] for m in s["safe_horizon_metrics"]]
+        rounds = [m["expected_rounds"] for m in s["horizon_metrics"]]
+        print(
+            f"| {label} | {seeds} | {s['env_steps_per_run'][0]:,} | {s['pmax']:.3f} | {mean_sd(s['safe_policy_satisfaction'])} "
+            f"| {mean_sd(s['policy_satisfaction'])} | {mean_sd(safe_rounds)} | {mean_sd(rounds)} "
+            f"| {s['max_expected_rounds']:.2f} | {mean_sd(s['unsafe_visits'])} | {seconds:.0f} |"
+        )
+    plot_curves(curves, figures / "deep_grid20.png")
+
+
+def plot_curves(curves: dict[str, list[dict]], path: Path) -> None:
+    from deepqsq.train.plots import _plt, _save
+
+    plt = _plt()
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 3.8))
+    for i, (label, rows) in enumerate(curves.items()):
+        runs = sorted({int(r["run"]) for r in rows})
+        x = np.array(sorted({r["env_steps"] for r in rows if r["run"] == runs[0]}))
+        for key, ax, style in (("safe_satisfaction", a, "-"), ("satisfaction", a, ":"),
+                               ("safe_expected_rounds", b, "-"), ("expected_rounds", b, ":")):
+            y = np.array([[r[key] for r in rows if r["run"] == k] for k in runs])
+            name = f"{label}, {'argmax Q + βQ_s' if key.startswith('safe') else 'argmax Q'}"
+            ax.plot(x, y.mean(0), style, color=f"C{i}", label=name)
+            if len(runs) > 1:
+                ax.fill_between(x, y.min(0), y.max(0), color=f"C{i}", alpha=0.15)
+    first = next(iter(curves.values()))[0]
+    a.axhline(first["pmax"], color="k", lw=0.8, ls="--", label="Pmax")
+    b.axhline(first["max_expected_rounds"], color="k", lw=0.8, ls="--", label="best possible")
+    a.set_ylabel("exact satisfaction probability")
+    b.set_ylabel("expected rounds within 400 steps")
+    for ax in (a, b):
+        ax.set_xlabel("env steps per run")
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    _save(fig, path)
+
+
+# -------------------------------------------------------------------------- grid100
+def grid100(out: Path, seeds: int, steps: int) -> None:
+    env = ["env.id=deepqsq/LargeSlipperyGrid-v0", "env.kwargs.size=100", "env.kwargs.random_start=true"]
+    horizon = 1000
+    deep_eps = steps // (16 * horizon)
+    tab_eps = steps // horizon
+    common = [*env, f"train.runs={seeds}", f"train.steps_per_episode={horizon}", "train.plots=false"]
+    rows = {
+        "DQN + learned safety (counterfactual)": run(
+            DEEP / "grid20_dqn.yaml", "grid100-dqn", out,
+            [*common, "env.kwargs.observation=rowcol", "dqn.counterfactual=true", f"train.episodes={deep_eps}",
+             f"explore.decay_episodes={max(1, deep_eps // 2)}"],
+        ),
+        "tabular + count safety (Algorithm 1)": run(
+            None, "grid100-tabular", out,
+            [*common, "agent.kind=tabular", "task.formula=GF goal1 & GF goal2 & G !unsafe", "task.on_violation=continue",
+             "explore.kind=egreedy", "explore.schedule=linear", "explore.start=1.0", "explore.end=0.05",
+             f"explore.decay_episodes={tab_eps // 2}", f"train.episodes={tab_eps}"],
+        ),
+    }
+    print("\n| learner | env steps per run | Pmax | safe greedy satisfaction | E[rounds] safe greedy "
+          "| best E[rounds] | unsafe visits | time s |")
+    print("|---|---|---|---|---|---|---|---|")
+    for label, (s, _, seconds, _) in rows.items():
+        rounds = [m["expected_rounds"] for m in s["safe_horizon_metrics"]]
+        print(
+            f"| {label} | {s['env_steps_per_run'][0]:,} | {s['pmax']:.3f} | {mean_sd(s['safe_policy_satisfaction'])} "
+            f"| {mean_sd(rounds)} | {s['max_expected_rounds']:.2f} | {mean_sd(s['unsafe_visits'])} | {seconds:.0f} |"
+        )
+
+
+# ------------------------------------------------------------------------------ nav
+def nav(out: Path, figures: Path, seeds: int) -> None:
+    print("\n| variant | seeds | env steps | unsafe visits in training | greedy P(round before violation) "
+          "| greedy mean rounds | greedy P(no violation) | time s |")
+    print("|---|---|---|---|---|---|---|---|")
+    per_episode = {}
+    for label, name in (("without safety values", "nav_dqn"), ("with learned safety values", "nav_dqn_safe")):
+        s, _, seconds, target = run(DEEP / f"{name}.yaml", name, out, [f"train.runs={seeds}"])
+        mc = s["monte_carlo"]
+        print(
+            f"| {label} | {seeds} | {s['env_steps_per_run'][0]:,} | {mean_sd(s['unsafe_visits'])} "
+            f"| {mean_sd([m['p_round_before_violation']['estimate'] for m in mc])} "
+            f"| {mean_sd([m['mean_rounds'] for m in mc])} | {mean_sd([m['p_no_violation']['estimate'] for m in mc])} "
+            f"| {seconds:.0f} |"
+        )
+        rows = [[float(x) for x in line.split(",")] for line in (target / "metrics.csv").read_text().splitlines()[1:]]
+        ep, un = column(rows, "episode").astype(int), column(rows, "unsafe_visits")
+        per_episode[label] = np.array([un[ep == e] for e in range(1, ep.max() + 1)])
+    from deepqsq.train.plots import _plt, _save
+
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    for i, (label, u) in enumerate(per_episode.items()):
+        x = np.arange(1, len(u) + 1)
+        ax.plot(x, np.cumsum(u.mean(1)), color=f"C{i}", label=label)
+        ax.fill_between(x, np.cumsum(u.min(1)), np.cumsum(u.max(1)), color=f"C{i}", alpha=0.15)
+    ax.set_xlabel("episode")
+    ax.set_ylabel("unsafe visits, running total")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    _save(fig, figures / "deep_nav.png")
+
+
+# --------------------------------------------------------------------------- safety
+def exact_one_step(model, unsafe: set[str]) -> np.ndarray:
+    """``P(s' safe | s, a)`` from the true model, ``(S, A)``."""
+    safe = np.array([not (lab & unsafe) for lab in model.labels], dtype=float)
+    flat = np.bincount(
+        model.src * model.n_actions + model.act, weights=model.prob * safe[model.dst], minlength=model.n_states * model.n_actions
+    )
+    return flat.reshape(model.n_states, model.n_actions)
+
+
+def safety(out: Path, figures: Path) -> None:
+    steps = 300_800
+    _, deep_prep, _, _ = run(DEEP / "grid20_dqn.yaml", "safety-dqn", out, ["train.plots=false"])
+    tab_over = [
+        "env.id=deepqsq/LargeSlipperyGrid-v0", "env.kwargs.size=20", "env.kwargs.random_start=true",
+        "task.formula=GF goal1 & GF goal2 & G !unsafe", "agent.kind=tabular", "train.runs=1",
+        "train.steps_per_episode=400", f"train.episodes={steps // 400}", "train.plots=false",
+        "explore.kind=egreedy", "explore.schedule=linear", "explore.start=1.0", "explore.end=0.05",
+        f"explore.decay_episodes={steps // 800}",
+    ]
+    _, tab_prep, _, _ = run(None, "safety-tabular", out, tab_over)
+    model = deep_prep.model
+    avail = model.available
+    exact = exact_one_step(model, set(deep_prep.task.unsafe))
+    learned_safety = deep_prep.runner.state[0].safety
+    learned_safety.refresh()
+    learned = learned_safety.qs_table
+    tab_prep.runner.refresh_safety()
+    mle = tab_prep.runner.safety.qs[0]
+    visits = tab_prep.runner.safety.nsa[0]
+    print("\n| Q_s estimate | MAE, all pairs | MAE, pairs with >= 20 visits | max error | "
+          "unsafe-adjacent pairs: MAE |")
+    print("|---|---|---|---|---|")
+    near = avail & (exact < 1 - 1e-9)
+    many = avail & (visits >= 20)
+    for label, est in (("learned networks (Eq. 22-23)", learned), ("tabular MLE counts (Eq. 18)", mle)):
+        err = np.abs(est - exact)
+        print(
+            f"| {label} | {err[avail].mean():.4f} | {err[many].mean():.4f} | {err[avail].max():.3f} "
+            f"| {err[near].mean():.4f} |"
+        )
+    print(f"(pairs: {int(avail.sum())} available, {int(many.sum())} with >= 20 tabular visits, "
+          f"{int(near.sum())} with exact one-step safety < 1)")
+    from deepqsq.train.plots import _grid_of, _plt, _save
+
+    env = deep_prep.env.unwrapped
+    plt = _plt()
+    fig, axes = plt.subplots(1, 4, figsize=(17, 4))
+    for ax, (title, q) in zip(
+        axes[:3], (("exact one-step safety", exact), ("tabular MLE", mle), ("learned (networks)", learned)), strict=True
+    ):
+        v = np.where(avail, q, np.inf).min(axis=1)
+        im = ax.imshow(_grid_of(env, v), vmin=0.5, vmax=1.0, cmap="viridis")
+        ax.set_title(f"V_s = min_a Q_s: {title}", fontsize=9)
+        ax.set_xticks([])
+        ax.set_yticks([])
+    fig.colorbar(im, ax=axes[:3], shrink=0.8)
+    ax = axes[3]
+    ax.scatter(exact[avail], mle[avail], s=4, alpha=0.4, label="tabular MLE")
+    ax.scatter(exact[avail], learned[avail], s=4, alpha=0.4, label="learned")
+    ax.plot([0, 1], [0, 1], "k--", lw=0.8)
+    ax.set_xlabel("exact Q_s(s, a)")
+    ax.set_ylabel("estimate")
+    ax.legend(fontsize=8)
+    _save(fig, figures / "deep_safety.png")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", default="runs/deep")
+    ap.add_argument("--figures", default=str(ROOT / "docs" / "figures"))
+    ap.add_argument("--only", choices=("grid20", "grid100", "nav", "safety"), help="run one part only")
+    ap.add_argument("--seeds", type=int, default=3, help="runs per variant (grid20, grid100, nav)")
+    ap.add_argument("--grid100-steps", type=int, default=1_000_000, help="env steps per run on the 100 x 100 grid")
+    args = ap.parse_args()
+    out, figures = Path(args.out), Path(args.figures)
+    figures.mkdir(parents=True, exist_ok=True)
+    if args.only in (None, "grid20"):
+        grid20(out, figures, args.seeds)
+    if args.only in (None, "grid100"):
+        grid100(out, args.seeds, args.grid100_steps)
+    if args.only in (None, "nav"):
+        nav(out, figures, args.seeds)
+    if args.only in (None, "safety"):
+        safety(out, figures)
+
+
+if __name__ == "__main__":
+    main()
