@@ -2,6 +2,7 @@
 
 Run: python scripts/deep_results.py [--out runs/deep] [--figures docs/figures]
 [--only grid20|grid100|nav|safety] [--seeds 3]
+[--grid100-steps 1000000] [--grid100-seeds 1]
 
 Parts (each prints a Markdown table):
 
@@ -50,7 +51,10 @@ def run(config_path: Path | None, name: str, out: Path, overrides: list[str]):
 
 def read_evaluations(target: Path) -> list[dict]:
     with (target / "evaluations.csv").open() as fh:
-        return [{k: (float(v) if v not in ("", "exact", "monte_carlo") else v) for k, v in r.items()} for r in csv.DictReader(fh)]
+        return [
+            {k: (float(v) if v not in ("", "exact", "monte_carlo") else v) for k, v in r.items()}
+            for r in csv.DictReader(fh)
+        ]
 
 
 def mean_sd(values) -> str:
@@ -59,26 +63,53 @@ def mean_sd(values) -> str:
 
 
 # --------------------------------------------------------------------------- grid20
-def grid20(out: Path, figures: Path, seeds: int) -> None:
+GRID20 = DEEP / "grid20_dqn.yaml"
+
+
+def tabular_overrides(steps: int, horizon: int) -> list[str]:
+    """The grid20 config as a tabular run of ``steps`` env steps (one env per run,
+    Algorithm 1 with count-based safety values, constant alpha, the same linear
+    exploration over the first 40% of the budget).
+    """
+    episodes = steps // horizon
+    return [
+        "agent.kind=tabular",
+        "agent.learning_rate=constant",
+        "agent.alpha=0.1",
+        "safety.model=counts",
+        f"train.steps_per_episode={horizon}",
+        f"train.episodes={episodes}",
+        f"explore.decay_episodes={max(1, int(0.4 * episodes))}",
+    ]
+
+
+def grid20(out: Path, figures: Path, seeds: int):
+    """Returns the prepared counterfactual run (its run 0 feeds the safety part)."""
     variants = {"plain replay": ["dqn.counterfactual=false"], "counterfactual replay": ["dqn.counterfactual=true"]}
-    print("\n| variant | seeds | env steps | Pmax | safe greedy satisfaction | greedy satisfaction "
-          "| E[rounds] safe greedy | E[rounds] greedy | best E[rounds] | unsafe visits | time s |")
+    print(
+        "\n| variant | seeds | env steps | Pmax | safe greedy satisfaction | greedy satisfaction "
+        "| E[rounds] safe greedy | E[rounds] greedy | best E[rounds] | unsafe visits | time s |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|---|")
-    curves = {}
+    curves, keep = {}, None
     for label, sets in variants.items():
-        summary, _, seconds, target = run(
-            DEEP / "grid20_dqn.yaml", "grid20-" + label.split()[0], out, [*sets, f"train.runs={seeds}", "train.eval_every=5"]
+        summary, prep, seconds, target = run(
+            GRID20, "grid20-" + label.split()[0], out, [*sets, f"train.runs={seeds}", "train.eval_every=5"]
         )
         curves[label] = read_evaluations(target)
+        keep = prep
         s = summary
         safe_rounds = [m["expected_rounds"] for m in s["safe_horizon_metrics"]]
         rounds = [m["expected_rounds"] for m in s["horizon_metrics"]]
         print(
-            f"| {label} | {seeds} | {s['env_steps_per_run'][0]:,} | {s['pmax']:.3f} | {mean_sd(s['safe_policy_satisfaction'])} "
-            f"| {mean_sd(s['policy_satisfaction'])} | {mean_sd(safe_rounds)} | {mean_sd(rounds)} "
-            f"| {s['max_expected_rounds']:.2f} | {mean_sd(s['unsafe_visits'])} | {seconds:.0f} |"
+            f"| {label} | {seeds} | {s['env_steps_per_run'][0]:,} | {s['pmax']:.3f} "
+            f"| {mean_sd(s['safe_policy_satisfaction'])} | {mean_sd(s['policy_satisfaction'])} "
+            f"| {mean_sd(safe_rounds)} | {mean_sd(rounds)} "
+            f"| {s['max_expected_rounds']:.2f} | {mean_sd(s['unsafe_visits'])} | {seconds:.0f} |",
+            flush=True,
         )
     plot_curves(curves, figures / "deep_grid20.png")
+    return keep
 
 
 def plot_curves(curves: dict[str, list[dict]], path: Path) -> None:
@@ -89,8 +120,12 @@ def plot_curves(curves: dict[str, list[dict]], path: Path) -> None:
     for i, (label, rows) in enumerate(curves.items()):
         runs = sorted({int(r["run"]) for r in rows})
         x = np.array(sorted({r["env_steps"] for r in rows if r["run"] == runs[0]}))
-        for key, ax, style in (("safe_satisfaction", a, "-"), ("satisfaction", a, ":"),
-                               ("safe_expected_rounds", b, "-"), ("expected_rounds", b, ":")):
+        for key, ax, style in (
+            ("safe_satisfaction", a, "-"),
+            ("satisfaction", a, ":"),
+            ("safe_expected_rounds", b, "-"),
+            ("expected_rounds", b, ":"),
+        ):
             y = np.array([[r[key] for r in rows if r["run"] == k] for k in runs])
             name = f"{label}, {'argmax Q + βQ_s' if key.startswith('safe') else 'argmax Q'}"
             ax.plot(x, y.mean(0), style, color=f"C{i}", label=name)
@@ -110,50 +145,63 @@ def plot_curves(curves: dict[str, list[dict]], path: Path) -> None:
 
 # -------------------------------------------------------------------------- grid100
 def grid100(out: Path, seeds: int, steps: int) -> None:
-    env = ["env.id=deepqsq/LargeSlipperyGrid-v0", "env.kwargs.size=100", "env.kwargs.random_start=true"]
     horizon = 1000
-    deep_eps = steps // (16 * horizon)
-    tab_eps = steps // horizon
-    common = [*env, f"train.runs={seeds}", f"train.steps_per_episode={horizon}", "train.plots=false"]
+    env = ["env.kwargs.size=100", f"train.runs={seeds}", "train.plots=false"]
+    deep_eps = max(1, steps // (16 * horizon))
     rows = {
         "DQN + learned safety (counterfactual)": run(
-            DEEP / "grid20_dqn.yaml", "grid100-dqn", out,
-            [*common, "env.kwargs.observation=rowcol", "dqn.counterfactual=true", f"train.episodes={deep_eps}",
-             f"explore.decay_episodes={max(1, deep_eps // 2)}"],
+            GRID20,
+            "grid100-dqn",
+            out,
+            [
+                *env,
+                f"train.steps_per_episode={horizon}",
+                f"train.episodes={deep_eps}",
+                f"explore.decay_episodes={max(1, int(0.4 * deep_eps))}",
+                "dqn.buffer_size=300000",
+            ],
         ),
         "tabular + count safety (Algorithm 1)": run(
-            None, "grid100-tabular", out,
-            [*common, "agent.kind=tabular", "task.formula=GF goal1 & GF goal2 & G !unsafe", "task.on_violation=continue",
-             "explore.kind=egreedy", "explore.schedule=linear", "explore.start=1.0", "explore.end=0.05",
-             f"explore.decay_episodes={tab_eps // 2}", f"train.episodes={tab_eps}"],
+            GRID20, "grid100-tabular", out, [*env, *tabular_overrides(steps, horizon)]
         ),
     }
-    print("\n| learner | env steps per run | Pmax | safe greedy satisfaction | E[rounds] safe greedy "
-          "| best E[rounds] | unsafe visits | time s |")
-    print("|---|---|---|---|---|---|---|---|")
+    print(
+        "\n| learner | env steps per run | Pmax | safe greedy satisfaction | greedy satisfaction "
+        "| E[rounds] safe greedy | E[rounds] greedy | best E[rounds] | unsafe visits | time s |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for label, (s, _, seconds, _) in rows.items():
-        rounds = [m["expected_rounds"] for m in s["safe_horizon_metrics"]]
+        safe_rounds = [m["expected_rounds"] for m in s["safe_horizon_metrics"]]
+        rounds = [m["expected_rounds"] for m in s["horizon_metrics"]]
         print(
-            f"| {label} | {s['env_steps_per_run'][0]:,} | {s['pmax']:.3f} | {mean_sd(s['safe_policy_satisfaction'])} "
-            f"| {mean_sd(rounds)} | {s['max_expected_rounds']:.2f} | {mean_sd(s['unsafe_visits'])} | {seconds:.0f} |"
+            f"| {label} | {s['env_steps_per_run'][0]:,} | {s['pmax']:.4f} | {mean_sd(s['safe_policy_satisfaction'])} "
+            f"| {mean_sd(s['policy_satisfaction'])} | {mean_sd(safe_rounds)} | {mean_sd(rounds)} "
+            f"| {s['max_expected_rounds']:.2f} | {mean_sd(s['unsafe_visits'])} | {seconds:.0f} |",
+            flush=True,
         )
 
 
 # ------------------------------------------------------------------------------ nav
 def nav(out: Path, figures: Path, seeds: int) -> None:
-    print("\n| variant | seeds | env steps | unsafe visits in training | greedy P(round before violation) "
-          "| greedy mean rounds | greedy P(no violation) | time s |")
-    print("|---|---|---|---|---|---|---|---|")
+    print(
+        "\n| variant | policy | seeds | env steps | unsafe visits in training | P(round before violation) "
+        "| mean rounds | P(no violation) | time s |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|")
     per_episode = {}
     for label, name in (("without safety values", "nav_dqn"), ("with learned safety values", "nav_dqn_safe")):
         s, _, seconds, target = run(DEEP / f"{name}.yaml", name, out, [f"train.runs={seeds}"])
-        mc = s["monte_carlo"]
-        print(
-            f"| {label} | {seeds} | {s['env_steps_per_run'][0]:,} | {mean_sd(s['unsafe_visits'])} "
-            f"| {mean_sd([m['p_round_before_violation']['estimate'] for m in mc])} "
-            f"| {mean_sd([m['mean_rounds'] for m in mc])} | {mean_sd([m['p_no_violation']['estimate'] for m in mc])} "
-            f"| {seconds:.0f} |"
-        )
+        for prefix, policy in (("", "argmax Q"), ("safe_", "argmax Q + βQ_s")):
+            mc = s.get(f"{prefix}monte_carlo")
+            if mc is None:
+                continue
+            print(
+                f"| {label} | {policy} | {seeds} | {s['env_steps_per_run'][0]:,} | {mean_sd(s['unsafe_visits'])} "
+                f"| {mean_sd([m['p_round_before_violation']['estimate'] for m in mc])} "
+                f"| {mean_sd([m['mean_rounds'] for m in mc])} "
+                f"| {mean_sd([m['p_no_violation']['estimate'] for m in mc])} "
+                f"| {seconds:.0f} |"
+            )
         rows = [[float(x) for x in line.split(",")] for line in (target / "metrics.csv").read_text().splitlines()[1:]]
         ep, un = column(rows, "episode").astype(int), column(rows, "unsafe_visits")
         per_episode[label] = np.array([un[ep == e] for e in range(1, ep.max() + 1)])
@@ -177,22 +225,27 @@ def exact_one_step(model, unsafe: set[str]) -> np.ndarray:
     """``P(s' safe | s, a)`` from the true model, ``(S, A)``."""
     safe = np.array([not (lab & unsafe) for lab in model.labels], dtype=float)
     flat = np.bincount(
-        model.src * model.n_actions + model.act, weights=model.prob * safe[model.dst], minlength=model.n_states * model.n_actions
+        model.src * model.n_actions + model.act,
+        weights=model.prob * safe[model.dst],
+        minlength=model.n_states * model.n_actions,
     )
     return flat.reshape(model.n_states, model.n_actions)
 
 
-def safety(out: Path, figures: Path) -> None:
-    steps = 300_800
-    _, deep_prep, _, _ = run(DEEP / "grid20_dqn.yaml", "safety-dqn", out, ["train.plots=false"])
-    tab_over = [
-        "env.id=deepqsq/LargeSlipperyGrid-v0", "env.kwargs.size=20", "env.kwargs.random_start=true",
-        "task.formula=GF goal1 & GF goal2 & G !unsafe", "agent.kind=tabular", "train.runs=1",
-        "train.steps_per_episode=400", f"train.episodes={steps // 400}", "train.plots=false",
-        "explore.kind=egreedy", "explore.schedule=linear", "explore.start=1.0", "explore.end=0.05",
-        f"explore.decay_episodes={steps // 800}",
-    ]
-    _, tab_prep, _, _ = run(None, "safety-tabular", out, tab_over)
+def safety(out: Path, figures: Path, deep_prep=None) -> None:
+    """Run 0 of ``deep_prep`` (the grid20 part's) or a fresh grid20 run, against a
+    tabular run of the same env steps.
+    """
+    if deep_prep is None:
+        _, deep_prep, _, _ = run(GRID20, "safety-dqn", out, ["train.plots=false", "train.runs=1"])
+    c = deep_prep.config.train
+    steps = c.episodes * c.steps_per_episode * deep_prep.config.dqn.n_envs
+    _, tab_prep, _, _ = run(
+        GRID20,
+        "safety-tabular",
+        out,
+        ["train.plots=false", "train.runs=1", *tabular_overrides(steps, c.steps_per_episode)],
+    )
     model = deep_prep.model
     avail = model.available
     exact = exact_one_step(model, set(deep_prep.task.unsafe))
@@ -202,8 +255,7 @@ def safety(out: Path, figures: Path) -> None:
     tab_prep.runner.refresh_safety()
     mle = tab_prep.runner.safety.qs[0]
     visits = tab_prep.runner.safety.nsa[0]
-    print("\n| Q_s estimate | MAE, all pairs | MAE, pairs with >= 20 visits | max error | "
-          "unsafe-adjacent pairs: MAE |")
+    print("\n| Q_s estimate | MAE, all pairs | MAE, pairs with >= 20 visits | max error | unsafe-adjacent pairs: MAE |")
     print("|---|---|---|---|---|")
     near = avail & (exact < 1 - 1e-9)
     many = avail & (visits >= 20)
@@ -213,8 +265,10 @@ def safety(out: Path, figures: Path) -> None:
             f"| {label} | {err[avail].mean():.4f} | {err[many].mean():.4f} | {err[avail].max():.3f} "
             f"| {err[near].mean():.4f} |"
         )
-    print(f"(pairs: {int(avail.sum())} available, {int(many.sum())} with >= 20 tabular visits, "
-          f"{int(near.sum())} with exact one-step safety < 1)")
+    print(
+        f"(pairs: {int(avail.sum())} available, {int(many.sum())} with >= 20 tabular visits, "
+        f"{int(near.sum())} with exact one-step safety < 1)"
+    )
     from deepqsq.train.plots import _grid_of, _plt, _save
 
     env = deep_prep.env.unwrapped
@@ -246,17 +300,19 @@ def main() -> None:
     ap.add_argument("--only", choices=("grid20", "grid100", "nav", "safety"), help="run one part only")
     ap.add_argument("--seeds", type=int, default=3, help="runs per variant (grid20, grid100, nav)")
     ap.add_argument("--grid100-steps", type=int, default=1_000_000, help="env steps per run on the 100 x 100 grid")
+    ap.add_argument("--grid100-seeds", type=int, default=1, help="runs per learner on the 100 x 100 grid")
     args = ap.parse_args()
     out, figures = Path(args.out), Path(args.figures)
     figures.mkdir(parents=True, exist_ok=True)
+    prep = None
     if args.only in (None, "grid20"):
-        grid20(out, figures, args.seeds)
-    if args.only in (None, "grid100"):
-        grid100(out, args.seeds, args.grid100_steps)
+        prep = grid20(out, figures, args.seeds)
+    if args.only in (None, "safety"):
+        safety(out, figures, prep)
     if args.only in (None, "nav"):
         nav(out, figures, args.seeds)
-    if args.only in (None, "safety"):
-        safety(out, figures)
+    if args.only in (None, "grid100"):
+        grid100(out, args.grid100_seeds, args.grid100_steps)
 
 
 if __name__ == "__main__":

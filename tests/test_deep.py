@@ -221,6 +221,8 @@ def test_every_deep_config_runs_with_a_tiny_budget(path, tmp_path):
     summary = train(config, tmp_path / "run", progress=False)
     assert summary["episodes_done"] == 3
     assert ("pmax" in summary) or ("monte_carlo" in summary)
+    if "pmax" not in summary and config.safety.enabled:
+        assert len(summary["safe_monte_carlo"]) == config.train.runs
 
 
 def test_dqn_resume_equals_uninterrupted(tmp_path, monkeypatch):
@@ -421,3 +423,42 @@ def test_unknown_module_is_named(tmp_path, capsys):
     code = main(["train", "--out", str(tmp_path / "o"), "--set", "env.id=no_such_mod:x/Y-v0", "--quiet"])
     err = capsys.readouterr().err
     assert code == 2 and "no_such_mod" in err and err.count("\n") == 1
+
+
+def test_monte_carlo_acts_by_q_plus_beta_qs_when_asked(monkeypatch):
+    """Without an exact model the safe greedy policy is rolled out with the learned
+    ``Q_s``: a safety network that strongly prefers one heading makes the rollouts take
+    it, while ``argmax Q`` takes the network's own best heading.
+    """
+    from deepqsq.deep import runner as runner_mod
+
+    config = load_config(DEEP_CONFIGS[[p.stem for p in DEEP_CONFIGS].index("nav_dqn_safe")], TINY)
+    runner = prepare(config).runner
+    run = runner.state[0]
+    n_env_actions = run.env.n_actions
+    net = run.dqn.q
+    with torch.no_grad():  # Q(x, a) = a: argmax Q is the last heading
+        for p in net.parameters():
+            p.zero_()
+        net.net[-1].bias.copy_(torch.arange(net.net[-1].out_features, dtype=torch.float32))
+    preferred = 2
+
+    def values(env=None):
+        qs = np.zeros((env.n, n_env_actions))
+        qs[:, preferred] = 1e6
+        return qs, np.zeros(env.n)
+
+    monkeypatch.setattr(run.safety, "values", values)
+    taken = []
+    original = runner_mod.VectorProduct.step
+
+    def record(self, actions, active, rng):
+        taken.append(actions.copy())
+        return original(self, actions, active, rng)
+
+    monkeypatch.setattr(runner_mod.VectorProduct, "step", record)
+    runner.monte_carlo(episodes=20, horizon=5, safe=True)
+    assert (np.concatenate(taken) == preferred).all()
+    taken.clear()
+    runner.monte_carlo(episodes=20, horizon=5, safe=False)
+    assert (np.concatenate(taken) == net.net[-1].out_features - 1).all()

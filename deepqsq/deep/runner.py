@@ -326,10 +326,15 @@ class DQNRunner:
         vals = [np.where(mask, self._q(run, obs), -np.inf).max(axis=1).reshape(n_s, n_e) for run in self.state]
         return np.stack(vals)
 
-    def monte_carlo(self, episodes: int, horizon: int, seed: int = 12345) -> list[dict]:
-        """Per run: greedy rollouts of ``horizon`` steps from the start distribution."""
+    def monte_carlo(self, episodes: int, horizon: int, seed: int = 12345, safe: bool = False) -> list[dict]:
+        """Per run: greedy rollouts of ``horizon`` steps from the start distribution.
+
+        ``safe``: act by ``argmax Q + beta Q_s`` with the learned safety values (the
+        policy the agent follows once exploration ends) instead of ``argmax Q``.
+        """
         results = []
         for run in self.state:
+            use_safety = safe and run.safety is not None and self.beta > 0
             env = run.env.resized(episodes)
             prod = VectorProduct(env, self.task)
             rng = make_generator(seed)
@@ -342,6 +347,10 @@ class DQNRunner:
             active = np.ones(episodes, dtype=bool)
             for _ in range(horizon):
                 q = self._q(run, prod.observe())
+                if use_safety:
+                    qs, u = run.safety.values(env)
+                    n_eps = q.shape[1] - qs.shape[1]
+                    q = q + self.beta * np.concatenate([qs, np.repeat(u[:, None], n_eps, axis=1)], axis=1)
                 mask = prod.action_mask()
                 actions = np.argmax(np.where(mask, q, -np.inf), axis=1)
                 out = prod.step(actions, active, rng)

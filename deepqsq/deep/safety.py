@@ -97,11 +97,12 @@ class LearnedSafety:
         self.qs_table = (probs * u[self.env.neighbour][:, None, :]).sum(axis=-1)
 
     @torch.no_grad()
-    def values(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(Q_s (n, A), u (n,))`` for the environment's current rows (0 before training,
-        as Algorithm 1 initialises them).
+    def values(self, env=None) -> tuple[np.ndarray, np.ndarray]:
+        """``(Q_s (n, A), u (n,))`` for the current rows of ``env`` (the run's own by
+        default; any batch of the same environment works), 0 before training, as
+        Algorithm 1 initialises them.
         """
-        env = self.env
+        env = self.env if env is None else env
         if not self.trained:
             return np.zeros((env.n, env.n_actions)), np.zeros(env.n)
         if self.kind == "grid":

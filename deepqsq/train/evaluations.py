@@ -12,7 +12,8 @@ run's greedy policy is evaluated and one row per run is appended to
   expect (``max_expected_rounds``), which tells a policy that works the task from a
   safe random walk when both satisfy it with probability 1;
 * environments without a model (the navigation world, generic gymnasium envs):
-  Monte Carlo rollouts of ``train.eval_episodes`` episodes (``mc_*`` columns, point
+  Monte Carlo rollouts of ``train.eval_episodes`` episodes (``mc_*`` columns for
+  ``argmax Q``, ``mc_safe_*`` for ``argmax Q + beta Q_s`` with safety values; point
   estimates; ``summary.json`` has the confidence intervals of the final ones).
 
 The hook's time is not counted in the wall time, and its rows travel in the
@@ -43,6 +44,10 @@ COLUMNS = (
     "mc_p_round_before_violation",
     "mc_mean_rounds",
     "mc_mean_unsafe_visits",
+    "mc_safe_p_no_violation",
+    "mc_safe_p_round_before_violation",
+    "mc_safe_mean_rounds",
+    "mc_safe_mean_unsafe_visits",
 )
 
 
@@ -103,6 +108,11 @@ class PeriodicEvaluation:
                     row[f"{prefix}expected_rounds"] = horizon_metrics(product, pol, self.horizon).expected_rounds
             return rows
         results = runner.monte_carlo(episodes=self.mc_episodes, horizon=self.horizon)
+        safe = (
+            runner.monte_carlo(episodes=self.mc_episodes, horizon=self.horizon, safe=True)
+            if prep.config.safety.enabled
+            else [None] * len(results)
+        )
         return [
             {
                 "method": "monte_carlo",
@@ -116,8 +126,12 @@ class PeriodicEvaluation:
                 "mc_p_round_before_violation": m["p_round_before_violation"]["estimate"],
                 "mc_mean_rounds": m["mean_rounds"],
                 "mc_mean_unsafe_visits": m["mean_unsafe_visits"],
+                **{
+                    f"mc_safe_{k}": nan if ms is None else (ms[k]["estimate"] if isinstance(ms[k], dict) else ms[k])
+                    for k in ("p_no_violation", "p_round_before_violation", "mean_rounds", "mean_unsafe_visits")
+                },
             }
-            for m in results
+            for m, ms in zip(results, safe, strict=True)
         ]
 
 

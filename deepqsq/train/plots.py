@@ -216,8 +216,12 @@ def satisfaction_curve(evaluations: list[dict], runs: int, path: Path) -> None:
                 left.plot(x, [e["safe_satisfaction"] for e in mine], "--s", **kw)
                 right.plot(x, [e["safe_expected_rounds"] for e in mine], "--s", **kw)
         else:
-            left.plot(x, [e["mc_p_round_before_violation"] for e in mine], "-o", ms=3, label=f"run {r}")
-            right.plot(x, [e["mc_mean_unsafe_visits"] for e in mine], "-o", ms=3, label=f"run {r}")
+            for prefix, style, name in (("mc_", "-o", "argmax Q"), ("mc_safe_", "--s", "argmax Q + beta Q_s")):
+                y = [e[f"{prefix}p_round_before_violation"] for e in mine]
+                if not np.isnan(y).all():
+                    kw = {"ms": 3, "color": f"C{r}", "label": f"run {r}: {name}"}
+                    left.plot(x, y, style, **kw)
+                    right.plot(x, [e[f"{prefix}mean_unsafe_visits"] for e in mine], style, **kw)
     if exact:
         left.axhline(evaluations[0]["pmax"], color="k", lw=0.8, ls=":", label="Pmax")
         right.axhline(evaluations[0]["max_expected_rounds"], color="k", lw=0.8, ls=":", label="best possible")

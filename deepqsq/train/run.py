@@ -135,12 +135,15 @@ def summarize(prep: Prepared, progress, interrupted: bool = False) -> dict[str, 
         summary["evaluation_time_s"] = time.perf_counter() - t0
     elif not interrupted and hasattr(prep.runner, "monte_carlo"):
         t0 = time.perf_counter()
-        mc = prep.runner.monte_carlo(episodes=1000, horizon=c.train.steps_per_episode)
-        summary["monte_carlo"] = mc
-        summary["monte_carlo_mean"] = {
-            k: float(np.mean([m[k]["estimate"] if isinstance(m[k], dict) else m[k] for m in mc]))
-            for k in ("p_no_violation", "p_round_before_violation", "mean_rounds", "mean_unsafe_visits")
-        }
+        for prefix, safe in (("", False), ("safe_", True)):
+            if safe and not c.safety.enabled:
+                continue
+            mc = prep.runner.monte_carlo(episodes=1000, horizon=c.train.steps_per_episode, safe=safe)
+            summary[f"{prefix}monte_carlo"] = mc
+            summary[f"{prefix}monte_carlo_mean"] = {
+                k: float(np.mean([m[k]["estimate"] if isinstance(m[k], dict) else m[k] for m in mc]))
+                for k in ("p_no_violation", "p_round_before_violation", "mean_rounds", "mean_unsafe_visits")
+            }
         summary["evaluation_time_s"] = time.perf_counter() - t0
     summary["_pmax_per_state"] = None if res is None else res.per_state
     return summary
@@ -232,13 +235,14 @@ def format_summary(summary: dict[str, Any]) -> str:
             safe = ", ".join(f"{v:.4f}" for v in summary["safe_policy_satisfaction"])
             lines.append(f"safe greedy policy (argmax Q + beta Q_s) satisfaction per run: {safe}")
         lines.append(f"value error max_s |U(s,q0) - Pmax(s)|: {summary['value_error_max']:.4f}")
-    if "monte_carlo_mean" in summary:
-        m = summary["monte_carlo_mean"]
-        lines.append(
-            f"Monte Carlo (greedy, 1,000 episodes of {summary['steps_per_episode']} steps): P(no violation) "
-            f"{m['p_no_violation']:.3f}, P(round before violation) {m['p_round_before_violation']:.3f}, "
-            f"mean rounds {m['mean_rounds']:.2f}"
-        )
+    for prefix, name in (("", "greedy"), ("safe_", "safe greedy")):
+        m = summary.get(f"{prefix}monte_carlo_mean")
+        if m is not None:
+            lines.append(
+                f"Monte Carlo ({name}, 1,000 episodes of {summary['steps_per_episode']} steps): P(no violation) "
+                f"{m['p_no_violation']:.3f}, P(round before violation) {m['p_round_before_violation']:.3f}, "
+                f"mean rounds {m['mean_rounds']:.2f}"
+            )
     if "max_expected_rounds" in summary:
         h = summary["horizon_metrics_mean"]["horizon"]
         lines.append(f"best possible within H={h} steps: E[rounds] {summary['max_expected_rounds']:.3f}")

@@ -15,7 +15,8 @@ Side by side in one run, on the same machine and thread settings:
    (two hidden layers of 256, ReLU), batch size 128, 16 environments, one gradient
    step per vector step, learning starts at 1,000 transitions, target update every
    500 vector steps, Adam at 5e-4. deepqsq is timed with and without learned safety
-   values (the safety networks add their own updates). Exploration is ε-greedy with the
+   values (the safety networks add their own updates), and with counterfactual replay
+   on top (more transitions stored per step). Exploration is ε-greedy with the
    same linear decay.
 """
 
@@ -76,12 +77,19 @@ def bench_replay(iters: int, obs_dim: int = 449, n_actions: int = 6) -> tuple[fl
     return iters * m / t_ours, iters * m / t_theirs
 
 
-def bench_deepqsq(steps: int, safety: bool) -> float:
-    """Env steps per second of deepqsq's DQN runner (one run, 16 envs)."""
+def bench_deepqsq(steps: int, safety: bool, counterfactual: bool = False) -> float:
+    """Env steps per second of deepqsq's DQN runner (one run, 16 envs), with the
+    settings pinned to SB3's (hard target copies every 500 vector steps, Adam at 5e-4).
+    """
     config = load_config(
         CONFIG,
         [
             f"safety.enabled={str(safety).lower()}",
+            f"dqn.counterfactual={str(counterfactual).lower()}",
+            "dqn.target_update=hard",
+            "dqn.target_update_interval=500",
+            "dqn.lr=0.0005",
+            "dqn.buffer_size=100000",
             "train.runs=1",
             "train.steps_per_episode=400",
             "dqn.learning_starts=1000",
@@ -155,10 +163,12 @@ def main() -> None:
     print(f"  ratio ring / torchrl: {ours / theirs:.2f}")
     plain = bench_deepqsq(args.steps, safety=False)
     safe = bench_deepqsq(args.steps, safety=True)
+    cf = bench_deepqsq(args.steps, safety=True, counterfactual=True)
     sb3 = bench_sb3(args.steps)
     print(f"DQN training, {args.steps:,} env steps, 16 envs, 20 x 20 slippery grid product:")
     print(f"  deepqsq (Double DQN)                      {plain:8,.0f} env steps/s")
     print(f"  deepqsq (Double DQN + learned safety)     {safe:8,.0f} env steps/s")
+    print(f"  deepqsq (+ learned safety + counterfactual) {cf:6,.0f} env steps/s")
     print(f"  Stable-Baselines3 DQN                     {sb3:8,.0f} env steps/s")
     print(f"  ratio deepqsq / SB3: {plain / sb3:.2f} (with learned safety {safe / sb3:.2f})")
 
