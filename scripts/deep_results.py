@@ -1,7 +1,7 @@
 """Measure the deep-mode results of docs/deep.md and draw its figures.
 
 Run: python scripts/deep_results.py [--out runs/deep] [--figures docs/figures]
-[--only grid20|grid100|nav|safety] [--seeds 3]
+[--only PART ...] [--seeds 3]
 [--grid100-steps 1000000] [--grid100-seeds 1]
 
 Parts (each prints a Markdown table):
@@ -293,11 +293,14 @@ def safety(out: Path, figures: Path, deep_prep=None) -> None:
     _save(fig, figures / "deep_safety.png")
 
 
+PARTS = ("grid20", "safety", "nav", "grid100")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", default="runs/deep")
     ap.add_argument("--figures", default=str(ROOT / "docs" / "figures"))
-    ap.add_argument("--only", choices=("grid20", "grid100", "nav", "safety"), help="run one part only")
+    ap.add_argument("--only", nargs="+", choices=PARTS, default=list(PARTS), help="run these parts only (default: all)")
     ap.add_argument("--seeds", type=int, default=3, help="runs per variant (grid20, grid100, nav)")
     ap.add_argument("--grid100-steps", type=int, default=1_000_000, help="env steps per run on the 100 x 100 grid")
     ap.add_argument("--grid100-seeds", type=int, default=1, help="runs per learner on the 100 x 100 grid")
@@ -305,13 +308,13 @@ def main() -> None:
     out, figures = Path(args.out), Path(args.figures)
     figures.mkdir(parents=True, exist_ok=True)
     prep = None
-    if args.only in (None, "grid20"):
+    if "grid20" in args.only:
         prep = grid20(out, figures, args.seeds)
-    if args.only in (None, "safety"):
+    if "safety" in args.only:
         safety(out, figures, prep)
-    if args.only in (None, "nav"):
+    if "nav" in args.only:
         nav(out, figures, args.seeds)
-    if args.only in (None, "grid100"):
+    if "grid100" in args.only:
         grid100(out, args.grid100_seeds, args.grid100_steps)
 
 

@@ -1,0 +1,12 @@
+description: >-
+  Exploration rules on the paper's Example 2 (10 x 10 slippery grid) with safety values:
+  epsilon-greedy, Boltzmann and the quantum selector, 10 runs x 1,000 episodes x 4,000 steps.
+base: ../paper/example2_safe.yaml
+runs: 10
+variants:
+  - name: epsilon-greedy
+    set: []
+  - name: Boltzmann
+    set: [explore.kind=boltzmann]
+  - name: quantum
+    set: [explore.kind=quantum, explore.schedule=linear, explore.start=0.1, explore.end=0.01]

@@ -1,0 +1,70 @@
+"""``deepqsq compare``: variants x runs of a config, aggregated into tables and plots."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from deepqsq.cli import UsageError
+
+
+def register(sub) -> None:
+    """Add the subcommand to the parser."""
+    p = sub.add_parser(
+        "compare",
+        help="run variants x runs of a config and aggregate them",
+        description=(
+            "Run every variant x run of a comparison spec (a base config, variants with --set-style overrides, "
+            "runs per variant), then write comparison.csv, comparison.md and plots/. Running it again on the "
+            "same directory executes only the runs that are missing."
+        ),
+    )
+    p.add_argument("spec", help="comparison spec (YAML), e.g. configs/compare/table1.yaml")
+    p.add_argument("--out", help="comparison directory (default: runs/compare-<spec name>)")
+    p.add_argument("--backend", default="local", help="local (a process pool, the default) or ray")
+    p.add_argument("--address", help="Ray cluster to join (--backend ray); default: start a local Ray")
+    p.add_argument("--runs", type=int, help="runs per variant (overrides the spec)")
+    p.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a config key in every variant (applied after the variants' own), e.g. train.episodes=10",
+    )
+    p.add_argument("--workers", type=int, help="runs at a time (default: the machine's cores)")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Execute the subcommand."""
+    from deepqsq.compare.backends import make_backend
+    from deepqsq.compare.run import run_comparison
+    from deepqsq.compare.spec import load_spec
+
+    if args.backend not in ("local", "ray"):
+        raise UsageError(f"compare: --backend must be local or ray, got {args.backend!r}")
+    if args.runs is not None and args.runs < 1:
+        raise UsageError(f"compare: --runs must be at least 1, got {args.runs}")
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"compare: --workers must be at least 1, got {args.workers}")
+    spec = load_spec(args.spec, runs=args.runs, overrides=tuple(args.overrides))
+    backend = make_backend(args.backend, args.address, args.workers)
+    out = Path(args.out) if args.out else Path("runs") / f"compare-{Path(args.spec).stem}"
+    t0 = time.perf_counter()
+    outcome = run_comparison(spec, out, backend, progress=not args.quiet and sys.stderr.isatty())
+    seconds = time.perf_counter() - t0
+    print(
+        f"{outcome.total} runs: {outcome.skipped} already done, {len(outcome.executed)} run now, "
+        f"{len(outcome.failed)} failed ({seconds:.1f} s, backend {backend.name})"
+    )
+    for key, reason in outcome.failed.items():
+        print(f"deepqsq: error: run {key} failed: {reason}", file=sys.stderr)
+    print(f"results: {out / 'comparison.md'}")
+    if outcome.failed:
+        print(f"deepqsq: run the same command again to retry the {len(outcome.failed)} failed runs", file=sys.stderr)
+        return 1
+    return 0

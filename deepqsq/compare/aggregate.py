@@ -1,0 +1,172 @@
+"""Aggregates of a comparison: every summary metric per variant over its runs.
+
+Each run's ``summary.json`` is flattened into named numbers (:func:`flatten_summary`):
+per-run lists of length one become their element, nested mappings get dotted names
+(``safe_horizon_metrics.expected_rounds``, ``monte_carlo.p_no_violation.estimate``);
+text, plots, the ``*_mean`` / ``*_stats`` roll-ups (recomputed here) and private
+keys are dropped. Per variant and metric: ``n``, ``mean``, ``sd`` (sample standard
+deviation), ``min``, ``max`` and a 95% confidence interval of the mean from
+Student's t (``mean ± t_{0.975, n-1} · sd / sqrt(n)``; empty for one run).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+STATS = ("n", "mean", "sd", "min", "max", "ci95_low", "ci95_high")
+TIMING = ("wall_time_s", "env_steps_per_s", "evaluation_time_s")
+"""Metrics that measure the machine rather than the learner."""
+_SKIP = ("plots", "env", "formula", "interrupted", "runs", "episodes_done")
+
+
+def flatten_summary(summary: dict[str, Any]) -> dict[str, float]:
+    """The numeric metrics of one run's summary (see the module docstring)."""
+    out: dict[str, float] = {}
+
+    def visit(prefix: str, value: Any) -> None:
+        if isinstance(value, bool):
+            out[prefix] = float(value)
+        elif isinstance(value, (int, float)):
+            out[prefix] = float(value)
+        elif isinstance(value, list) and len(value) == 1:
+            visit(prefix, value[0])
+        elif isinstance(value, dict):
+            for k, v in value.items():
+                visit(f"{prefix}.{k}", v)
+
+    for key, value in summary.items():
+        if key.startswith("_") or key in _SKIP or key.endswith(("_mean", "_stats")):
+            continue
+        visit(key, value)
+    return out
+
+
+def t_quantile(n: int) -> float:
+    """``t_{0.975}`` with ``n - 1`` degrees of freedom."""
+    from scipy import stats
+
+    return float(stats.t.ppf(0.975, n - 1))
+
+
+def describe(values: Sequence[float]) -> dict[str, float]:
+    """``n, mean, sd, min, max, ci95_low, ci95_high`` of the finite values."""
+    v = [float(x) for x in values if x is not None and math.isfinite(float(x))]
+    n = len(v)
+    if n == 0:
+        return {"n": 0, **dict.fromkeys(STATS[1:], math.nan)}
+    mean = sum(v) / n
+    sd = math.sqrt(sum((x - mean) ** 2 for x in v) / (n - 1)) if n > 1 else math.nan
+    half = t_quantile(n) * sd / math.sqrt(n) if n > 1 else math.nan
+    low, high = mean - half, mean + half
+    return {"n": n, "mean": mean, "sd": sd, "min": min(v), "max": max(v), "ci95_low": low, "ci95_high": high}
+
+
+def aggregate(per_variant: dict[str, list[dict[str, Any]]]) -> dict[str, dict[str, dict[str, float]]]:
+    """``{variant: {metric: describe(values over runs)}}`` from each run's summary."""
+    out = {}
+    for variant, summaries in per_variant.items():
+        flat = [flatten_summary(s) for s in summaries]
+        metrics = sorted({k for f in flat for k in f})
+        out[variant] = {m: describe([f.get(m, math.nan) for f in flat]) for m in metrics}
+    return out
+
+
+def _metrics(agg: dict[str, dict[str, dict[str, float]]]) -> list[str]:
+    seen: dict[str, None] = {}
+    for per in agg.values():
+        for m in per:
+            seen.setdefault(m)
+    return sorted(seen)
+
+
+def to_csv(agg: dict[str, dict[str, dict[str, float]]]) -> str:
+    """``comparison.csv``: one row per variant, ``metric:stat`` columns."""
+    metrics = _metrics(agg)
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["variant", *(f"{m}:{s}" for m in metrics for s in STATS)])
+    for variant, per in agg.items():
+        row = [variant]
+        for m in metrics:
+            d = per.get(m, {"n": 0, **dict.fromkeys(STATS[1:], math.nan)})
+            row += [_cell(d[s]) for s in STATS]
+        w.writerow(row)
+    return buf.getvalue()
+
+
+def _cell(x: float) -> str:
+    if isinstance(x, int):
+        return str(x)
+    return "" if not math.isfinite(x) else repr(float(x))
+
+
+HEADLINE = (
+    "pmax",
+    "policy_satisfaction",
+    "safe_policy_satisfaction",
+    "max_expected_rounds",
+    "horizon_metrics.expected_rounds",
+    "safe_horizon_metrics.expected_rounds",
+    "horizon_metrics.p_no_violation",
+    "monte_carlo.p_round_before_violation.estimate",
+    "safe_monte_carlo.p_round_before_violation.estimate",
+    "monte_carlo.mean_rounds",
+    "safe_monte_carlo.mean_rounds",
+    "value_error",
+    "unsafe_visits",
+    "violation_steps",
+    "env_steps",
+    "wall_time_s",
+)
+"""Metrics of the headline table of ``comparison.md``, in this order, where present."""
+
+
+def _fmt(x: float) -> str:
+    if not math.isfinite(x):
+        return "–"
+    if abs(x) >= 1000:
+        return f"{x:,.0f}"
+    return f"{x:.4g}"
+
+
+def to_markdown(
+    agg: dict[str, dict[str, dict[str, float]]], title: str, description: str = "", failures: Iterable[str] = ()
+) -> str:
+    """``comparison.md``: a headline table (mean ± sd [95% CI]) and every metric below."""
+    metrics = _metrics(agg)
+    head = [m for m in HEADLINE if m in metrics]
+    lines = [f"# {title}", ""]
+    if description:
+        lines += [description, ""]
+    runs = {v: max((d["n"] for d in per.values()), default=0) for v, per in agg.items()}
+    lines.append("Mean ± standard deviation over runs, 95% confidence interval of the mean in brackets.")
+    lines.append("")
+
+    def table(names: list[str]) -> list[str]:
+        out = ["| metric | " + " | ".join(f"{v} ({runs[v]} runs)" for v in agg) + " |"]
+        out.append("|---|" + "---|" * len(agg))
+        for m in names:
+            cells = []
+            for per in agg.values():
+                d = per.get(m)
+                if d is None or d["n"] == 0:
+                    cells.append("–")
+                elif d["n"] == 1 or not math.isfinite(d["sd"]) or d["sd"] == 0:
+                    cells.append(_fmt(d["mean"]))
+                else:
+                    cells.append(f"{_fmt(d['mean'])} ± {_fmt(d['sd'])} [{_fmt(d['ci95_low'])}, {_fmt(d['ci95_high'])}]")
+            out.append(f"| `{m}` | " + " | ".join(cells) + " |")
+        return out
+
+    lines += table(head)
+    rest = [m for m in metrics if m not in head]
+    if rest:
+        lines += ["", "## Every metric", ""] + table(rest)
+    failures = list(failures)
+    if failures:
+        lines += ["", "## Failed runs", ""] + [f"- {f}" for f in failures]
+    return "\n".join(lines) + "\n"
