@@ -188,7 +188,7 @@ def nav(out: Path, figures: Path, seeds: int) -> None:
         "| mean rounds | P(no violation) | time s |"
     )
     print("|---|---|---|---|---|---|---|---|---|")
-    per_episode = {}
+    targets = {}
     for label, name in (("without safety values", "nav_dqn"), ("with learned safety values", "nav_dqn_safe")):
         s, _, seconds, target = run(DEEP / f"{name}.yaml", name, out, [f"train.runs={seeds}"])
         for prefix, policy in (("", "argmax Q"), ("safe_", "argmax Q + βQ_s")):
@@ -202,22 +202,28 @@ def nav(out: Path, figures: Path, seeds: int) -> None:
                 f"| {mean_sd([m['p_no_violation']['estimate'] for m in mc])} "
                 f"| {seconds:.0f} |"
             )
-        rows = [[float(x) for x in line.split(",")] for line in (target / "metrics.csv").read_text().splitlines()[1:]]
-        ep, un = column(rows, "episode").astype(int), column(rows, "unsafe_visits")
-        per_episode[label] = np.array([un[ep == e] for e in range(1, ep.max() + 1)])
+        targets[label] = target
+    plot_nav(targets, figures / "deep_nav.png")
+
+
+def plot_nav(targets: dict[str, Path], path: Path) -> None:
+    """Unsafe visits during training, running total per run: mean and min-max band."""
     from deepqsq.train.plots import _plt, _save
 
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6, 3.6))
-    for i, (label, u) in enumerate(per_episode.items()):
-        x = np.arange(1, len(u) + 1)
-        ax.plot(x, np.cumsum(u.mean(1)), color=f"C{i}", label=label)
-        ax.fill_between(x, np.cumsum(u.min(1)), np.cumsum(u.max(1)), color=f"C{i}", alpha=0.15)
-    ax.set_xlabel("episode")
+    for i, (label, target) in enumerate(targets.items()):
+        rows = [[float(x) for x in line.split(",")] for line in (target / "metrics.csv").read_text().splitlines()[1:]]
+        run, un = column(rows, "run").astype(int), column(rows, "unsafe_visits")
+        totals = np.array([np.cumsum(un[run == r]) for r in np.unique(run)])  # (runs, episodes)
+        x = np.arange(1, totals.shape[1] + 1)
+        ax.plot(x, totals.mean(0), color=f"C{i}", label=f"{label} ({len(totals)} runs)")
+        ax.fill_between(x, totals.min(0), totals.max(0), color=f"C{i}", alpha=0.15)
+    ax.set_xlabel("episode (16 envs x 200 steps)")
     ax.set_ylabel("unsafe visits, running total")
     ax.legend(fontsize=8)
     fig.tight_layout()
-    _save(fig, figures / "deep_nav.png")
+    _save(fig, path)
 
 
 # --------------------------------------------------------------------------- safety
