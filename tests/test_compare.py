@@ -22,7 +22,8 @@ ROOT = Path(__file__).resolve().parents[1]
 SPECS = sorted((ROOT / "configs" / "compare").glob("*.yaml"))
 TINY_TABULAR = ["train.episodes=6", "train.steps_per_episode=30", "train.plots=false", "train.eval_every=3"]
 TINY = [
-    *TINY_TABULAR,
+    "train.episodes=6",
+    "train.steps_per_episode=30",
     "dqn.n_envs=2",
     "dqn.learning_starts=10",
     "dqn.batch_size=8",
@@ -68,6 +69,7 @@ def test_flatten_summary_names_nested_metrics():
         {
             "unsafe_visits": [12],
             "unsafe_visits_mean": 12.0,
+            "values_start_mean": [0.5],
             "safe_horizon_metrics": [{"expected_rounds": 3.5, "horizon": 400}],
             "monte_carlo": [{"p_no_violation": {"estimate": 0.9, "low": 0.8}}],
             "formula": "GF a",
@@ -77,6 +79,7 @@ def test_flatten_summary_names_nested_metrics():
     )
     assert flat == {
         "unsafe_visits": 12.0,
+        "values_start_mean": 0.5,
         "safe_horizon_metrics.expected_rounds": 3.5,
         "safe_horizon_metrics.horizon": 400.0,
         "monte_carlo.p_no_violation.estimate": 0.9,
@@ -95,7 +98,7 @@ def test_a_variant_run_equals_that_run_of_a_multi_run_config(tmp_path):
     config = load_config(spec.base, [*TINY_TABULAR, "safety.enabled=false", "train.runs=3"])
     together = train(config, tmp_path / "together", progress=False)
     for k in range(3):
-        alone = json.loads((tmp_path / "cmp" / "q-learning" / f"run-{k}" / "summary.json").read_text())
+        alone = json.loads((tmp_path / "cmp" / "runs" / "q-learning" / f"run-{k}" / "summary.json").read_text())
         assert alone["unsafe_visits"] == [together["unsafe_visits"][k]]
         assert alone["policy_satisfaction"] == [together["policy_satisfaction"][k]]
 
@@ -131,14 +134,15 @@ def test_failed_and_killed_runs_are_reported_and_rerun_alone(tmp_path, monkeypat
     first = run_comparison(spec, out, LocalBackend(2), progress=False)
     assert first.failed == {"q-learning/run-1": "ValueError: deliberate failure", "qsq/run-0": "killed by signal 9"}
     assert sorted(first.executed) == ["q-learning/run-0", "qsq/run-1"]
-    assert (out / "q-learning" / "run-1.failed").exists() and not (out / "q-learning" / "run-1").exists()
+    runs = out / "runs"
+    assert (runs / "q-learning" / "run-1.failed").exists() and not (runs / "q-learning" / "run-1").exists()
     md = (out / "comparison.md").read_text()
     assert "deliberate failure" in md and "killed by signal 9" in md and "Q-learning (1 runs)" in md
 
     monkeypatch.setattr(backends, "worker_command", real)
     second = run_comparison(spec, out, LocalBackend(2), progress=False)
     assert second.skipped == 2 and sorted(second.executed) == ["q-learning/run-1", "qsq/run-0"]
-    assert not second.failed and not (out / "q-learning" / "run-1.failed").exists()
+    assert not second.failed and not (runs / "q-learning" / "run-1.failed").exists()
     third = run_comparison(spec, out, LocalBackend(2), progress=False)
     assert third.skipped == 4 and third.executed == []
     clean = run_comparison(spec, tmp_path / "clean", LocalBackend(2), progress=False)
@@ -165,10 +169,14 @@ def test_a_run_made_from_another_config_is_not_mixed_in(tmp_path, capsys):
         ({"variants": [{"name": "a", "sett": []}]}, "unknown key 'sett' (did you mean set?)"),
         ({"variant": []}, "unknown key 'variant' (did you mean variants?)"),
         ({"variants": []}, "variants must be a non-empty list"),
-        ({"variants": [{"name": "a"}, {"name": "A"}]}, "the same name"),
+        ({"variants": [{"name": "a"}, {"name": "A"}]}, "the same directory name"),
         ({"variants": [{"name": "a", "set": ["safety.bta=1"]}]}, "variant 'a'"),
         ({"variants": [{"name": "a", "set": ["task.formula=GF nothere"]}]}, "variant 'a'"),
         ({"base": "missing.yaml"}, "no such file"),
+        ({"variants": [{"name": "..", "set": []}]}, "is reserved"),
+        ({"variants": [{"name": "runs", "set": []}]}, "is reserved"),
+        ({"variants": [{"name": "a", "set": ["train.seed=3"]}]}, "train.seed is set by the comparison"),
+        ({"set": ["train.runs=4"]}, "train.runs is set by the comparison"),
     ],
 )
 def test_malformed_specs_are_rejected_with_one_line(tmp_path, capsys, change, fragment):
@@ -188,6 +196,7 @@ def test_malformed_specs_are_rejected_with_one_line(tmp_path, capsys, change, fr
         (["--runs", "0"], "--runs must be at least 1"),
         (["--backend", "spark"], "--backend must be local or ray"),
         (["--address", "1.2.3.4:6379"], "--address is for --backend ray"),
+        (["--set", "train.runs=2"], "train.runs is set by the comparison"),
     ],
 )
 def test_bad_arguments(tmp_path, capsys, argv, fragment):
@@ -195,6 +204,47 @@ def test_bad_arguments(tmp_path, capsys, argv, fragment):
     assert main(["compare", str(path), "--out", str(tmp_path / "cmp"), "--quiet", *argv]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and fragment in err[0]
+    assert not (tmp_path / "cmp").exists()
+
+
+def test_out_that_is_a_file_and_a_busy_directory(tmp_path, capsys):
+    from deepqsq.compare.run import _Lock
+
+    path = write_spec(tmp_path, runs=1)
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    assert main(["compare", str(path), "--out", str(afile), "--quiet"]) == 2
+    assert "not a directory" in capsys.readouterr().err
+    busy = tmp_path / "busy"
+    busy.mkdir()
+    with _Lock(busy):
+        assert main(["compare", str(path), "--out", str(busy), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "another deepqsq compare is running" in err[0]
+
+
+def test_stale_scratch_is_not_merged_and_a_failed_variant_keeps_its_row(tmp_path, monkeypatch):
+    spec = load_spec(write_spec(tmp_path, runs=1))
+    out = tmp_path / "cmp"
+    junk = out / ".work" / "q-learning--run-0" / "run"
+    junk.mkdir(parents=True)
+    (junk / "stale.txt").write_text("left by an interrupted invocation")
+    real = backends.worker_command
+
+    def fail_qsq(config_path, out_dir):
+        if Path(config_path).parent.name.startswith("qsq--"):
+            return [sys.executable, "-c", "import sys; sys.exit('boom')"]
+        return real(config_path, out_dir)
+
+    monkeypatch.setattr(backends, "worker_command", fail_qsq)
+    outcome = run_comparison(spec, out, LocalBackend(2), progress=False)
+    assert not (out / "runs" / "q-learning" / "run-0" / "stale.txt").exists()
+    assert not (out / ".work").exists()
+    assert outcome.failed == {"qsq/run-0": "boom"}
+    rows = (out / "comparison.csv").read_text().splitlines()
+    assert [r.split(",")[0] for r in rows[1:]] == ["Q-learning", "QSQ"]
+    header = rows[0].split(",")
+    assert rows[2].split(",")[header.index("unsafe_visits:n")] == "0"
 
 
 @pytest.mark.parametrize("path", SPECS, ids=[p.stem for p in SPECS])

@@ -4,6 +4,7 @@ description: >-
   (Algorithm 1) and QSQ-learning (safety values and quantum action selection).
 base: ../paper/example1_stoch_safe.yaml
 runs: 5
+set: [train.eval_every=1000]
 variants:
   - name: Q-learning
     set: [safety.enabled=false]

@@ -4,6 +4,7 @@ description: >-
   the quantum selector (Algorithm 2, noise 0.1 down to 0.01), 5 runs x 10,000 episodes.
 base: ../paper/example1_stoch_safe.yaml
 runs: 5
+set: [train.eval_every=1000]
 variants:
   - name: epsilon-greedy
     set: []

@@ -3,6 +3,7 @@ description: >-
   epsilon-greedy, Boltzmann and the quantum selector, 10 runs x 1,000 episodes x 4,000 steps.
 base: ../paper/example2_safe.yaml
 runs: 10
+set: [train.eval_every=100]
 variants:
   - name: epsilon-greedy
     set: []

@@ -4,6 +4,7 @@ description: >-
   values against QSQ-learning. Horizon metrics with H = 4,000 stand in for satisfaction.
 base: ../paper/example2_q.yaml
 runs: 10
+set: [train.eval_every=100]
 variants:
   - name: Q-learning
     set: []

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 import time
 from pathlib import Path
@@ -39,10 +40,14 @@ def register(sub) -> None:
     p.set_defaults(run=run)
 
 
+def _terminate(signum, frame) -> None:
+    raise KeyboardInterrupt
+
+
 def run(args: argparse.Namespace) -> int:
     """Execute the subcommand."""
     from deepqsq.compare.backends import make_backend
-    from deepqsq.compare.run import run_comparison
+    from deepqsq.compare.run import prepare_out, run_comparison
     from deepqsq.compare.spec import load_spec
 
     if args.backend not in ("local", "ray"):
@@ -54,8 +59,16 @@ def run(args: argparse.Namespace) -> int:
     spec = load_spec(args.spec, runs=args.runs, overrides=tuple(args.overrides))
     backend = make_backend(args.backend, args.address, args.workers)
     out = Path(args.out) if args.out else Path("runs") / f"compare-{Path(args.spec).stem}"
+    prepare_out(out)
+    tty = sys.stderr.isatty()
+    previous = signal.signal(signal.SIGTERM, _terminate)  # SIGTERM cleans up like Ctrl-C
     t0 = time.perf_counter()
-    outcome = run_comparison(spec, out, backend, progress=not args.quiet and sys.stderr.isatty())
+    try:
+        backend.start()
+        outcome = run_comparison(spec, out, backend, progress=not args.quiet and tty, log=not args.quiet and not tty)
+    finally:
+        backend.stop()
+        signal.signal(signal.SIGTERM, previous)
     seconds = time.perf_counter() - t0
     print(
         f"{outcome.total} runs: {outcome.skipped} already done, {len(outcome.executed)} run now, "

@@ -3,8 +3,8 @@
 Each run's ``summary.json`` is flattened into named numbers (:func:`flatten_summary`):
 per-run lists of length one become their element, nested mappings get dotted names
 (``safe_horizon_metrics.expected_rounds``, ``monte_carlo.p_no_violation.estimate``);
-text, plots, the ``*_mean`` / ``*_stats`` roll-ups (recomputed here) and private
-keys are dropped. Per variant and metric: ``n``, ``mean``, ``sd`` (sample standard
+text, plots, the roll-ups ``X_mean`` / ``X_stats`` of a per-run entry ``X``
+(recomputed here) and private keys are dropped. Per variant and metric: ``n``, ``mean``, ``sd`` (sample standard
 deviation), ``min``, ``max`` and a 95% confidence interval of the mean from
 Student's t (``mean ± t_{0.975, n-1} · sd / sqrt(n)``; empty for one run).
 """
@@ -39,7 +39,8 @@ def flatten_summary(summary: dict[str, Any]) -> dict[str, float]:
                 visit(f"{prefix}.{k}", v)
 
     for key, value in summary.items():
-        if key.startswith("_") or key in _SKIP or key.endswith(("_mean", "_stats")):
+        rollup = key.endswith(("_mean", "_stats")) and key.rsplit("_", 1)[0] in summary
+        if key.startswith("_") or key in _SKIP or rollup:
             continue
         visit(key, value)
     return out

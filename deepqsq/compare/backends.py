@@ -7,16 +7,19 @@ reported and the others go on.
 
 * :class:`LocalBackend`: one worker process per run (``python -m
   deepqsq.compare.worker``), at most ``workers`` at a time (default: the machine's
-  cores); each worker uses one thread, so ``workers`` runs share the cores evenly.
+  cores); with more than one worker each uses one thread, so the runs share the
+  cores evenly.
 * :class:`RayBackend`: one Ray task per run (``num_cpus=1``, no retries: a run that
   fails is reported, running the command again retries it). ``address`` joins an
   existing cluster; without it a local Ray is started and stopped. The runs' files
-  travel back to the driver, so the workers need no shared file system.
+  travel back to the driver, so the workers need no shared file system for results
+  (an ``explicit:PATH`` or ``prism:PATH`` model must exist at that path on every node).
 """
 
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 import time
@@ -38,6 +41,16 @@ class Backend(Protocol):
     """Executes runs (see the module docstring)."""
 
     name: str
+    in_flight: str
+    """What the progress bar calls the runs handed out and not yet back."""
+
+    def start(self) -> None:
+        """Get ready (connect to a cluster); bad settings raise ``ConfigError``."""
+        ...
+
+    def stop(self) -> None:
+        """Release what :meth:`start` acquired."""
+        ...
 
     def execute(self, tasks: list[Task], work: Path, started: Started, finished: Finished, failed: Failed) -> None:
         """Run every task; ``work`` is a scratch directory (one subdirectory per task)."""
@@ -61,10 +74,17 @@ class LocalBackend:
     """At most ``workers`` worker processes at a time, one per run."""
 
     name = "local"
+    in_flight = "running"
 
     def __init__(self, workers: int | None = None, poll: float = 0.1) -> None:
         self.workers = max(1, workers or default_workers())
         self.poll = poll
+
+    def start(self) -> None:
+        """Nothing to do."""
+
+    def stop(self) -> None:
+        """Nothing to do."""
 
     def execute(self, tasks: list[Task], work: Path, started: Started, finished: Finished, failed: Failed) -> None:
         pending = list(tasks)
@@ -75,7 +95,8 @@ class LocalBackend:
                 while pending and len(running) < self.workers:
                     task = pending.pop(0)
                     scratch = work / task.key.replace("/", "--")
-                    scratch.mkdir(parents=True, exist_ok=True)
+                    shutil.rmtree(scratch, ignore_errors=True)
+                    scratch.mkdir(parents=True)
                     (scratch / "task.yaml").write_text(task.config_yaml)
                     err = (scratch / "stderr.txt").open("wb")
                     proc = subprocess.Popen(
@@ -112,25 +133,48 @@ class RayBackend:
     """One Ray task per run (see the module docstring)."""
 
     name = "ray"
+    in_flight = "submitted"
 
     def __init__(self, address: str | None = None, workers: int | None = None) -> None:
         self.address = address
         self.workers = workers
+        self._own = False
 
-    def execute(self, tasks: list[Task], work: Path, started: Started, finished: Finished, failed: Failed) -> None:
+    def start(self) -> None:
+        """Import Ray and connect (``address``) or start a local Ray; one-line errors."""
         try:
             import ray
         except ImportError:
             raise ConfigError("--backend ray needs Ray: pip install 'deepqsq[ray]'") from None
-        from deepqsq.compare.worker import execute_to_files
-
-        own = not ray.is_initialized()
-        if own:
-            options = {"include_dashboard": False, "log_to_driver": False, "configure_logging": False}
+        if ray.is_initialized():
+            return
+        options = {"include_dashboard": False, "log_to_driver": False, "configure_logging": False}
+        try:
             if self.address:
                 ray.init(address=self.address, **options)
             else:
                 ray.init(num_cpus=self.workers or default_workers(), **options)
+        except (ValueError, ConnectionError, RuntimeError) as exc:
+            where = f"--address {self.address}" if self.address else "a local Ray"
+            raise ConfigError(f"--backend ray: cannot start {where}: {one_line(exc)}") from None
+        self._own = True
+
+    def stop(self) -> None:
+        """Shut down the Ray this backend started (a joined cluster keeps running)."""
+        if self._own:
+            import ray
+
+            ray.shutdown()
+            self._own = False
+
+    def execute(self, tasks: list[Task], work: Path, started: Started, finished: Finished, failed: Failed) -> None:
+        import ray
+
+        from deepqsq.compare.worker import execute_to_files
+
+        started_here = not ray.is_initialized()
+        if started_here:
+            self.start()
         try:
             remote = ray.remote(num_cpus=1, max_retries=0)(execute_to_files).options(
                 runtime_env={"env_vars": SINGLE_THREAD}
@@ -149,14 +193,15 @@ class RayBackend:
                         failed(task, _ray_failure(exc))
                         continue
                     out = work / task.key.replace("/", "--") / "run"
+                    shutil.rmtree(out, ignore_errors=True)
                     for rel, data in files.items():
                         target = out / rel
                         target.parent.mkdir(parents=True, exist_ok=True)
                         target.write_bytes(data)
                     finished(task, out)
         finally:
-            if own:
-                ray.shutdown()
+            if started_here:
+                self.stop()
 
 
 def _ray_failure(exc: BaseException) -> str:
@@ -173,5 +218,9 @@ def make_backend(name: str, address: str | None = None, workers: int | None = No
             raise ConfigError("--address is for --backend ray")
         return LocalBackend(workers)
     if name == "ray":
+        try:
+            import ray  # noqa: F401
+        except ImportError:
+            raise ConfigError("--backend ray needs Ray: pip install 'deepqsq[ray]'") from None
         return RayBackend(address, workers)
     raise ConfigError(f"unknown backend {name!r} (local or ray)")

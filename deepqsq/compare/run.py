@@ -3,13 +3,14 @@
 Directory layout of ``OUT``::
 
     spec.yaml                      the spec as given
-    <variant>/run-<k>/             a finished run: the trainer's files and task.yaml
-    <variant>/run-<k>.failed       why run k failed (removed when it is retried)
+    runs/<variant>/run-<k>/        a finished run: the trainer's files and task.yaml
+    runs/<variant>/run-<k>.failed  why run k failed (removed when it is retried)
     comparison.csv, comparison.md  the aggregates (mean, sd, min, max, 95% CI)
     plots/                         learning curves, unsafe visits, satisfaction, wall time
-    .work/                         scratch of runs in flight
+    .work/                         scratch of runs in flight (cleared at the start)
+    .lock                          held while a comparison runs in the directory
 
-A run counts as done when ``<variant>/run-<k>/summary.json`` exists; it appears there
+A run counts as done when ``runs/<variant>/run-<k>/summary.json`` exists; it appears there
 in one rename, after the run finished, so an interrupted or killed run leaves nothing
 half-written behind. Running the command again on the same directory executes only
 the runs that are missing (never finished, failed or deleted). A run directory made
@@ -51,7 +52,45 @@ class Outcome:
 
 
 def _run_dir(out: Path, task: Task) -> Path:
-    return out / task.slug / f"run-{task.run}"
+    return out / "runs" / task.slug / f"run-{task.run}"
+
+
+def _failed_file(out: Path, task: Task) -> Path:
+    return out / "runs" / task.slug / f"run-{task.run}.failed"
+
+
+def prepare_out(out: Path) -> Path:
+    """Check that ``out`` can be the comparison directory (one line otherwise)."""
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out {out}: exists and is not a directory")
+    probe = out
+    while not probe.exists():
+        probe = probe.parent
+    if not os.access(probe, os.W_OK):
+        raise ConfigError(f"--out {out}: {probe} is not writable")
+    return out
+
+
+class _Lock:
+    """An exclusive lock on ``out/.lock`` (one comparison per directory at a time)."""
+
+    def __init__(self, out: Path) -> None:
+        self.path = out / ".lock"
+        self.fh = None
+
+    def __enter__(self):
+        import fcntl
+
+        self.fh = self.path.open("w")
+        try:
+            fcntl.flock(self.fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            self.fh.close()
+            raise ConfigError(f"{self.path.parent}: another deepqsq compare is running in this directory") from None
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.fh.close()
 
 
 def _check_existing(out: Path, tasks: list[Task]) -> list[Task]:
@@ -96,55 +135,82 @@ def validate(spec: CompareSpec, tasks: list[Task]) -> None:
             raise
 
 
-def run_comparison(spec: CompareSpec, out: Path, backend: Backend, progress: bool = True) -> Outcome:
-    """Execute the missing runs of ``spec`` into ``out`` and write the aggregates."""
+def run_comparison(spec: CompareSpec, out: Path, backend: Backend, progress: bool = True, log: bool = False) -> Outcome:
+    """Execute the missing runs of ``spec`` into ``out`` and write the aggregates.
+
+    Args:
+        spec: The validated spec.
+        out: The comparison directory.
+        backend: Where the runs execute.
+        progress: Show a progress bar (runs done, running, failed).
+        log: Print a line per finished or failed run to stderr (for logs without a
+            terminal).
+
+    """
+    import sys
+
     tasks = spec.tasks()
     validate(spec, tasks)
+    prepare_out(out)
     out.mkdir(parents=True, exist_ok=True)
-    todo = _check_existing(out, tasks)
-    write_bytes_atomic(out / "spec.yaml", spec.path.read_bytes())
-    outcome = Outcome(out, len(tasks), len(tasks) - len(todo))
-    work = out / ".work"
-    for t in todo:
-        stale = out / t.slug / f"run-{t.run}.failed"
-        stale.unlink(missing_ok=True)
-    bar = _bar(len(tasks), outcome.skipped, progress)
-    running: set[str] = set()
+    with _Lock(out):
+        todo = _check_existing(out, tasks)
+        write_bytes_atomic(out / "spec.yaml", spec.path.read_bytes())
+        outcome = Outcome(out, len(tasks), len(tasks) - len(todo))
+        work = out / ".work"
+        shutil.rmtree(work, ignore_errors=True)  # what an interrupted invocation left
+        for t in todo:
+            _failed_file(out, t).unlink(missing_ok=True)
+        bar = _bar(len(tasks), outcome.skipped, progress)
+        running: set[str] = set()
 
-    def show() -> None:
-        if bar is not None:
-            bar.set_postfix_str(f"running {len(running)}, failed {len(outcome.failed)}")
+        def show(event: str = "", task: Task | None = None) -> None:
+            if bar is not None:
+                bar.set_postfix_str(f"{backend.in_flight} {len(running)}, failed {len(outcome.failed)}")
+            if log and task is not None:
+                done = outcome.skipped + len(outcome.executed)
+                print(
+                    f"compare: {task.key} {event} ({done}/{outcome.total} done, {len(outcome.failed)} failed)",
+                    file=sys.stderr,
+                )
 
-    def started(task: Task) -> None:
-        running.add(task.key)
-        show()
+        def started(task: Task) -> None:
+            running.add(task.key)
+            show()
 
-    def finished(task: Task, files: Path) -> None:
-        running.discard(task.key)
-        (files / "task.yaml").write_text(task.config_yaml)
-        (files / "checkpoint.pkl").unlink(missing_ok=True)  # a finished run is not resumed; it can be large
-        target = _run_dir(out, task)
-        target.parent.mkdir(parents=True, exist_ok=True)
-        os.replace(files, target)
-        outcome.executed.append(task.key)
-        if bar is not None:
-            bar.update(1)
-        show()
+        def finished(task: Task, files: Path) -> None:
+            running.discard(task.key)
+            try:
+                (files / "task.yaml").write_text(task.config_yaml)
+                (files / "checkpoint.pkl").unlink(missing_ok=True)  # a finished run is not resumed; it can be large
+                target = _run_dir(out, task)
+                target.parent.mkdir(parents=True, exist_ok=True)
+                os.replace(files, target)
+            except OSError as exc:  # that run only
+                failed(task, f"cannot store the results: {exc}")
+                return
+            outcome.executed.append(task.key)
+            if bar is not None:
+                bar.update(1)
+            show("finished", task)
 
-    def failed(task: Task, message: str) -> None:
-        running.discard(task.key)
-        outcome.failed[task.key] = message
-        write_text_atomic(out / task.slug / f"run-{task.run}.failed", message + "\n")
-        show()
+        def failed(task: Task, message: str) -> None:
+            running.discard(task.key)
+            outcome.failed[task.key] = message
+            try:
+                write_text_atomic(_failed_file(out, task), message + "\n")
+            except OSError:
+                pass
+            show(f"failed: {message}", task)
 
-    try:
-        if todo:
-            backend.execute(todo, work, started, finished, failed)
-    finally:
-        if bar is not None:
-            bar.close()
-    shutil.rmtree(work, ignore_errors=True)
-    write_results(spec, out, tasks, outcome)
+        try:
+            if todo:
+                backend.execute(todo, work, started, finished, failed)
+        finally:
+            if bar is not None:
+                bar.close()
+        shutil.rmtree(work, ignore_errors=True)
+        write_results(spec, out, tasks, outcome)
     return outcome
 
 
@@ -168,12 +234,12 @@ def write_results(spec: CompareSpec, out: Path, tasks: list[Task], outcome: Outc
         if (d / "summary.json").exists():
             dirs[t.variant].append(d)
             summaries[t.variant].append(json.loads((d / "summary.json").read_text()))
-        elif (out / t.slug / f"run-{t.run}.failed").exists():
-            reason = (out / t.slug / f"run-{t.run}.failed").read_text().strip()
+        elif _failed_file(out, t).exists():
+            reason = _failed_file(out, t).read_text().strip()
             failures.append(f"`{t.key}`: {reason}")
         else:
             failures.append(f"`{t.key}`: not run")
-    agg = aggregate({v: s for v, s in summaries.items() if s})
+    agg = aggregate(summaries)  # a variant without a finished run keeps its row (n = 0)
     outcome.aggregates = agg
     write_text_atomic(out / "comparison.csv", to_csv(agg))
     title = f"Comparison: {spec.path.stem}"

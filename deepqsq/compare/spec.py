@@ -122,6 +122,15 @@ def _strings(value: Any, where: str) -> tuple[str, ...]:
     return tuple(value)
 
 
+RESERVED = ("runs", "plots")
+
+
+def _no_runs_or_seed(text: str, where: str) -> None:
+    key = text.partition("=")[0].strip()
+    if key in ("train.runs", "train.seed"):
+        raise ConfigError(f"{where}: {key} is set by the comparison (use runs: and seed: of the spec)")
+
+
 def _unknown(keys, allowed, where: str) -> None:
     import difflib
 
@@ -173,11 +182,21 @@ def load_spec(path: str | Path, runs: int | None = None, overrides: tuple[str, .
         if not isinstance(name, str) or not name.strip():
             raise ConfigError(f"{where}: name must be a non-empty string")
         variants.append(Variant(name.strip(), _strings(item.get("set"), f"{where}.set")))
+    for v in variants:
+        for text in (*v.overrides,):
+            _no_runs_or_seed(text, f"{p}: variant {v.name!r}")
+        if v.slug.startswith(".") or v.slug in RESERVED:
+            raise ConfigError(f"{p}: variant name {v.name!r} is reserved; choose another")
+    common = _strings(data.get("set"), f"{p}: set")
+    for text in (*common, *overrides):
+        _no_runs_or_seed(text, str(p))
     names = [v.name for v in variants]
     slugs = [v.slug for v in variants]
     for i, s in enumerate(slugs):
         if slugs.index(s) != i:
-            raise ConfigError(f"{p}: variants {names[slugs.index(s)]!r} and {names[i]!r} have the same name")
+            raise ConfigError(
+                f"{p}: variants {names[slugs.index(s)]!r} and {names[i]!r} have the same directory name {s!r}"
+            )
     description = data.get("description", "")
     if not isinstance(description, str):
         raise ConfigError(f"{p}: description must be text")
@@ -186,7 +205,7 @@ def load_spec(path: str | Path, runs: int | None = None, overrides: tuple[str, .
         base_path,
         n,
         seed,
-        _strings(data.get("set"), f"{p}: set"),
+        common,
         tuple(variants),
         description.strip(),
         tuple(overrides),

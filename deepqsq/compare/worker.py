@@ -24,11 +24,14 @@ def execute(config_yaml: str, out_dir: str | Path) -> dict:
 
 
 def execute_to_files(config_yaml: str) -> dict[str, bytes]:
-    """Train in a temporary directory; returns ``{relative path: content}`` of every file."""
+    """Train in a temporary directory; returns ``{relative path: content}`` of every file
+    but the checkpoint (a finished run is not resumed).
+    """
     with tempfile.TemporaryDirectory(prefix="deepqsq-run-") as tmp:
         execute(config_yaml, tmp)
         root = Path(tmp)
-        return {str(f.relative_to(root)): f.read_bytes() for f in sorted(root.rglob("*")) if f.is_file()}
+        files = sorted(f for f in root.rglob("*") if f.is_file() and f.name != "checkpoint.pkl")
+        return {str(f.relative_to(root)): f.read_bytes() for f in files}
 
 
 def main(argv: list[str] | None = None) -> int:
