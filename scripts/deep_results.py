@@ -159,10 +159,14 @@ def grid100(out: Path, seeds: int, steps: int) -> None:
                 f"train.episodes={deep_eps}",
                 f"explore.decay_episodes={max(1, int(0.4 * deep_eps))}",
                 "dqn.buffer_size=300000",
+                f"train.eval_every={max(1, deep_eps // 10)}",
             ],
         ),
         "tabular + count safety (Algorithm 1)": run(
-            GRID20, "grid100-tabular", out, [*env, *tabular_overrides(steps, horizon)]
+            GRID20,
+            "grid100-tabular",
+            out,
+            [*env, *tabular_overrides(steps, horizon), f"train.eval_every={max(1, steps // horizon // 10)}"],
         ),
     }
     print(
@@ -178,6 +182,12 @@ def grid100(out: Path, seeds: int, steps: int) -> None:
             f"| {mean_sd(s['policy_satisfaction'])} | {mean_sd(safe_rounds)} | {mean_sd(rounds)} "
             f"| {s['max_expected_rounds']:.2f} | {mean_sd(s['unsafe_visits'])} | {seconds:.0f} |",
             flush=True,
+        )
+    for label, (_, _, _, target) in rows.items():
+        curve = [(int(r["env_steps"]), r["safe_expected_rounds"]) for r in read_evaluations(target) if r["run"] == 0]
+        print(
+            f"{label}, run 0, E[rounds] of argmax Q + βQ_s against env steps: "
+            + ", ".join(f"{n:,}: {v:.2f}" for n, v in curve)
         )
 
 

@@ -156,7 +156,7 @@ def to_markdown(
                 d = per.get(m)
                 if d is None or d["n"] == 0:
                     cells.append("–")
-                elif d["n"] == 1 or not math.isfinite(d["sd"]) or d["sd"] == 0:
+                elif d["n"] == 1 or not math.isfinite(d["sd"]) or d["sd"] <= 1e-9 * max(1.0, abs(d["mean"])):
                     cells.append(_fmt(d["mean"]))
                 else:
                     cells.append(f"{_fmt(d['mean'])} ± {_fmt(d['sd'])} [{_fmt(d['ci95_low'])}, {_fmt(d['ci95_high'])}]")
