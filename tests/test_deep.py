@@ -443,7 +443,7 @@ def test_monte_carlo_acts_by_q_plus_beta_qs_when_asked(monkeypatch):
         net.net[-1].bias.copy_(torch.arange(net.net[-1].out_features, dtype=torch.float32))
     preferred = 2
 
-    def values(env=None):
+    def values(env=None, generator=None):
         qs = np.zeros((env.n, n_env_actions))
         qs[:, preferred] = 1e6
         return qs, np.zeros(env.n)

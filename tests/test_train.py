@@ -248,3 +248,30 @@ def test_paper_epsilon_rule_takes_jumps_at_once():
     assert prep.task.automaton.eps_available[e0].any()
     r.advance(1)
     assert prep.task.automaton.ldgba.deterministic[prep.task.automaton.q[r.state.e[0]]]
+
+
+@pytest.mark.parametrize(
+    "overrides",
+    [
+        ["safety.update=global"],
+        ["safety.update=local", "safety.mode=horizon"],
+        ["agent.kind=dqn", "dqn.n_envs=2", "dqn.learning_starts=20", "dqn.batch_size=16", "safety.refresh_interval=7"],
+        [
+            "env.id=deepqsq/ContinuousNav-v0",
+            "task.formula=GF goal1 & G !unsafe",
+            "agent.kind=dqn",
+            "dqn.n_envs=2",
+            "dqn.learning_starts=20",
+            "dqn.batch_size=16",
+            "train.eval_episodes=5",
+        ],
+    ],
+    ids=["tabular-global", "tabular-local", "dqn-grid", "dqn-nav"],
+)
+def test_periodic_evaluation_does_not_change_training(tmp_path, overrides):
+    """Evaluating every episode leaves training exactly as without evaluations."""
+    base = ["train.runs=2", "train.episodes=6", "train.steps_per_episode=60", "train.plots=false", *overrides]
+    train(load_config(None, base), tmp_path / "plain", progress=False)
+    train(load_config(None, [*base, "train.eval_every=1"]), tmp_path / "evaluated", progress=False)
+    plain = (tmp_path / "plain" / "metrics.csv").read_text()
+    assert (tmp_path / "evaluated" / "metrics.csv").read_text() == plain

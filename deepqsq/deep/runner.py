@@ -303,11 +303,9 @@ class DQNRunner:
         for run in self.state:
             q = self._q(run, obs)
             if safe and run.safety is not None and run.safety.kind == "grid" and run.safety.trained:
-                run.safety.refresh()
+                u_tab, qs_tab = run.safety.tables()  # the networks now, without touching training's tables
                 n_eps = q.shape[1] - self.model.n_actions
-                qs = np.concatenate(
-                    [run.safety.qs_table[s], np.repeat(run.safety.u_table[s][:, None], n_eps, axis=1)], axis=1
-                )
+                qs = np.concatenate([qs_tab[s], np.repeat(u_tab[s][:, None], n_eps, axis=1)], axis=1)
                 q = q + self.beta * qs
             scores = np.where(mask, q, -np.inf)
             best = scores.max(axis=1, keepdims=True)
@@ -335,6 +333,7 @@ class DQNRunner:
         results = []
         for run in self.state:
             use_safety = safe and run.safety is not None and self.beta > 0
+            samples = torch.Generator().manual_seed(seed)  # not the run's stream: evaluating must not change training
             env = run.env.resized(episodes)
             prod = VectorProduct(env, self.task)
             rng = make_generator(seed)
@@ -348,7 +347,7 @@ class DQNRunner:
             for _ in range(horizon):
                 q = self._q(run, prod.observe())
                 if use_safety:
-                    qs, u = run.safety.values(env)
+                    qs, u = run.safety.values(env, samples)
                     n_eps = q.shape[1] - qs.shape[1]
                     q = q + self.beta * np.concatenate([qs, np.repeat(u[:, None], n_eps, axis=1)], axis=1)
                 mask = prod.action_mask()
@@ -372,9 +371,9 @@ class DQNRunner:
         return results
 
     def refresh_safety(self) -> None:
-        for run in self.state:
-            if run.safety is not None and run.safety.kind == "grid" and run.safety.trained:
-                run.safety.refresh()
+        """Nothing to do: evaluations and plots compute the learned tables themselves,
+        leaving the ones the agent acts with (refreshed on their own schedule) alone.
+        """
 
     def greedy_table(self) -> np.ndarray:
         """int ``(S, E)``: run 0's greedy product action per product pair (model envs)."""
@@ -391,9 +390,8 @@ class DQNRunner:
         safety = self.state[0].safety
         if safety is None or safety.kind != "grid" or not safety.trained:
             return None
-        safety.refresh()
+        _, qs = safety.tables()
         avail = self.model.available
-        qs = safety.qs_table
         return np.where(avail, qs, np.inf).min(axis=1), np.where(avail, qs, -np.inf).max(axis=1)
 
     def greedy_trajectory(self, run: int, start: int, steps: int, seed: int = 0) -> np.ndarray:

@@ -85,24 +85,33 @@ class LearnedSafety:
         return float(loss.detach())
 
     @torch.no_grad()
-    def refresh(self) -> None:
-        """Tabulate ``u`` and ``Q_s`` for every grid state (exact sum over displacements)."""
+    def tables(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(u (S,), Q_s (S, A))`` of every grid state from the networks as they are now
+        (exact sum over displacements); the tables the agent acts with are unchanged.
+        """
         table = torch.as_tensor(self.env.table, device=self.device)
         u = self.u(table).cpu().numpy()
         n_s, n_a = self.qs_table.shape
         x = table.repeat_interleave(n_a, dim=0)
         a = torch.arange(n_a, device=self.device).repeat(n_s)
         probs = self.p(x, a).cpu().numpy().reshape(n_s, n_a, -1)
-        self.u_table = u
-        self.qs_table = (probs * u[self.env.neighbour][:, None, :]).sum(axis=-1)
+        return u, (probs * u[self.env.neighbour][:, None, :]).sum(axis=-1)
+
+    def refresh(self) -> None:
+        """Recompute the tables the agent acts with (every ``refresh_interval`` updates)."""
+        self.u_table, self.qs_table = self.tables()
 
     @torch.no_grad()
-    def values(self, env=None) -> tuple[np.ndarray, np.ndarray]:
+    def values(self, env=None, generator: torch.Generator | None = None) -> tuple[np.ndarray, np.ndarray]:
         """``(Q_s (n, A), u (n,))`` for the current rows of ``env`` (the run's own by
         default; any batch of the same environment works), 0 before training, as
         Algorithm 1 initialises them.
+
+        ``generator`` draws the samples of the continuous form (default: the run's own
+        stream; an evaluation passes its own so that it does not change training).
         """
         env = self.env if env is None else env
+        generator = self.generator if generator is None else generator
         if not self.trained:
             return np.zeros((env.n, env.n_actions)), np.zeros(env.n)
         if self.kind == "grid":
@@ -111,7 +120,7 @@ class LearnedSafety:
         n, k = pos.shape[0], env.n_actions
         x = pos.repeat_interleave(k, dim=0)
         a = torch.arange(k, device=self.device).repeat(n)
-        delta = self.p.sample(x, a, self.samples, self.generator)  # (M, n*k, 2)
+        delta = self.p.sample(x, a, self.samples, generator)  # (M, n*k, 2)
         nxt = (x.unsqueeze(0) + delta).clamp(0.0, 1.0)
         qs = self.u(nxt).mean(0).reshape(n, k).cpu().numpy()
         return qs, self.u(pos).cpu().numpy()
