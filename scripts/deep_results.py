@@ -59,7 +59,7 @@ def read_evaluations(target: Path) -> list[dict]:
 
 def mean_sd(values) -> str:
     v = np.asarray(values, dtype=float)
-    return f"{v.mean():.3f} ± {v.std():.3f}" if len(v) > 1 else f"{v.mean():.3f}"
+    return f"{v.mean():.3f} ± {v.std(ddof=1):.3f}" if len(v) > 1 else f"{v.mean():.3f}"
 
 
 # --------------------------------------------------------------------------- grid20
