@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import math
+import subprocess
 import sys
 from pathlib import Path
 
@@ -89,14 +90,15 @@ def test_flatten_summary_names_nested_metrics():
 
 def test_a_variant_run_equals_that_run_of_a_multi_run_config(tmp_path):
     """Run k of a variant (train.runs=1, seed+k) is run k of the config with all runs."""
-    from deepqsq.config import load_config
-    from deepqsq.train.run import train
-
     spec = load_spec(write_spec(tmp_path, runs=3))
     outcome = run_comparison(spec, tmp_path / "cmp", LocalBackend(2), progress=False)
     assert not outcome.failed
-    config = load_config(spec.base, [*TINY_TABULAR, "safety.enabled=false", "train.runs=3"])
-    together = train(config, tmp_path / "together", progress=False)
+    # In a fresh process, as the comparison's runs are (this keeps the test independent
+    # of what earlier tests left in this process).
+    sets = [x for item in [*TINY_TABULAR, "safety.enabled=false", "train.runs=3"] for x in ("--set", item)]
+    cmd = [sys.executable, "-m", "deepqsq", "train", str(spec.base), *sets, "--out", str(tmp_path / "t"), "--quiet"]
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    together = json.loads((tmp_path / "t" / "summary.json").read_text())
     for k in range(3):
         alone = json.loads((tmp_path / "cmp" / "runs" / "q-learning" / f"run-{k}" / "summary.json").read_text())
         assert alone["unsafe_visits"] == [together["unsafe_visits"][k]]

@@ -22,7 +22,9 @@ from deepqsq.train.run import prepare, train
 from deepqsq.train.trainer import Interrupted, Trainer
 
 ROOT = Path(__file__).resolve().parents[1]
-CONFIGS = sorted(p for p in (ROOT / "configs").rglob("*.yaml") if "deep" not in p.parts)  # deep: test_deep.py
+CONFIGS = sorted(
+    p for p in (ROOT / "configs").rglob("*.yaml") if "deep" not in p.parts and "compare" not in p.parts
+)  # deep: test_deep.py; compare specs: test_compare.py
 TINY = ["train.episodes=4", "train.steps_per_episode=50", "train.runs=2", "train.plots=false"]
 
 
