@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from deepqsq.train.plots import _plt, _save
+from deepqsq.train.plots import _plt, _save, finish_satisfaction
 
 
 def _read_csv(path: Path) -> list[dict[str, str]]:
@@ -111,19 +111,6 @@ def _satisfaction(runs: dict[str, list[Path]], path: Path) -> bool:
     if not drawn:
         _plt().close(fig)
         return False
-    if refs:
-        left.axhline(refs["pmax"], color="k", lw=0.8, ls=":", label="Pmax")
-        if math.isfinite(refs["best"]):
-            right.axhline(refs["best"], color="k", lw=0.8, ls=":", label="best possible")
-        left.set_ylabel("exact satisfaction probability")
-        right.set_ylabel("expected rounds within an episode")
-    else:
-        left.set_ylabel("P(round before violation), Monte Carlo")
-        right.set_ylabel("mean rounds per episode, Monte Carlo")
-    left.set_ylim(-0.03, 1.03)
-    for ax in (left, right):
-        ax.set_xlabel("env steps per run")
-        ax.legend(fontsize=7)
-    fig.tight_layout()
-    _save(fig, path)
+    pair = (refs["pmax"], refs["best"]) if refs else None
+    finish_satisfaction(fig, left, right, path, pair, "mean rounds per episode, Monte Carlo")
     return True

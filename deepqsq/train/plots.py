@@ -19,6 +19,7 @@ for every environment.
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -222,14 +223,30 @@ def satisfaction_curve(evaluations: list[dict], runs: int, path: Path) -> None:
                     kw = {"ms": 3, "color": f"C{r}", "label": f"run {r}: {name}"}
                     left.plot(x, y, style, **kw)
                     right.plot(x, [e[f"{prefix}mean_unsafe_visits"] for e in mine], style, **kw)
-    if exact:
-        left.axhline(evaluations[0]["pmax"], color="k", lw=0.8, ls=":", label="Pmax")
-        right.axhline(evaluations[0]["max_expected_rounds"], color="k", lw=0.8, ls=":", label="best possible")
+    refs = (evaluations[0]["pmax"], evaluations[0]["max_expected_rounds"]) if exact else None
+    finish_satisfaction(fig, left, right, path, refs, "unsafe visits per greedy episode")
+
+
+def finish_satisfaction(fig, left, right, path: Path, refs: tuple[float, float] | None, mc_right: str) -> None:
+    """Reference lines, labels and legends of a two-panel satisfaction figure, then save.
+
+    Args:
+        fig, left, right: The figure and its panels (satisfaction left, rounds right).
+        path: Where to write it.
+        refs: ``(Pmax, best expected rounds)`` for exact evaluations, None for Monte Carlo.
+        mc_right: The right panel's label under Monte Carlo.
+
+    """
+    if refs is not None:
+        pmax_value, best = refs
+        left.axhline(pmax_value, color="k", lw=0.8, ls=":", label="Pmax")
+        if math.isfinite(best):
+            right.axhline(best, color="k", lw=0.8, ls=":", label="best possible")
         left.set_ylabel("exact satisfaction probability")
         right.set_ylabel("expected rounds within an episode")
     else:
         left.set_ylabel("P(round before violation), Monte Carlo")
-        right.set_ylabel("unsafe visits per greedy episode")
+        right.set_ylabel(mc_right)
     left.set_ylim(-0.03, 1.03)
     for ax in (left, right):
         ax.set_xlabel("env steps per run")
