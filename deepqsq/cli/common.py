@@ -41,3 +41,8 @@ def write_output(path: str, text: str) -> None:
         sys.stdout.write(text)
     else:
         write_text_atomic(path, text)
+
+
+def add_overrides_argument(parser, help_text: str) -> None:
+    """The repeatable ``--set KEY=VALUE`` option (into ``args.overrides``)."""
+    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE", help=help_text)

@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 from deepqsq.cli import UsageError
+from deepqsq.cli.common import add_overrides_argument
 
 
 def register(sub) -> None:
@@ -27,13 +28,8 @@ def register(sub) -> None:
     p.add_argument("--backend", default="local", help="local (a process pool, the default) or ray")
     p.add_argument("--address", help="Ray cluster to join (--backend ray); default: start a local Ray")
     p.add_argument("--runs", type=int, help="runs per variant (overrides the spec)")
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a config key in every variant (applied after the variants' own), e.g. train.episodes=10",
+    add_overrides_argument(
+        p, "override a config key in every variant (applied after the variants' own), e.g. train.episodes=10"
     )
     p.add_argument("--workers", type=int, help="runs at a time (default: the machine's cores)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")

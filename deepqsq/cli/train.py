@@ -8,6 +8,7 @@ import time
 from pathlib import Path
 
 from deepqsq.cli import UsageError
+from deepqsq.cli.common import add_overrides_argument
 
 
 def register(sub) -> None:
@@ -22,14 +23,7 @@ def register(sub) -> None:
     )
     p.add_argument("config", nargs="?", help="YAML config (default: built-in defaults)")
     p.add_argument("--out", help="run directory (default: runs/<config name>-<time>)")
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a key, e.g. train.runs=3",
-    )
+    add_overrides_argument(p, "override a key, e.g. train.runs=3")
     p.add_argument("--resume", metavar="DIR", help="continue an interrupted run from its checkpoint")
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
