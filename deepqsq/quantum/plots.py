@@ -16,26 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from deepqsq.quantum.distribution import CircuitSampler, outcome_table
-
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save(fig, path: Path) -> None:
-    import io
-
-    from deepqsq.io import write_bytes_atomic
-
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
-    write_bytes_atomic(path, buf.getvalue())
-    _plt().close(fig)
+from deepqsq.train.plots import _plt, _save
 
 
 def _labels(n: int) -> list[str]:
