@@ -25,14 +25,16 @@ import numpy as np
 
 from deepqsq.exact.product import ExactProduct, build_product
 from deepqsq.exact.solve import (
-    absorption,
+    DEFAULT_PRECISION,
+    MAX_SECONDS,
+    Bounds,
     accepting_bsccs,
     chain_matrix,
+    chain_reach,
     end_components,
     max_reach,
     mec_policy,
 )
-from deepqsq.graphs import backward_reachable
 from deepqsq.models.mdp import ExplicitMDP
 from deepqsq.product.task import Task
 
@@ -69,9 +71,19 @@ class PmaxResult:
         policy: int64 ``(n_product_states,)``: an optimal product action per state
             (-1 for collapsed sinks): it stays in an accepting end component once
             there and visits its accepting transitions infinitely often.
+            Its exact satisfaction probability lies within ``precision`` of
+            ``values`` too (its own value is bounded soundly, see
+            docs/evaluation.md).
         product: The product MDP.
         n_mecs: Number of maximal end components.
         n_accepting_mecs: How many of them are accepting.
+        precision: Guaranteed absolute error: in every product state, both Pmax and
+            the satisfaction probability of ``policy`` lie within ``precision`` of
+            ``values`` (so ``pmax`` and ``per_state`` are within it too).
+        lower, upper: float64 ``(n_product_states,)``: the sound interval around
+            ``values`` that holds both.
+        method: How the quantitative part was solved (``graph``: every value is 0
+            or 1 by exact graph analysis; ``interval iteration``).
 
     """
 
@@ -82,6 +94,10 @@ class PmaxResult:
     product: ExactProduct
     n_mecs: int
     n_accepting_mecs: int
+    precision: float = 0.0
+    lower: np.ndarray | None = None
+    upper: np.ndarray | None = None
+    method: str = "graph"
 
     def as_dict(self, per_state: bool = False) -> dict:
         """Plain values for JSON output."""
@@ -95,6 +111,8 @@ class PmaxResult:
             "accepting_sets": int(self.product.task.ldgba.n_sets),
             "mecs": self.n_mecs,
             "accepting_mecs": self.n_accepting_mecs,
+            "precision": self.precision,
+            "method": self.method,
         }
         if per_state:
             model = self.product.model
@@ -102,28 +120,49 @@ class PmaxResult:
         return out
 
 
-def pmax(model: ExplicitMDP, task: Task | str, product: ExactProduct | None = None, warn: bool = True) -> PmaxResult:
-    """Maximal satisfaction probability of ``task`` on ``model``.
+def pmax(
+    model: ExplicitMDP,
+    task: Task | str,
+    product: ExactProduct | None = None,
+    warn: bool = True,
+    precision: float = DEFAULT_PRECISION,
+    max_seconds: float = MAX_SECONDS,
+) -> PmaxResult:
+    """Maximal satisfaction probability of ``task`` on ``model``, with a guarantee.
 
     Args:
         model: The exact model.
         task: A :class:`Task` or an LTL formula.
         product: A product already built for ``model`` and ``task`` (reused).
-        warn: Emit :class:`PmaxZeroWarning` when Pmax from the start is 0.
+        warn: Emit :class:`PmaxZeroWarning` when Pmax from the start is 0, and
+            :class:`PrecisionWarning` when ``precision`` was not reached.
+        precision: The absolute error bound to reach (``PmaxResult.precision``
+            reports the one reached).
+        max_seconds: Time allowed for interval iteration before it reports the
+            precision it has.
 
     """
+    if not precision > 0:
+        raise ValueError(f"precision must be positive, got {precision}")
     task = Task.make(task)
     p = product if product is not None else build_product(model, task)
     mecs = end_components(p)
     target = mecs.target
-    values, reach_policy = max_reach(p, target)
+    reach = max_reach(p, target, precision, max_seconds)
     inside = mec_policy(p, mecs)
-    choice = np.where(target, inside, reach_policy)
+    choice = np.where(target, inside, reach.policy)
+    # Pmax and the policy's own value both lie in [policy's lower bound, Pmax's upper bound].
+    upper = reach.bounds.upper
+    lower = np.minimum(reach.policy_bounds.lower, upper)
+    values = np.clip((lower + upper) / 2, 0.0, 1.0)
+    reached = float(np.max(upper - lower, initial=0.0) / 2)
     policy = np.where(choice >= 0, p.choice_action[np.maximum(choice, 0)], -1)
     policy = np.where(p.collapsed, -1, policy)
     per_state, result = per_start(p, values)
     if warn and result <= 0.0:
         warnings.warn(PMAX_ZERO_MESSAGE, PmaxZeroWarning, stacklevel=2)
+    if warn and reached > precision:
+        warnings.warn(_precision_message("Pmax", reached, precision), PrecisionWarning, stacklevel=2)
     return PmaxResult(
         pmax=result,
         per_state=per_state,
@@ -132,6 +171,21 @@ def pmax(model: ExplicitMDP, task: Task | str, product: ExactProduct | None = No
         product=p,
         n_mecs=int(len(mecs.accepting)),
         n_accepting_mecs=int(mecs.accepting.sum()),
+        precision=reached,
+        lower=lower,
+        upper=upper,
+        method=reach.bounds.method,
+    )
+
+
+class PrecisionWarning(UserWarning):
+    """A value could not be bounded to the requested precision in the time allowed."""
+
+
+def _precision_message(what: str, reached: float, asked: float) -> str:
+    return (
+        f"{what}: precision {reached:.3g} reached, {asked:.3g} asked (the chain's absorption times are too "
+        "long for the time allowed); the reported value is within the reached precision"
     )
 
 
@@ -176,23 +230,51 @@ class Satisfaction:
         probability: From the model's initial distribution.
         per_state: float64 ``(n_env_states,)``: from each environment start state.
         values: float64 ``(n_product_states,)``: from each product state.
+        precision: Guaranteed absolute error of every value above.
+        method: ``graph`` (every value 0 or 1 by graph analysis), ``certified LU``
+            or ``interval iteration`` (docs/evaluation.md).
 
     """
 
     probability: float
     per_state: np.ndarray
     values: np.ndarray
+    precision: float = 0.0
+    method: str = "graph"
 
 
-def policy_satisfaction(p: ExactProduct, policy: np.ndarray) -> Satisfaction:
-    """Exact probability that ``policy`` satisfies the task (Büchi acceptance of the
-    product: accepting transitions infinitely often).
+def policy_satisfaction(
+    p: ExactProduct,
+    policy: np.ndarray,
+    precision: float = DEFAULT_PRECISION,
+    max_seconds: float = MAX_SECONDS,
+    warn: bool = True,
+) -> Satisfaction:
+    """Probability that ``policy`` satisfies the task (Büchi acceptance of the
+    product: accepting transitions infinitely often), with a guaranteed precision.
+
+    The accepting bottom SCCs of the policy's chain are found by graph analysis;
+    the probability of reaching them is bounded by :func:`~deepqsq.exact.solve.chain_reach`.
     """
     P, acc, _ = chain_matrix(p, choice_weights(p, policy))
     good = accepting_bsccs(P, acc)
-    values = absorption(P, good)
-    per_state, probability = per_start(p, values)
-    return Satisfaction(probability=probability, per_state=per_state, values=values)
+    bounds = chain_reach(P, good, precision, max_seconds)
+    _check_precision("policy satisfaction", bounds, precision, warn)
+    per_state, probability = per_start(p, bounds.value)
+    return Satisfaction(
+        probability=probability,
+        per_state=per_state,
+        values=bounds.value,
+        precision=bounds.precision,
+        method=bounds.method,
+    )
+
+
+def _check_precision(what: str, bounds: Bounds, precision: float, warn: bool) -> None:
+    if not precision > 0:
+        raise ValueError(f"precision must be positive, got {precision}")
+    if warn and bounds.precision > precision:
+        warnings.warn(_precision_message(what, bounds.precision, precision), PrecisionWarning, stacklevel=3)
 
 
 @dataclass(frozen=True, eq=False)
@@ -208,6 +290,9 @@ class HorizonMetrics:
         expected_rounds: Expected number of completed rounds within ``H`` steps.
         p_round_before_violation: Probability of completing a round before any
             violation (no horizon).
+        precision: Guaranteed absolute error of ``p_round_before_violation``
+            (the two finite-horizon metrics are computed by ``H`` exact
+            backward steps: their only error is floating-point rounding).
 
     """
 
@@ -218,6 +303,7 @@ class HorizonMetrics:
     p_safe_per_state: np.ndarray
     expected_rounds_per_state: np.ndarray
     p_round_before_violation_per_state: np.ndarray
+    precision: float = 0.0
 
     def as_dict(self) -> dict:
         """Plain values for JSON output (initial-distribution figures)."""
@@ -229,13 +315,22 @@ class HorizonMetrics:
         }
 
 
-def horizon_metrics(p: ExactProduct, policy: np.ndarray, horizon: int) -> HorizonMetrics:
+def horizon_metrics(
+    p: ExactProduct,
+    policy: np.ndarray,
+    horizon: int,
+    precision: float = DEFAULT_PRECISION,
+    max_seconds: float = MAX_SECONDS,
+    warn: bool = True,
+) -> HorizonMetrics:
     """Horizon-bounded exact metrics of a policy.
 
     Args:
         p: The product.
         policy: A product policy (see the module docstring).
         horizon: ``H >= 1``.
+        precision, max_seconds, warn: For ``p_round_before_violation``, as in
+            :func:`policy_satisfaction`.
 
     """
     if horizon < 1:
@@ -248,20 +343,19 @@ def horizon_metrics(p: ExactProduct, policy: np.ndarray, horizon: int) -> Horizo
     for _ in range(horizon):
         safe = np.where(viol, 0.0, P @ safe)
         rounds = r + P @ rounds
-    # One round before violation: v = r + (P - R) v, v = 0 where no round is reachable.
+    # One round before violation: reachability of an extra absorbing state "round
+    # done" that every round-completing transition enters instead of its target.
     import scipy.sparse as sp
-    import scipy.sparse.linalg as spla
 
-    M = (P - R).tocsr()
-    M.eliminate_zeros()
-    coo = M.tocoo()
-    can = backward_reachable(p.n_states, coo.row, coo.col, r > 0) & ~viol
-    idx = np.flatnonzero(can)
-    first = np.zeros(p.n_states)
-    if len(idx):
-        A = sp.identity(len(idx), format="csc") - M[idx][:, idx].tocsc()
-        first[idx] = spla.spsolve(A, r[idx])
-    first = np.clip(first, 0.0, 1.0)
+    n = p.n_states
+    M = sp.hstack([(P - R).tocsr(), sp.csr_matrix(r.reshape(-1, 1))]).tocsr()
+    M = sp.vstack([M, sp.csr_matrix(([1.0], ([0], [n])), shape=(1, n + 1))]).tocsr()
+    M.data = np.maximum(M.data, 0.0)  # P - R of a round-only transition: exactly 0, or -0.0
+    done = np.zeros(n + 1, dtype=bool)
+    done[n] = True
+    bounds = chain_reach(M, done, precision, max_seconds)
+    _check_precision("P(round before violation)", bounds, precision, warn)
+    first = bounds.value[:n]
     (safe_s, safe_0), (rounds_s, rounds_0), (first_s, first_0) = (per_start(p, v) for v in (safe, rounds, first))
     return HorizonMetrics(
         horizon=int(horizon),
@@ -271,6 +365,7 @@ def horizon_metrics(p: ExactProduct, policy: np.ndarray, horizon: int) -> Horizo
         p_safe_per_state=safe_s,
         expected_rounds_per_state=rounds_s,
         p_round_before_violation_per_state=first_s,
+        precision=float(np.max(bounds.upper[:n] - bounds.lower[:n], initial=0.0) / 2),
     )
 
 

@@ -1,29 +1,77 @@
-"""Exact solvers on an :class:`~deepqsq.exact.product.ExactProduct`.
+"""Sound solvers on an :class:`~deepqsq.exact.product.ExactProduct` and on Markov chains.
 
-* Maximal end components (MECs) by repeated SCC decomposition; an MEC is accepting
+Every value these functions return comes as an interval ``[lower, upper]`` that
+contains the true value (:class:`Bounds`); docs/evaluation.md states the method and
+the guarantee.
+
+* **Maximal end components** (MECs) by repeated SCC decomposition; an MEC is accepting
   when one of its choices has an accepting transition (the product's acceptance is
-  Büchi on accepting transitions, so staying in such an MEC and taking that choice
-  infinitely often satisfies the formula).
-* Maximal reachability of the accepting MECs: graph precomputation (probability 0
-  and 1 states), value iteration, then a policy with attractor tie-breaking solved
-  exactly with a sparse linear system and improved until no choice is better.
-* Markov chains of fixed policies: bottom SCCs, accepting bottom SCCs, absorption
-  probabilities by a sparse linear solve.
+  Büchi on accepting transitions).
+* **Maximal reachability** (:func:`max_reach`): exact graph analysis first (the states
+  that cannot reach the target get exactly 0, the states from which some policy
+  reaches it with probability 1 get exactly 1), then *interval iteration* on the
+  rest, with the end components there collapsed, until the bounds are ``2 *
+  precision`` apart. The policy is read off the lower bound (only choices that
+  justify it, attractor tie-breaking so that no run is trapped or drifts), and its
+  own value is bounded soundly by :func:`chain_reach`.
+* **Markov chains** (:func:`chain_reach`): graph analysis first (0 and 1 exactly),
+  then a sparse LU solve whose result is turned into *certified* bounds (a lower
+  bound that the chain's operator can only raise and an upper bound it can only lower,
+  each checked numerically), falling back to interval iteration where the linear
+  system is too ill-conditioned for the certificate to be tight.
 """
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
 
-from deepqsq.exact.product import ExactProduct
+from deepqsq.exact.attractor import ChoiceModel, attractor
+from deepqsq.exact.iterate import interval_sweeps, raise_sweeps
 from deepqsq.graphs import backward_reachable, strongly_connected
 
-VI_TOLERANCE = 1e-12
-"""Value iteration stops when no value changes by more than this."""
+DEFAULT_PRECISION = 1e-9
+"""Absolute error bound the solvers aim for: the true value lies within this of the
+reported value (``(lower + upper) / 2``)."""
+
+MAX_SECONDS = 600.0
+"""Interval iteration gives up after this long and reports the precision reached."""
+
+_SWEEPS_PER_CALL = 200
+"""Sweeps per compiled call between checks of the clock."""
 
 
+@dataclass(frozen=True, eq=False)
+class Bounds:
+    """Sound bounds on a value per state.
+
+    Attributes:
+        lower, upper: float64 ``(n,)``: the true value lies in ``[lower, upper]``.
+        method: How the bounds were obtained (``"graph"``: exact qualitative analysis
+            only; ``"certified LU"``; ``"interval iteration"``).
+        sweeps: Interval-iteration sweeps done (0 if none).
+
+    """
+
+    lower: np.ndarray
+    upper: np.ndarray
+    method: str
+    sweeps: int = 0
+
+    @property
+    def value(self) -> np.ndarray:
+        """The midpoint: within :attr:`precision` of the true value in every state."""
+        return np.clip((self.lower + self.upper) / 2, 0.0, 1.0)
+
+    @property
+    def precision(self) -> float:
+        """``max (upper - lower) / 2``: the guaranteed absolute error of :attr:`value`."""
+        return float(np.max(self.upper - self.lower, initial=0.0) / 2)
+
+
+# --------------------------------------------------------------------------- MECs
 @dataclass(frozen=True)
 class EndComponents:
     """MEC decomposition.
@@ -45,12 +93,13 @@ class EndComponents:
         return (self.label >= 0) & self.accepting[np.maximum(self.label, 0)]
 
 
-def end_components(p: ExactProduct) -> EndComponents:
-    """Maximal end components of the product and which of them are accepting."""
+def end_components(p, active: np.ndarray | None = None) -> EndComponents:
+    """Maximal end components of the product (of the sub-MDP of ``active`` choices)."""
     n = p.n_states
     cs = p.choice_state
     tc = p.tr_choice
-    active_choice = np.ones(p.n_choices, dtype=bool)
+    active_choice = np.ones(p.n_choices, dtype=bool) if active is None else active.copy()
+    labels = np.zeros(n, dtype=np.int64)
     while True:
         active_state = np.zeros(n, dtype=bool)
         active_state[cs[active_choice]] = True
@@ -72,38 +121,40 @@ def end_components(p: ExactProduct) -> EndComponents:
     uniq, label_c = np.unique(label[active_state], return_inverse=True)
     compact = np.full(n, -1, dtype=np.int64)
     compact[active_state] = label_c.ravel()
-    acc_choice = np.zeros(p.n_choices, dtype=bool)
-    acc_choice[tc[p.tr_acc]] = True
-    acc_choice &= active_choice
     accepting = np.zeros(len(uniq), dtype=bool)
-    accepting[compact[cs[acc_choice]]] = True
+    if hasattr(p, "tr_acc"):
+        acc_choice = np.zeros(p.n_choices, dtype=bool)
+        acc_choice[tc[p.tr_acc]] = True
+        acc_choice &= active_choice
+        accepting[compact[cs[acc_choice]]] = True
     return EndComponents(label=compact, choice_in=active_choice, accepting=accepting)
 
 
-def _choice_graph(p: ExactProduct) -> tuple[np.ndarray, np.ndarray]:
-    return p.choice_state[p.tr_choice], p.tr_dst
+# ------------------------------------------------------------------ qualitative
+def _stays(p: ChoiceModel, inside: np.ndarray) -> np.ndarray:
+    """bool ``(n_choices,)``: every successor of the choice lies in ``inside``."""
+    leave = np.zeros(p.n_choices, dtype=bool)
+    leave[p.tr_choice[~inside[p.tr_dst]]] = True
+    return ~leave
 
 
-def prob1_max(p: ExactProduct, target: np.ndarray) -> np.ndarray:
+def prob1_max(p: ChoiceModel, target: np.ndarray) -> np.ndarray:
     """States from which some policy reaches ``target`` with probability 1.
 
     Greatest fixpoint over ``U``: keep the states that reach ``target`` using only
     choices that never leave ``U`` (each inner step is one graph search).
     """
     cs, tc = p.choice_state, p.tr_choice
-    n = p.n_states
-    u = np.ones(n, dtype=bool)
+    u = np.ones(p.n_states, dtype=bool)
     while True:
-        leave = np.zeros(p.n_choices, dtype=bool)
-        leave[tc[~u[p.tr_dst]]] = True
-        ok_t = (~leave & u[cs])[tc]
-        r = backward_reachable(n, cs[tc[ok_t]], p.tr_dst[ok_t], target & u) & u
+        ok_t = (_stays(p, u) & u[cs])[tc]
+        r = backward_reachable(p.n_states, cs[tc[ok_t]], p.tr_dst[ok_t], target & u) & u
         if (r == u).all():
             return u
         u = r
 
 
-def _state_max(p: ExactProduct, q: np.ndarray) -> np.ndarray:
+def _state_max(p: ChoiceModel, q: np.ndarray) -> np.ndarray:
     """Per state, the max of a per-choice vector (-inf for states without choices)."""
     ptr = p.choice_ptr
     has = np.diff(ptr) > 0
@@ -112,131 +163,225 @@ def _state_max(p: ExactProduct, q: np.ndarray) -> np.ndarray:
     return out
 
 
-def _value_iteration(p: ExactProduct, v: np.ndarray, maybe: np.ndarray, tol: float) -> np.ndarray:
-    """Bellman iteration ``v(x) = max_c sum_y P(c, y) v(y)`` on ``maybe`` states,
-    from a lower bound ``v``.
+def _matrix(p: ChoiceModel):
+    import scipy.sparse as sp
+
+    return sp.csr_matrix((p.tr_prob, p.tr_dst, p.tr_ptr), shape=(p.n_choices, p.n_states))
+
+
+# ------------------------------------------------------------ interval iteration
+def _units(p: ChoiceModel, maybe: np.ndarray, settled: np.ndarray):
+    """Units (collapsed MECs of the ``maybe`` sub-MDP, single states otherwise) in
+    Gauss-Seidel order (nearest to ``settled`` first) and the exit choices.
     """
-    P = p.matrix
-    for _ in range(10_000_000):
-        new = np.where(maybe, _state_max(p, P @ v), v)
-        delta = np.abs(new - v).max() if len(v) else 0.0
-        v = new
-        if delta <= tol:
-            break
-    return v
+    cs = p.choice_state
+    inner = _stays(p, maybe) & maybe[cs]
+    mecs = end_components(p, inner)
+    exit_ok = ~mecs.choice_in
+    states = np.flatnonzero(maybe)
+    unit = np.where(mecs.label[states] >= 0, mecs.label[states], -1)
+    n_mec = int(mecs.label.max(initial=-1)) + 1
+    single = unit < 0
+    unit[single] = n_mec + np.arange(int(single.sum()))
+    dist = _distance_to(p, settled)
+    key = np.full(int(unit.max(initial=-1)) + 1, np.inf)
+    np.minimum.at(key, unit, dist[states])
+    order = np.lexsort((unit, key[unit]))
+    states, unit = states[order], unit[order]
+    bounds = np.flatnonzero(np.r_[True, unit[1:] != unit[:-1]])
+    unit_ptr = np.r_[bounds, len(states)].astype(np.int64)
+    return unit_ptr, states.astype(np.int64), exit_ok
 
 
-def max_reach(p: ExactProduct, target: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Maximal probability to reach ``target`` and a policy attaining it.
+def _distance_to(p: ChoiceModel, goal: np.ndarray) -> np.ndarray:
+    """Breadth-first distance (in steps) from every state to ``goal`` (inf if none)."""
+    import scipy.sparse as sp
+    from scipy.sparse.csgraph import dijkstra
 
-    Value iteration from below gives near-optimal values; a policy is extracted from
-    them with attractor tie-breaking (no trap outside the target) and improved by
-    policy iteration: each round solves the policy's values exactly (sparse linear
-    system) and switches only where a choice is strictly better, which can never
-    create a trap. At the end no choice improves on the policy's values, so they are
-    a fixed point of the Bellman operator; being achievable, they are at most Pmax,
-    and Pmax is the least such fixed point: they are Pmax.
+    n = p.n_states
+    goals = np.flatnonzero(goal)
+    if not len(goals):
+        return np.full(n, np.inf)
+    src, dst = p.choice_state[p.tr_choice], p.tr_dst
+    graph = sp.csr_matrix((np.ones(len(src)), (dst, src)), shape=(n, n))
+    return dijkstra(graph, directed=True, unweighted=True, indices=goals, min_only=True)
 
-    Returns:
-        ``(values, policy)``: float64 ``(n,)`` and, per state, the choice index of an
-        optimal memoryless policy outside ``target`` (-1 inside ``target``).
+
+def _iterate(
+    p: ChoiceModel, lo, hi, maybe, settled, precision: float, max_seconds: float, max_sweeps: int | None = None
+) -> int:
+    """Interval iteration on the ``maybe`` states, in place; returns the sweeps done.
+    Stops at ``2 * precision``, after ``max_sweeps`` sweeps, or after ``max_seconds``.
+    """
+    unit_ptr, states, exit_ok = _units(p, maybe, settled)
+    args = (unit_ptr, states, p.choice_ptr, p.tr_ptr, p.tr_dst, p.tr_prob.astype(np.float64), exit_ok)
+    deadline = time.monotonic() + max_seconds
+    sweeps = 0
+    while True:
+        chunk = _SWEEPS_PER_CALL if max_sweeps is None else min(_SWEEPS_PER_CALL, max_sweeps - sweeps)
+        done, gap = interval_sweeps(*args, lo, hi, 2.0 * precision, chunk)
+        sweeps += done
+        if gap <= 2.0 * precision or time.monotonic() > deadline or sweeps == max_sweeps:
+            return sweeps
+
+
+# --------------------------------------------------------- maximal reachability
+@dataclass(frozen=True, eq=False)
+class Reach:
+    """Result of :func:`max_reach`.
+
+    Attributes:
+        bounds: Sound bounds on Pmax(reach target) per state.
+        policy: int64 ``(n,)``: a choice per state (-1 in ``target``).
+        policy_bounds: Sound bounds on the policy's own probability of reaching target;
+            ``policy_bounds.lower <= own value <= Pmax <= bounds.upper``.
+
+    """
+
+    bounds: Bounds
+    policy: np.ndarray
+    policy_bounds: Bounds
+
+
+ITERATION_FIRST_SWEEPS = 1000
+"""Interval iteration runs this many sweeps before policy iteration with a certified upper
+bound takes over (the upper bound of interval iteration can stall for 10^15 sweeps on
+models where some policies drift, e.g. frozen lakes)."""
+
+
+def max_reach(
+    p: ChoiceModel,
+    target: np.ndarray,
+    precision: float = DEFAULT_PRECISION,
+    max_seconds: float = MAX_SECONDS,
+) -> Reach:
+    """Maximal probability to reach ``target``, and a policy that attains it.
+
+    1. Graph analysis: the states that cannot reach ``target`` get exactly 0, those
+       in the probability-1 set exactly 1; the policy there stays in the set and
+       moves towards ``target`` (attractor).
+    2. Interval iteration (end components collapsed) on the rest, for at most
+       :data:`ITERATION_FIRST_SWEEPS` sweeps; the policy takes choices that justify the lower
+       bound, towards ``target``.
+    3. If the bounds are still wider than ``2 * precision``: policy iteration, each
+       policy's values from a certified sparse LU solve; then a candidate upper bound
+       ``values + eta t + precision / 2`` is raised by Gauss-Seidel sweeps until the
+       Bellman operator cannot raise it, which proves it is an upper bound on Pmax
+       (a pre-fixed point). If that fails, interval iteration goes on until
+       ``max_seconds``.
 
     """
     n = p.n_states
-    src, dst = _choice_graph(p)
+    src, dst = p.choice_state[p.tr_choice], p.tr_dst
     can = backward_reachable(n, src, dst, target)
     one = prob1_max(p, target)
     maybe = can & ~one
-    v = np.where(one, 1.0, 0.0)
+    lo = one.astype(np.float64)
+    hi = (one | maybe).astype(np.float64)
+    sweeps = 0
+    method = "graph"
+    deadline = time.monotonic() + max_seconds
     if maybe.any():
-        v = _value_iteration(p, v, maybe, VI_TOLERANCE)
-    policy = _extract_policy(p, v, target, one, maybe)
+        method = "interval iteration"
+        sweeps = _iterate(p, lo, hi, maybe, one, precision, max_seconds, ITERATION_FIRST_SWEEPS)
+    policy = _justified_policy(p, lo, target, one, maybe)
+    own = _policy_bounds(p, policy, target, precision, max_seconds, _QUICK_SWEEPS)
+    if maybe.any() and float(np.max(hi - np.maximum(lo, own.lower))) > 2.0 * precision:
+        policy, own, upper = _policy_iteration(p, policy, own, target, one, maybe, precision, deadline)
+        if upper is not None:
+            hi = np.minimum(hi, upper)
+            method = "policy iteration, certified"
+        elif time.monotonic() < deadline:
+            sweeps += _iterate(p, lo, hi, maybe, one, precision, deadline - time.monotonic())
+    if own.precision > precision and time.monotonic() < deadline:
+        own = _policy_bounds(p, policy, target, precision, deadline - time.monotonic())
+    lo = np.maximum(lo, own.lower)
+    return Reach(bounds=Bounds(lower=lo, upper=hi, method=method, sweeps=sweeps), policy=policy, policy_bounds=own)
+
+
+_QUICK_SWEEPS = 500
+"""Interval-iteration sweeps allowed on a policy's chain during policy iteration (its LU
+certificate is what counts; a policy whose chain needs iteration is improved anyway)."""
+
+
+def _justified_policy(p: ChoiceModel, lo: np.ndarray, target, one, maybe) -> np.ndarray:
+    """In ``one`` a choice that stays in ``one`` towards ``target``; in ``maybe`` a
+    choice whose value under ``lo`` is at least ``lo`` (or one inside a collapsed
+    end component), towards ``target``; elsewhere the first choice.
+    """
     cs = p.choice_state
-    for _ in range(1000):
-        v_pol = reach_under_policy(p, policy, target)
-        q = p.matrix @ v_pol
-        best = _state_max(p, q)
-        improve = maybe & (best > v_pol + 1e-12)
-        if not improve.any():
-            break
-        argmax = np.flatnonzero((q == best[cs]) & improve[cs])
-        states = cs[argmax]
-        first = np.unique(states, return_index=True)[1]
-        policy[states[first]] = argmax[first]
-    return v_pol, policy
-
-
-def _extract_policy(
-    p: ExactProduct,
-    v: np.ndarray,
-    target: np.ndarray,
-    one: np.ndarray,
-    maybe: np.ndarray,
-    tol: float = 1e-9,
-) -> np.ndarray:
-    """A memoryless policy from values: among near-optimal choices pick one that
-    moves towards ``target`` (attractor layers), so that no end component outside
-    the target can trap the run. In probability-1 states only choices that stay
-    among them count as optimal.
-    """
-    cs, tc = p.choice_state, p.tr_choice
-    q = p.matrix @ v
-    near = q >= _state_max(p, q)[cs] - tol
-    leave_one = np.zeros(p.n_choices, dtype=bool)
-    leave_one[tc[~one[p.tr_dst]]] = True
-    near = np.where(one[cs], ~leave_one, near)
-    policy = _attractor(p, near, target, (maybe | one) & ~target)
+    q_lo = _matrix(p) @ lo
+    allowed = np.where(one[cs], _stays(p, one), q_lo >= lo[cs] - 1e-12)
+    if maybe.any():
+        allowed |= end_components(p, _stays(p, maybe) & maybe[cs]).choice_in & maybe[cs]
+    policy = attractor(p, allowed, target, (one | maybe) & ~target)
     rest = (policy < 0) & ~target & (np.diff(p.choice_ptr) > 0)
-    policy[rest] = p.choice_ptr[:-1][rest]  # value 0: any choice
+    policy[rest] = p.choice_ptr[:-1][rest]
+    policy[target] = -1
     return policy
 
 
-def _attractor(p: ExactProduct, allowed: np.ndarray, goal: np.ndarray, todo: np.ndarray, policy=None) -> np.ndarray:
-    """Each state in ``todo`` from which ``goal`` is reachable through ``allowed``
-    choices gets an allowed choice towards a state closer to ``goal`` (breadth-first
-    distance), so following the choices reaches ``goal`` with positive probability
-    from everywhere; -1 where there is none. States in ``goal`` keep ``policy``.
+def _policy_bounds(
+    p: ChoiceModel, policy: np.ndarray, target, precision: float, max_seconds: float, max_sweeps: int | None = None
+) -> Bounds:
+    P = _policy_chain(p, policy)
+    return chain_reach(P, target, precision, max(max_seconds, 0.0), max_sweeps)
+
+
+def _policy_chain(p: ChoiceModel, policy: np.ndarray):
+    import scipy.sparse as sp
+
+    weights = np.zeros(p.n_choices)
+    weights[policy[policy >= 0]] = 1.0
+    w = weights[p.tr_choice] * p.tr_prob
+    keep = w > 0
+    rows = p.choice_state[p.tr_choice][keep]
+    return sp.csr_matrix((w[keep], (rows, p.tr_dst[keep])), shape=(p.n_states, p.n_states))
+
+
+RAISE_SWEEPS = 20_000
+"""Gauss-Seidel sweeps allowed to raise a candidate upper bound to a pre-fixed point."""
+
+
+def _policy_iteration(p: ChoiceModel, policy, own: Bounds, target, one, maybe, precision: float, deadline: float):
+    """Improve ``policy`` where a choice is better by more than the evaluation error,
+    then certify an upper bound on Pmax from its values. Returns ``(policy, its
+    bounds, upper bound or None)``.
     """
-    from scipy.sparse.csgraph import breadth_first_order
-
-    from deepqsq.graphs import _matrix
-
-    cs, tc = p.choice_state, p.tr_choice
-    n = p.n_states
-    policy = np.full(n, -1, dtype=np.int64) if policy is None else policy.copy()
-    ok_t = allowed[tc]
-    src, dst = cs[tc[ok_t]], p.tr_dst[ok_t]
-    goals = np.flatnonzero(goal)
-    if not len(goals):
-        return policy
-    # Reverse graph with a virtual root pointing at every goal state.
-    rsrc = np.concatenate([dst, np.full(len(goals), n)])
-    rdst = np.concatenate([src, goals])
-    order, pred = breadth_first_order(_matrix(n + 1, rsrc, rdst), n, directed=True, return_predecessors=True)
-    pred = pred[:n]
-    step = todo & ~goal & (pred >= 0)
-    # A transition of an allowed choice of x into pred[x] marks a choice towards goal.
-    t = np.flatnonzero(ok_t & step[cs[tc]])
-    x = cs[tc[t]]
-    t = t[p.tr_dst[t] == pred[x]]
-    x = cs[tc[t]]
-    first = np.unique(x, return_index=True)[1]
-    policy[x[first]] = tc[t[first]]
-    return policy
-
-
-def reach_under_policy(p: ExactProduct, policy: np.ndarray, target: np.ndarray) -> np.ndarray:
-    """Probability to reach ``target`` under a memoryless choice policy (exact).
-
-    Args:
-        policy: Choice index per state (ignored in ``target``, may be -1 there).
-
-    """
-    P, _, _ = chain_matrix(p, np.where(target, -1, policy))
-    return absorption(P, target)
+    M = _matrix(p)
+    cs = p.choice_state
+    for _ in range(100):
+        x = own.value
+        q = M @ x
+        best = _state_max(p, q)
+        # Gains below the evaluation's error are noise: switching on them cycles.
+        noise = max(1e-14, own.precision / 8)
+        improve = maybe & (best > x + noise)
+        if not improve.any() or time.monotonic() > deadline:
+            break
+        pick = np.flatnonzero((q >= best[cs]) & improve[cs])
+        first = np.unique(cs[pick], return_index=True)[1]
+        candidate = policy.copy()
+        candidate[cs[pick[first]]] = pick[first]
+        evaluated = _policy_bounds(p, candidate, target, precision, deadline - time.monotonic(), _QUICK_SWEEPS)
+        if evaluated.precision > max(own.precision, precision):
+            break  # its chain is ill-conditioned: keep the policy whose values are certified
+        policy, own = candidate, evaluated
+    # Candidate upper bound just above the policy's values, raised until B cannot raise it.
+    u = np.where(one, 1.0, 0.0)
+    u[maybe] = np.minimum(own.upper[maybe] + precision / 2, 1.0)
+    states = np.flatnonzero(maybe).astype(np.int64)
+    args = (states, p.choice_ptr, p.tr_ptr, p.tr_dst, p.tr_prob.astype(np.float64), u)
+    for _ in range(RAISE_SWEEPS // _SWEEPS_PER_CALL):
+        _, verified = raise_sweeps(*args, _SWEEPS_PER_CALL)
+        if verified:
+            return policy, own, u
+        if float(np.max(u[maybe] - own.lower[maybe])) > 2.0 * precision or time.monotonic() > deadline:
+            break  # raised past the precision asked: no use going on
+    return policy, own, None
 
 
-def mec_policy(p: ExactProduct, mecs: EndComponents) -> np.ndarray:
+def mec_policy(p, mecs: EndComponents) -> np.ndarray:
     """Inside accepting MECs, a choice per state that stays in the MEC and moves
     towards a choice with an accepting transition (so accepting transitions recur
     with probability 1). -1 elsewhere.
@@ -244,17 +389,20 @@ def mec_policy(p: ExactProduct, mecs: EndComponents) -> np.ndarray:
     cs, tc = p.choice_state, p.tr_choice
     in_target = mecs.target
     ok = mecs.choice_in & in_target[cs]
-    acc_choice = np.zeros(p.n_choices, dtype=bool)
-    acc_choice[tc[p.tr_acc]] = True
-    acc_choice &= ok
+    # Per state, the staying choice most likely to take an accepting transition.
+    acc_mass = np.bincount(tc, weights=p.tr_prob * p.tr_acc, minlength=p.n_choices)
+    idx = np.flatnonzero(ok & (acc_mass > 0))
+    order = np.lexsort((-acc_mass[idx], cs[idx]))
+    idx = idx[order]
+    first = np.ones(len(idx), dtype=bool)
+    first[1:] = cs[idx[1:]] != cs[idx[:-1]]
     policy = np.full(p.n_states, -1, dtype=np.int64)
-    idx = np.flatnonzero(acc_choice)
-    first = np.unique(cs[idx], return_index=True)[1]
     policy[cs[idx[first]]] = idx[first]
-    return _attractor(p, ok, policy >= 0, in_target & (policy < 0), policy)
+    return attractor(p, ok, policy >= 0, in_target & (policy < 0), policy)
 
 
-def chain_matrix(p: ExactProduct, policy: np.ndarray):
+# ------------------------------------------------------------------ Markov chains
+def chain_matrix(p, policy: np.ndarray):
     """The Markov chain of a policy.
 
     Args:
@@ -302,20 +450,135 @@ def accepting_bsccs(P, acc) -> np.ndarray:
     return (bottom & has_acc)[labels]
 
 
-def absorption(P, target: np.ndarray) -> np.ndarray:
-    """Probability of reaching ``target`` in the chain ``P`` (target made absorbing)."""
+@dataclass(frozen=True, eq=False)
+class _Chain:
+    """A Markov chain as a one-choice-per-state model (for the shared kernels)."""
+
+    choice_ptr: np.ndarray
+    tr_ptr: np.ndarray
+    tr_dst: np.ndarray
+    tr_prob: np.ndarray
+
+    @property
+    def n_states(self) -> int:
+        return len(self.choice_ptr) - 1
+
+    @property
+    def n_choices(self) -> int:
+        return len(self.tr_ptr) - 1
+
+    @property
+    def choice_state(self) -> np.ndarray:
+        return np.arange(self.n_states)
+
+    @property
+    def tr_choice(self) -> np.ndarray:
+        return np.repeat(np.arange(self.n_choices), np.diff(self.tr_ptr))
+
+
+def chain_reach(
+    P,
+    target: np.ndarray,
+    precision: float = DEFAULT_PRECISION,
+    max_seconds: float = MAX_SECONDS,
+    max_sweeps: int | None = None,
+) -> Bounds:
+    """Sound bounds on the probability of reaching ``target`` in the chain ``P``.
+
+    ``target`` states are absorbing. Graph analysis gives exactly 0 (``target``
+    unreachable) and exactly 1 (no state that cannot reach ``target`` is reachable
+    without passing ``target``); every other state is transient. There a sparse LU
+    solve gives ``x`` and the expected steps ``t`` to leave them; with ``eta`` twice
+    the largest residual, ``x - eta t`` is a post-fixed point of the chain's operator
+    (a lower bound) and ``x + eta t`` a pre-fixed point (an upper bound, the operator
+    being a contraction on transient states); both properties are checked
+    numerically before they are used. Where the bounds are wider than
+    ``2 * precision`` (ill-conditioned chains, whose absorption times are
+    astronomical), interval iteration narrows them from there.
+
+    Args:
+        P: scipy sparse ``(n, n)``: row-stochastic on non-target states.
+        target: bool ``(n,)``.
+
+    """
+    import scipy.sparse as sp
+
+    P = sp.csr_matrix(P)
+    P.eliminate_zeros()
+    n = P.shape[0]
+    rows = np.repeat(np.arange(n), np.diff(P.indptr))
+    live = ~target[rows]
+    src, dst = rows[live], P.indices[live]
+    can = backward_reachable(n, src, dst, target)
+    one = ~backward_reachable(n, src, dst, ~can)
+    maybe = can & ~one
+    lo = one.astype(np.float64)
+    hi = (one | maybe).astype(np.float64)
+    if not maybe.any():
+        return Bounds(lower=lo, upper=hi, method="graph")
+    idx = np.flatnonzero(maybe)
+    sub = P[idx]
+    Q = sub[:, idx].tocsr()
+    b = np.asarray(sub[:, np.flatnonzero(one)].sum(axis=1)).ravel()
+    certified = _certified_solve(Q, b)
+    method = "certified LU"
+    if certified is not None:
+        lo[idx], hi[idx] = certified
+    if certified is None or float(np.max(hi[idx] - lo[idx])) > 2.0 * precision:
+        chain = _Chain(np.arange(n + 1, dtype=np.int64), P.indptr.astype(np.int64), P.indices.astype(np.int64), P.data)
+        sweeps = _iterate(chain, lo, hi, maybe, one, precision, max_seconds, max_sweeps)
+        return Bounds(lower=lo, upper=hi, method="interval iteration", sweeps=sweeps)
+    return Bounds(lower=lo, upper=hi, method=method)
+
+
+def _certified_solve(Q, b: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+    """Bounds ``(l, u)`` on the solution of ``x = b + Q x`` (``Q`` transient), each
+    verified numerically as a post-/pre-fixed point; None if the solve or the check fails.
+
+    The LU factors are computed once in double precision; the solution and the
+    expected absorption times ``t`` are refined with residuals in extended precision
+    (``np.longdouble``), so that ``eta`` (twice the largest residual) is small and the
+    bounds ``x -/+ eta t`` are tight even for chains with long absorption times. The
+    bounds are rounded outwards to float64.
+    """
     import scipy.sparse as sp
     import scipy.sparse.linalg as spla
 
-    n = P.shape[0]
-    coo = P.tocoo()
-    pos = (coo.data > 0) & ~target[coo.row]
-    reach = backward_reachable(n, coo.row[pos], coo.col[pos], target)
-    idx = np.flatnonzero(reach & ~target)
-    v = np.where(target, 1.0, 0.0)
-    if len(idx):
-        sub = P[idx]
-        A = sp.identity(len(idx), format="csr") - sub[:, idx]
-        b = np.asarray(sub[:, np.flatnonzero(target)].sum(axis=1)).ravel()
-        v[idx] = spla.spsolve(A.tocsc(), b)
-    return np.clip(v, 0.0, 1.0)
+    m = Q.shape[0]
+    A = (sp.identity(m, format="csc") - Q.tocsc()).tocsc()
+    try:
+        lu = spla.splu(A)
+    except (RuntimeError, ValueError):
+        return None
+    ld = np.longdouble
+    Ql = Q.astype(ld)
+
+    def solve(rhs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        rhs_l = rhs.astype(ld)
+        x = lu.solve(rhs).astype(ld)
+        for _ in range(_REFINEMENTS):
+            r = rhs_l + Ql @ x - x
+            x = x + lu.solve(r.astype(np.float64))
+        return x, rhs_l + Ql @ x - x
+
+    x, r = solve(b)
+    t, r_t = solve(np.ones(m))
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(t)) and np.all(t >= 1.0 - 1e-9)):
+        return None
+    if float(np.max(np.abs(r_t))) > 0.25:
+        return None
+    eta = 2.0 * np.max(np.abs(r)) + 16 * np.finfo(ld).eps
+    low = np.maximum(x - eta * t, ld(0))
+    high = np.minimum(x + eta * t, ld(1))
+    bl = b.astype(ld)
+    # The certificate: the operator raises the lower bound and lowers the upper bound.
+    if not (np.all(bl + Ql @ low >= low) and np.all(bl + Ql @ high <= high)):
+        return None
+    low64, high64 = low.astype(np.float64), high.astype(np.float64)
+    low64 = np.where(low64 > low, np.nextafter(low64, -np.inf), low64)
+    high64 = np.where(high64 < high, np.nextafter(high64, np.inf), high64)
+    return np.maximum(low64, 0.0), np.minimum(high64, 1.0)
+
+
+_REFINEMENTS = 3
+"""Iterative-refinement steps of the LU solution (residuals in extended precision)."""

@@ -34,7 +34,8 @@ class ExplicitMDP:
             fixed start ``s_0``).
         src, act, dst: int64 arrays, one entry per transition.
         prob: float64 array, ``p_S(src, act, dst)``.
-        state_names: Optional readable names, e.g. ``(row, col)`` for grids.
+        state_names: Optional readable names, e.g. ``(row, col)`` for grids (a tuple,
+            or a sequence that makes them on access, for large PRISM models).
 
     """
 
@@ -45,7 +46,7 @@ class ExplicitMDP:
     act: np.ndarray
     dst: np.ndarray
     prob: np.ndarray
-    state_names: tuple[str, ...] | None = None
+    state_names: Sequence[str] | None = None
 
     @classmethod
     def from_transitions(
@@ -157,7 +158,8 @@ class ExplicitMDP:
         init = cls._initial(initial, n_states)
         names = None
         if state_names is not None:
-            names = tuple(str(x) for x in state_names)
+            # Lists and tuples are copied; another sequence (names made on access) is kept.
+            names = tuple(str(x) for x in state_names) if isinstance(state_names, (list, tuple)) else state_names
             if len(names) != n_states:
                 raise ModelError(f"state_names has {len(names)} entries for {n_states} states")
         for arr in (src, act, dst, prob, init):

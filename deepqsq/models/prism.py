@@ -18,7 +18,7 @@ independently.
 from __future__ import annotations
 
 import os
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -37,8 +37,16 @@ def _stormpy():
     return stormpy
 
 
+_MODEL_TYPES = ("MDP", "DTMC")
+
+
 def load(path: str | os.PathLike, constants: str = "") -> ExplicitMDP:
     """Build a PRISM MDP or DTMC file into an explicit model.
+
+    The program's model type is checked before anything is built (a two-player game
+    is refused at once, not after minutes of building). The built model reaches
+    deepqsq as arrays (Storm's UMB export, read with numpy): no per-state Python
+    loop, so a 500,000-state model loads in a few seconds.
 
     Args:
         path: The ``.prism`` / ``.nm`` file.
@@ -54,7 +62,13 @@ def load(path: str | os.PathLike, constants: str = "") -> ExplicitMDP:
     if not p.is_file():
         raise ModelError(f"{p}: no such file")
     try:
-        program = stormpy.parse_prism_program(str(p))
+        try:
+            program = stormpy.parse_prism_program(str(p))
+        except Exception as exc:
+            raise ModelError(_parse_message(p, exc)) from None
+        kind = program.model_type.name
+        if kind not in _MODEL_TYPES:
+            raise ModelError(f"{p}: model type {kind} is not an MDP or DTMC")
         if constants:
             program = _define_constants(stormpy, program, constants, p)
         missing = sorted(c.name for c in program.get_undefined_constants())
@@ -68,9 +82,28 @@ def load(path: str | os.PathLike, constants: str = "") -> ExplicitMDP:
     except ModelError:
         raise
     except Exception as exc:  # stormpy raises RuntimeError subclasses with long texts
-        first = next((ln.strip() for ln in str(exc).splitlines() if ln.strip()), type(exc).__name__)
-        raise ModelError(f"{p}: {first}") from None
+        raise ModelError(f"{p}: {_first_line(exc)}") from None
     return from_storm(model, str(p))
+
+
+def _first_line(exc: BaseException) -> str:
+    return next((ln.strip() for ln in str(exc).splitlines() if ln.strip()), type(exc).__name__)
+
+
+def _parse_message(path: Path, exc: BaseException) -> str:
+    """Storm's parse error on one line; PRISM's ``<=>`` gets its own explanation."""
+    text = _first_line(exc)
+    try:
+        source = path.read_text(errors="replace")
+    except OSError:  # pragma: no cover - the file was readable a moment ago
+        source = ""
+    if "<=>" in source:
+        line = next(k for k, ln in enumerate(source.splitlines(), 1) if "<=>" in ln)
+        return (
+            f"{path}: line {line}: Storm's PRISM parser (stormpy) does not accept '<=>'; "
+            f"write 'a <=> b' as '(a) = (b)' (Storm's '=' on Booleans is 'if and only if') ({text})"
+        )
+    return f"{path}: {text}"
 
 
 def _define_constants(stormpy, program, text: str, path: Path):
@@ -101,36 +134,145 @@ def _define_constants(stormpy, program, text: str, path: Path):
     return program.define_undefined_constants(defs)
 
 
+class ValuationNames(Sequence):
+    """State names from Storm's state valuations (``[r=3 & c=4]``), made on access."""
+
+    def __init__(self, variables: list[tuple[str, np.ndarray, bool]], n: int):
+        self._variables = variables
+        self._n = n
+
+    def __len__(self) -> int:
+        return self._n
+
+    def __getitem__(self, s):
+        if isinstance(s, slice):
+            return [self[k] for k in range(*s.indices(self._n))]
+        if not -self._n <= s < self._n:
+            raise IndexError(s)
+        parts = []
+        for name, values, boolean in self._variables:
+            v = values[s]
+            parts.append((name if v else f"!{name}") if boolean else f"{name}={int(v)}")
+        return "[" + " & ".join(parts) + "]"
+
+
+def _state_names(model, n: int) -> ValuationNames | None:
+    if not model.has_state_valuations():
+        return None
+    val = model.state_valuations
+    variables = []
+    for var in sorted(val.get_all_variables(), key=lambda v: v.index):
+        if var.has_boolean_type():
+            values = np.zeros(n, dtype=bool)
+            values[list(val.get_boolean_values(var))] = True
+            variables.append((var.name, values, True))
+        elif var.has_integer_type():
+            variables.append((var.name, np.asarray(val.get_int64_values(var), dtype=np.int64), False))
+    return ValuationNames(variables, n)
+
+
+def _umb_arrays(model) -> dict:
+    """The built model's arrays, through Storm's UMB export (an uncompressed tar of
+    little-endian binary arrays and an ``index.json``).
+    """
+    import json
+    import tarfile
+    import tempfile
+
+    import stormpy.io as sio
+
+    options = sio.UmbExportOptions()
+    options.compression = sio.CompressionMode.NO_COMPRESSION
+    with tempfile.TemporaryDirectory(prefix="deepqsq-umb-") as tmp:
+        archive = os.path.join(tmp, "model.umb")
+        sio.export_to_umb(model, archive, options=options)
+        with tarfile.open(archive) as tar:
+            files = {m.name: tar.extractfile(m).read() for m in tar.getmembers() if m.isfile()}
+    index = json.loads(files["index.json"])
+    version = index.get("format-version")
+    if version != 1:
+        raise ModelError(f"Storm's UMB export has format version {version!r}; this deepqsq reads version 1")
+    return {"index": index, **{k: v for k, v in files.items() if k != "index.json"}}
+
+
+def _bits(data: bytes, n: int) -> np.ndarray:
+    """A UMB bit vector (64-bit little-endian words, least significant bit first)."""
+    return np.unpackbits(np.frombuffer(data, dtype=np.uint8), bitorder="little")[:n].astype(bool)
+
+
 def from_storm(model, source: str = "PRISM model") -> ExplicitMDP:
-    """Convert a built stormpy sparse MDP or DTMC."""
-    if model.model_type.name not in ("MDP", "DTMC"):
+    """Convert a built stormpy sparse MDP or DTMC (arrays only, no per-state loop)."""
+    if model.model_type.name not in _MODEL_TYPES:
         raise ModelError(f"{source}: model type {model.model_type} is not an MDP or DTMC")
-    choice_labels = model.choice_labeling if model.has_choice_labeling() else None
-    action_index: dict[str, int] = {}
-    rows: list[tuple[int, int, int, float]] = []
-    for state in model.states:
-        seen: dict[str, int] = {}
-        for k, action in enumerate(state.actions):
-            choice = model.transition_matrix.get_row_group_start(state.id) + k
-            labels = sorted(choice_labels.get_labels_of_choice(choice)) if choice_labels else []
-            name = "+".join(labels) if labels else f"#{k}"
-            if name in seen:
-                name = f"{name}#{k}"
-            seen[name] = k
-            a = action_index.setdefault(name, len(action_index))
-            for tr in action.transitions:
-                rows.append((state.id, a, int(tr.column), float(tr.value)))
-    labels = [sorted(set(model.labeling.get_labels_of_state(s)) - _BUILTIN_LABELS) for s in range(model.nr_states)]
-    initial = np.zeros(model.nr_states)
-    initial[list(model.initial_states)] = 1.0 / len(model.initial_states)
-    names = None
-    if model.has_state_valuations():
-        names = [model.state_valuations.to_string(s) for s in range(model.nr_states)]
-    actions = sorted(action_index, key=action_index.get)
+    u = _umb_arrays(model)
+    ts = u["index"]["transition-system"]
+    n, n_choices = int(ts["#states"]), int(ts["#choices"])
+    u64 = np.dtype("<u8")
+    state_ptr = (
+        np.frombuffer(u["state-to-choices.bin"], dtype=u64).astype(np.int64)
+        if "state-to-choices.bin" in u
+        else np.arange(n + 1, dtype=np.int64)
+    )
+    branch_ptr = np.frombuffer(u["choice-to-branches.bin"], dtype=u64).astype(np.int64)
+    dst = np.frombuffer(u["branch-to-target.bin"], dtype=u64).astype(np.int64)
+    prob = np.frombuffer(u["branch-to-probability.bin"], dtype="<f8").astype(np.float64)
+    # Action names per choice: the command label; an unlabelled choice is "#k" after its
+    # position k among its state's choices; a label naming two choices of one state "label#k".
+    owner = np.repeat(np.arange(n), np.diff(state_ptr))
+    k = np.arange(n_choices) - state_ptr[owner]
+    if "actions/choices/values.bin" in u:
+        code = np.frombuffer(u["actions/choices/values.bin"], dtype="<u4").astype(np.int64)
+        ptr = np.frombuffer(u["actions/choices/string-mapping.bin"], dtype=u64).astype(np.int64)
+        text = u["actions/choices/strings.bin"].decode()
+        strings = [text[ptr[i] : ptr[i + 1]] for i in range(len(ptr) - 1)]
+    else:
+        code, strings = np.zeros(n_choices, dtype=np.int64), [""]
+    unnamed = np.array([name == "" for name in strings])[code]
+    order = np.lexsort((k, code, owner))
+    dup = np.zeros(n_choices, dtype=bool)
+    same = (owner[order][1:] == owner[order][:-1]) & (code[order][1:] == code[order][:-1])
+    dup[order[1:][same]] = True
+    # One integer key per name: (label code, -1) for "label", (code, k) for "#k" / "label#k".
+    suffix = np.where(unnamed | dup, k, -1)
+    key = code * (int(k.max(initial=0)) + 2) + suffix + 1
+    uniq, first, inverse = np.unique(key, return_index=True, return_inverse=True)
+    # Actions numbered by first appearance, as Storm lists the choices.
+    by_first = np.argsort(first, kind="stable")
+    rank = np.empty(len(uniq), dtype=np.int64)
+    rank[by_first] = np.arange(len(uniq))
+    choice_action = rank[inverse.ravel()]
+    actions = []
+    for j in by_first:
+        c = int(first[j])
+        label, extra = strings[int(code[c])], int(suffix[c])
+        actions.append(label if extra < 0 else f"{label}#{extra}")
+    counts = np.diff(branch_ptr)
+    src = np.repeat(owner, counts)
+    act = np.repeat(choice_action, counts)
+    initial = _bits(u["state-is-initial.bin"], n).astype(np.float64)
+    initial /= initial.sum()
+    label_masks = {}
+    for key, data in u.items():
+        if key.startswith("annotations/aps/") and key.endswith("/states/values.bin"):
+            name = key[len("annotations/aps/") : -len("/states/values.bin")]
+            if name not in _BUILTIN_LABELS:
+                label_masks[name] = _bits(data, n)
+    labels = _label_sets(label_masks, n)
     try:
-        return ExplicitMDP.from_transitions(actions, rows, labels, initial, n_states=model.nr_states, state_names=names)
+        return ExplicitMDP.from_arrays(actions, src, act, dst, prob, labels, initial, n, _state_names(model, n))
     except ModelError as exc:
         raise ModelError(f"{source}: {exc}") from None
+
+
+def _label_sets(masks: dict[str, np.ndarray], n: int) -> list[frozenset[str]]:
+    """Per state, the frozenset of labels (one shared object per distinct set)."""
+    names = sorted(masks)
+    if not names:
+        return [frozenset()] * n
+    matrix = np.stack([masks[name] for name in names], axis=1)
+    uniq, inverse = np.unique(matrix, axis=0, return_inverse=True)
+    sets = [frozenset(name for name, on in zip(names, row, strict=True) if on) for row in uniq]
+    return [sets[i] for i in inverse.ravel()]
 
 
 def _quote(name: str) -> str:

@@ -1,0 +1,135 @@
+"""Interval iteration (compiled): sound lower and upper bounds on reachability values.
+
+One kernel serves MDPs and Markov chains (a chain is an MDP with one choice per
+state). It runs Gauss-Seidel sweeps of the Bellman operator
+
+    v(x) = max over exit choices c of the states of x's unit of sum_y P(c, y) v(y)
+
+on a lower bound ``lo`` (which starts at a valid lower bound, e.g. 0, and only
+rises) and an upper bound ``hi`` (which starts at a valid upper bound, e.g. 1, and
+only falls), over *units*: a unit is a set of states that share one value (a maximal
+end component of the undecided states, collapsed as in Haddad and Monmege 2018 and
+Baier et al., CAV 2017) or a single state. Choices that stay inside their unit are
+not exits; without them the operator has a unique fixed point on the undecided
+states, so the upper bound converges too. Each update is the operator applied to
+valid bounds, so ``lo <= value <= hi`` holds after every sweep (up to floating-point
+rounding, about 1e-16 relative per operation).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+ROUNDING = 8 * 2.0**-52
+"""Absolute slack for floating-point rounding in a Bellman sum of values in [0, 1]."""
+
+
+@njit(cache=True)
+def interval_sweeps(
+    unit_ptr: np.ndarray,
+    unit_states: np.ndarray,
+    choice_ptr: np.ndarray,
+    tr_ptr: np.ndarray,
+    tr_dst: np.ndarray,
+    tr_prob: np.ndarray,
+    exit_ok: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    gap_goal: float,
+    max_sweeps: int,
+) -> tuple[int, float]:
+    """Gauss-Seidel sweeps over the units in order, in place on ``lo`` and ``hi``.
+
+    Args:
+        unit_ptr, unit_states: CSR of the units: unit ``u`` holds the states
+            ``unit_states[unit_ptr[u]:unit_ptr[u + 1]]``; states in no unit keep
+            their values.
+        choice_ptr, tr_ptr, tr_dst, tr_prob: the model's CSR over choices and
+            transitions (:class:`~deepqsq.exact.product.ExactProduct`).
+        exit_ok: bool per choice: the choice counts (it does not stay inside its unit).
+        lo, hi: float64 per state: the bounds, updated in place.
+        gap_goal: Stop once ``max(hi - lo) <= gap_goal`` over the units' states.
+        max_sweeps: Stop after this many sweeps.
+
+    Returns:
+        ``(sweeps done, max(hi - lo) over the units' states)``.
+
+    """
+    n_units = unit_ptr.shape[0] - 1
+    gap = np.inf
+    for sweep in range(max_sweeps):
+        gap = 0.0
+        for u in range(n_units):
+            best_lo = 0.0
+            best_hi = 0.0
+            for k in range(unit_ptr[u], unit_ptr[u + 1]):
+                x = unit_states[k]
+                for c in range(choice_ptr[x], choice_ptr[x + 1]):
+                    if not exit_ok[c]:
+                        continue
+                    s_lo = 0.0
+                    s_hi = 0.0
+                    for t in range(tr_ptr[c], tr_ptr[c + 1]):
+                        y = tr_dst[t]
+                        s_lo += tr_prob[t] * lo[y]
+                        s_hi += tr_prob[t] * hi[y]
+                    if s_lo > best_lo:
+                        best_lo = s_lo
+                    if s_hi > best_hi:
+                        best_hi = s_hi
+            for k in range(unit_ptr[u], unit_ptr[u + 1]):
+                x = unit_states[k]
+                if best_lo > lo[x]:
+                    lo[x] = best_lo
+                if best_hi < hi[x]:
+                    hi[x] = best_hi
+                if hi[x] - lo[x] > gap:
+                    gap = hi[x] - lo[x]
+        if gap <= gap_goal:
+            return sweep + 1, gap
+    return max_sweeps, gap
+
+
+@njit(cache=True)
+def raise_sweeps(
+    states: np.ndarray,
+    choice_ptr: np.ndarray,
+    tr_ptr: np.ndarray,
+    tr_dst: np.ndarray,
+    tr_prob: np.ndarray,
+    u: np.ndarray,
+    max_sweeps: int,
+) -> tuple[int, bool]:
+    """Raise a candidate upper bound until the Bellman operator cannot raise it.
+
+    Gauss-Seidel sweeps over ``states``: ``u(x) <- max(u(x), min(1, max_c sum_y P(c, y)
+    u(y)))``. A sweep that raises nothing proves ``B(u) <= u`` on ``states`` (a
+    pre-fixed point), and every pre-fixed point lies above the least fixed point,
+    maximal reachability (Knaster-Tarski), whatever the end components. A raise
+    smaller than :data:`ROUNDING` is not counted: it is the rounding of a sum whose
+    probabilities add up to one ulp over 1, and counting it would let ``u`` creep up
+    by an ulp per sweep forever.
+
+    Returns:
+        ``(sweeps done, verified)``.
+
+    """
+    for sweep in range(max_sweeps):
+        raised = 0
+        for x in states:
+            best = 0.0
+            for c in range(choice_ptr[x], choice_ptr[x + 1]):
+                s = 0.0
+                for t in range(tr_ptr[c], tr_ptr[c + 1]):
+                    s += tr_prob[t] * u[tr_dst[t]]
+                if s > best:
+                    best = s
+            if best > 1.0:
+                best = 1.0
+            if best > u[x] + ROUNDING:
+                u[x] = best
+                raised += 1
+        if raised == 0:
+            return sweep + 1, True
+    return max_sweeps, False
