@@ -25,7 +25,8 @@ and makes every step count, so ``dist`` strictly decreases along chosen choices.
 
 class ChoiceModel(Protocol):
     """The CSR tables the solvers read (an :class:`~deepqsq.exact.product.ExactProduct`
-    or a Markov chain viewed as an MDP with one choice per state)."""
+    or a Markov chain viewed as an MDP with one choice per state).
+    """
 
     choice_ptr: np.ndarray
     tr_ptr: np.ndarray
