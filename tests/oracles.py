@@ -39,27 +39,16 @@ def trap_task_lower_bound(model, iterations: int = 200_000, tol: float = 1e-15) 
         return (s * 8 + mask) * 4 + status
 
     N = n * 32
+    combo = np.arange(32)
+    mask_c, status_c = np.divmod(combo, 4)
+    # Every model transition (s, a, s', p) read in each of the 32 (mask, status) memories.
+    src, act, dst, prob = (x[:, None] for x in (model.src, model.act, model.dst, model.prob))
+    m2, st2 = enter(np.broadcast_to(dst, (len(model.dst), 32)), mask_c[None, :], status_c[None, :])
+    rows = (src * 32 + combo[None, :]) * A + act
+    cols = code(dst, m2, st2)
+    M = sp.csr_matrix((np.broadcast_to(prob, rows.shape).ravel(), (rows.ravel(), cols.ravel())), shape=(N * A, N))
     xs = np.arange(N)
-    s_x, rest = np.divmod(xs, 32)
-    mask_x, status_x = np.divmod(rest, 4)
-    # One row per (product state, action); unavailable actions copy action 0's row... none here:
-    # every grid action is available everywhere.
-    rows, cols, vals = [], [], []
-    for a in range(A):
-        sel = model.act == a
-        src, dst, prob = model.src[sel], model.dst[sel], model.prob[sel]
-        # For every product state x with env state s = src[t]: successor (dst, enter(...)).
-        order = np.argsort(src, kind="stable")
-        src, dst, prob = src[order], dst[order], prob[order]
-        ptr = np.searchsorted(src, np.arange(n + 1))
-        cnt = np.diff(ptr)[s_x]
-        x_rep = np.repeat(xs, cnt)
-        t_idx = np.concatenate([np.arange(ptr[s], ptr[s + 1]) for s in s_x]) if N else np.zeros(0, int)
-        m2, st2 = enter(dst[t_idx], mask_x[x_rep], status_x[x_rep])
-        rows.append(x_rep * A + a)
-        cols.append(code(dst[t_idx], m2, st2))
-        vals.append(prob[t_idx])
-    M = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(N * A, N))
+    mask_x, status_x = np.divmod(xs % 32, 4)
     # Done and safe forever: mask 7, not violated, and some action keeps that forever.
     good = (mask_x == 7) & (status_x != 3)
     while True:
@@ -79,3 +68,61 @@ def trap_task_lower_bound(model, iterations: int = 200_000, tol: float = 1e-15) 
     s0 = model.start_states
     m0, st0 = enter(s0, np.zeros(len(s0), dtype=int), np.zeros(len(s0), dtype=int))
     return float(model.initial[s0] @ v[code(s0, m0, st0)]), delta
+
+
+def recurrence_lower_bound(
+    model, goals=("g0", "g1"), avoid="hole", iterations: int = 200_000, tol: float = 1e-15
+) -> tuple[float, float]:
+    """Pmax of ``GF goals[0] & GF goals[1] & ... & G !avoid`` from below, without automata.
+
+    A run satisfies it iff it never enters an ``avoid`` state and ends in an end
+    component that holds a state of every goal; so Pmax is the maximal probability of
+    reaching such an end component of the ``avoid``-free part (maximal end
+    components by repeated SCC decomposition, then value iteration from below).
+
+    Returns:
+        ``(lower bound from the initial distribution, last change of an iterate)``.
+
+    """
+    from scipy.sparse.csgraph import connected_components
+
+    n, A = model.n_states, model.n_actions
+    bad = np.array([avoid in lab for lab in model.labels])
+    sa = model.src * A + model.act
+    M = sp.csr_matrix((model.prob, (sa, model.dst)), shape=(n * A, n))
+    exists = np.zeros(n * A, dtype=bool)
+    exists[sa] = True
+    # Maximal end components of the avoid-free part: drop actions that can leave the
+    # states that still have actions, or their SCC, until nothing changes.
+    alive = exists & ~np.repeat(bad, A)
+    while True:
+        has = np.zeros(n, dtype=bool)
+        has[np.flatnonzero(alive) // A] = True
+        keep = alive & ~((M @ (~has).astype(float)) > 0)
+        t = keep[sa]
+        graph = sp.csr_matrix((np.ones(int(t.sum())), (model.src[t], model.dst[t])), shape=(n, n))
+        _, comp = connected_components(graph, directed=True, connection="strong")
+        cross = np.zeros(n * A, dtype=bool)
+        cross[sa[t & (comp[model.src] != comp[model.dst])]] = True
+        keep &= ~cross
+        if (keep == alive).all():
+            break
+        alive = keep
+    in_mec = np.zeros(n, dtype=bool)
+    in_mec[np.flatnonzero(alive) // A] = True
+    good = np.zeros(n, dtype=bool)
+    for c in np.unique(comp[in_mec]):
+        members = in_mec & (comp == c)
+        if all(any(g in model.labels[s] for s in np.flatnonzero(members)) for g in goals):
+            good |= members
+    v = good.astype(float)
+    delta = np.inf
+    avail = exists.reshape(n, A)
+    for _ in range(iterations):
+        q = np.where(avail, (M @ v).reshape(n, A), 0.0)
+        new = np.where(good, 1.0, np.where(bad, 0.0, q.max(axis=1)))
+        delta = float(np.abs(new - v).max())
+        v = new
+        if delta <= tol:
+            break
+    return float(model.initial @ v), delta

@@ -156,3 +156,108 @@ def test_prism_constants(tmp_path):
         prism.load(path, constants="q=1")
     with pytest.raises(ModelError, match="not a valid value"):
         prism.load(path, constants="p=x,N=3")
+
+
+def _reference_conversion(built):
+    """The built Storm model read one state and choice at a time (stormpy's object API):
+    the slow reference the array-based loader must agree with."""
+    M = built.transition_matrix
+    labels_of = built.choice_labeling if built.has_choice_labeling() else None
+    out = {}
+    for state in built.states:
+        seen = set()
+        for k, action in enumerate(state.actions):
+            choice = M.get_row_group_start(state.id) + k
+            names = sorted(labels_of.get_labels_of_choice(choice)) if labels_of else []
+            name = "+".join(names) if names else f"#{k}"
+            if name in seen:
+                name = f"{name}#{k}"
+            seen.add(name)
+            for tr in action.transitions:
+                out[(state.id, name, int(tr.column))] = out.get((state.id, name, int(tr.column)), 0.0) + float(tr.value)
+    labels = [sorted(set(built.labeling.get_labels_of_state(s)) - {"init", "deadlock"}) for s in range(built.nr_states)]
+    return out, labels, sorted(built.initial_states)
+
+
+@needs_stormpy
+@pytest.mark.parametrize("kind", ["mdp", "dtmc"])
+def test_prism_arrays_match_the_object_api(tmp_path, kind):
+    import stormpy
+
+    from deepqsq.models import prism
+
+    # Unlabelled commands, a label naming two choices of one state, synchronisation, a
+    # Boolean and an integer variable, several labels per state.
+    text = f"""{kind}
+module m
+  x : [0..4] init 0;
+  [a] x<4 -> 0.5:(x'=x+1) + 0.5:(x'=x);
+  {"[a] x<3 -> (x'=x+2);" if kind == "mdp" else ""}
+  [] x=4 -> 0.3:(x'=0) + 0.7:(x'=1);
+  {"[] x=4 -> (x'=2);" if kind == "mdp" else ""}
+  {"[b] x<4 -> (x'=x);" if kind == "mdp" else ""}
+endmodule
+module n
+  y : bool init false;
+  {"[b] true -> (y'=!y);" if kind == "mdp" else ""}
+  [a] true -> (y'=!y);
+endmodule
+label "goal" = x=4;
+label "odd" = x=1 | x=3;
+label "flag" = y;
+"""
+    path = tmp_path / "m.prism"
+    path.write_text(text)
+    options = stormpy.BuilderOptions()
+    options.set_build_all_labels()
+    options.set_build_choice_labels(True)
+    built = stormpy.build_model(stormpy.parse_prism_program(str(path)), options=options)
+    ref, ref_labels, ref_init = _reference_conversion(built)
+    m = prism.load(path)
+    ours = {}
+    for s, a, d, p in zip(m.src, m.act, m.dst, m.prob):
+        ours[(int(s), m.actions[a], int(d))] = float(p)
+    assert ours.keys() == ref.keys()
+    assert all(ours[k] == pytest.approx(ref[k]) for k in ref)
+    assert [sorted(lab) for lab in m.labels] == ref_labels
+    assert list(np.flatnonzero(m.initial)) == ref_init
+    assert m.name(0).startswith("[") and "x=0" in m.name(0) and "!y" in m.name(0)
+
+
+@needs_stormpy
+def test_prism_game_refused_before_building(tmp_path, monkeypatch):
+    import stormpy
+
+    from deepqsq.models import prism
+
+    def no_build(*args, **kwargs):
+        raise AssertionError("the model was built")
+
+    monkeypatch.setattr(stormpy, "build_model", no_build)
+    (tmp_path / "g.prism").write_text(
+        "smg\nplayer p1\n  m1\nendplayer\nplayer p2\n  m2\nendplayer\n"
+        "module m1\n  x : [0..1] init 0;\n  [a] x=0 -> (x'=1);\nendmodule\n"
+        "module m2\n  y : [0..1] init 0;\n  [b] y=0 -> (y'=1);\nendmodule\n"
+    )
+    with pytest.raises(ModelError, match="model type SMG is not an MDP or DTMC"):
+        prism.load(tmp_path / "g.prism")
+
+
+@needs_stormpy
+def test_prism_iff_is_explained(tmp_path, capfd):
+    from deepqsq.models import prism
+
+    path = tmp_path / "iff.prism"
+    path.write_text(
+        "mdp\nmodule m\n  x : bool init false;\n  y : bool init false;\n"
+        "  [a] true -> (x'=!x);\n  [b] true -> (y'=!y);\nendmodule\nlabel \"same\" = x <=> y;\n"
+    )
+    with pytest.raises(ModelError) as info:
+        prism.load(path)
+    message = str(info.value)
+    assert "\n" not in message and "line 8" in message and "'<=>'" in message and "(a) = (b)" in message
+    assert "ERROR" not in capfd.readouterr().err  # Storm's own log line is silenced
+    # The suggested rewrite loads and means the same.
+    path.write_text(path.read_text().replace("x <=> y", "(x) = (y)"))
+    m = prism.load(path)
+    assert sum("same" in lab for lab in m.labels) == 2

@@ -28,7 +28,31 @@ def register(sub) -> None:
     p.add_argument("--env-kwargs", default="{}", metavar="JSON", help="environment keyword arguments as a JSON object")
     p.add_argument("--per-state", action="store_true", help="also report Pmax from every state")
     p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.add_argument(
+        "--precision",
+        type=_positive,
+        default=None,
+        metavar="EPS",
+        help="absolute error bound to guarantee (default 1e-9); the result reports the one reached",
+    )
+    p.add_argument(
+        "--max-seconds",
+        type=_positive,
+        default=None,
+        metavar="S",
+        help="time allowed for iterative solving before the precision reached is reported (default 600)",
+    )
     p.set_defaults(run=run)
+
+
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"{text!r} is not positive")
+    return value
 
 
 def _grid_map(env, values: np.ndarray) -> str | None:
@@ -46,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
     """Execute the subcommand."""
     from deepqsq.envspec import make_env, require_model
     from deepqsq.exact import pmax
-    from deepqsq.exact.evaluate import PmaxZeroWarning
+    from deepqsq.exact.evaluate import PmaxZeroWarning, PrecisionWarning
     from deepqsq.product import Task
 
     kwargs = json_object(args.env_kwargs, "--env-kwargs")
@@ -58,7 +82,9 @@ def run(args: argparse.Namespace) -> int:
         warnings.warn(f"the environment never produces {', '.join(missing)} (used by the formula)", stacklevel=1)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", PmaxZeroWarning)
-        result = pmax(model, task)
+        warnings.simplefilter("always", PrecisionWarning)
+        options = {"precision": args.precision, "max_seconds": args.max_seconds}
+        result = pmax(model, task, **{k: v for k, v in options.items() if v is not None})
     for w in caught:
         warnings.showwarning(w.message, w.category, w.filename, w.lineno)
     if args.json:
@@ -77,7 +103,9 @@ def run(args: argparse.Namespace) -> int:
         f"product  {p.n_states} states, {p.n_choices} state-action pairs, "
         f"{result.n_mecs} end components ({result.n_accepting_mecs} accepting)"
     )
-    print(f"Pmax     {result.pmax:.6f} from the initial distribution")
+    print(
+        f"Pmax     {result.pmax:.6f} from the initial distribution (guaranteed within {result.precision:.1e}; {result.method})"
+    )
     if args.per_state:
         grid = _grid_map(env, result.per_state)
         if grid is not None:

@@ -18,7 +18,9 @@ independently.
 from __future__ import annotations
 
 import os
+import re
 from collections.abc import Iterable, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -61,12 +63,12 @@ def load(path: str | os.PathLike, constants: str = "") -> ExplicitMDP:
     p = Path(path)
     if not p.is_file():
         raise ModelError(f"{p}: no such file")
-    try:
+    with _quiet_storm(), _storm_errors(p):
         try:
             program = stormpy.parse_prism_program(str(p))
         except Exception as exc:
             raise ModelError(_parse_message(p, exc)) from None
-        kind = program.model_type.name
+        kind = _model_type(program, p)
         if kind not in _MODEL_TYPES:
             raise ModelError(f"{p}: model type {kind} is not an MDP or DTMC")
         if constants:
@@ -79,11 +81,57 @@ def load(path: str | os.PathLike, constants: str = "") -> ExplicitMDP:
         options.set_build_choice_labels(True)
         options.set_build_state_valuations(True)
         model = stormpy.build_model(program, options=options)
+    return from_storm(model, str(p))
+
+
+@contextmanager
+def _storm_errors(path: Path):
+    """stormpy raises RuntimeError subclasses with long texts: one line, as a ModelError."""
+    try:
+        yield
     except ModelError:
         raise
-    except Exception as exc:  # stormpy raises RuntimeError subclasses with long texts
-        raise ModelError(f"{p}: {_first_line(exc)}") from None
-    return from_storm(model, str(p))
+    except Exception as exc:
+        raise ModelError(f"{path}: {_first_line(exc)}") from None
+
+
+@contextmanager
+def _quiet_storm():
+    """Storm logs its parse errors to stderr itself; the ModelError says it in one line."""
+    from stormpy import developer
+
+    level = developer.get_log_level()
+    developer.set_log_level(developer.LogLevel.OFF)
+    try:
+        yield
+    finally:
+        developer.set_log_level(level)
+
+
+_DECLARED = {
+    "dtmc": "DTMC",
+    "probabilistic": "DTMC",
+    "mdp": "MDP",
+    "nondeterministic": "MDP",
+    "ctmc": "CTMC",
+    "stochastic": "CTMC",
+    "ma": "MA",
+    "pomdp": "POMDP",
+    "smg": "SMG",
+    "pta": "PTA",
+}
+
+
+def _model_type(program, path: Path) -> str:
+    """The program's model type, read before building (stormpy's enum lacks some types,
+    e.g. SMG: then the keyword the file declares).
+    """
+    try:
+        return program.model_type.name
+    except (ValueError, TypeError, AttributeError):
+        text = re.sub(r"//[^\n]*", " ", path.read_text(errors="replace"))
+        words = re.findall(r"[A-Za-z_]+", text)
+        return next((_DECLARED[w] for w in words if w in _DECLARED), "unknown")
 
 
 def _first_line(exc: BaseException) -> str:
