@@ -104,7 +104,8 @@ def run(args: argparse.Namespace) -> int:
         f"{result.n_mecs} end components ({result.n_accepting_mecs} accepting)"
     )
     print(
-        f"Pmax     {result.pmax:.6f} from the initial distribution (guaranteed within {result.precision:.1e}; {result.method})"
+        f"Pmax     {result.pmax:.6f} from the initial distribution "
+        f"(guaranteed within {result.precision:.1e}; {result.method})"
     )
     if args.per_state:
         grid = _grid_map(env, result.per_state)
