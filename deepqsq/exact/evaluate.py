@@ -249,16 +249,28 @@ def policy_satisfaction(
     precision: float = DEFAULT_PRECISION,
     max_seconds: float = MAX_SECONDS,
     warn: bool = True,
+    max_sweeps: int | None = None,
 ) -> Satisfaction:
     """Probability that ``policy`` satisfies the task (Büchi acceptance of the
     product: accepting transitions infinitely often), with a guaranteed precision.
 
     The accepting bottom SCCs of the policy's chain are found by graph analysis;
     the probability of reaching them is bounded by :func:`~deepqsq.exact.solve.chain_reach`.
+
+    Args:
+        p: The product.
+        policy: A product policy (see the module docstring).
+        precision: The absolute error bound to reach.
+        max_seconds: Time allowed for interval iteration, where the certified LU
+            solve is not tight enough.
+        warn: Emit :class:`PrecisionWarning` when ``precision`` was not reached.
+        max_sweeps: Cap on interval-iteration sweeps (makes the result independent of
+            the machine's speed; the training reports use it).
+
     """
     P, acc, _ = chain_matrix(p, choice_weights(p, policy))
     good = accepting_bsccs(P, acc)
-    bounds = chain_reach(P, good, precision, max_seconds)
+    bounds = chain_reach(P, good, precision, max_seconds, max_sweeps)
     _check_precision("policy satisfaction", bounds, precision, warn)
     per_state, probability = per_start(p, bounds.value)
     return Satisfaction(
@@ -312,6 +324,7 @@ class HorizonMetrics:
             "p_no_violation": self.p_safe,
             "expected_rounds": self.expected_rounds,
             "p_round_before_violation": self.p_round_before_violation,
+            "p_round_before_violation_precision": self.precision,
         }
 
 
@@ -322,6 +335,7 @@ def horizon_metrics(
     precision: float = DEFAULT_PRECISION,
     max_seconds: float = MAX_SECONDS,
     warn: bool = True,
+    max_sweeps: int | None = None,
 ) -> HorizonMetrics:
     """Horizon-bounded exact metrics of a policy.
 
@@ -329,8 +343,8 @@ def horizon_metrics(
         p: The product.
         policy: A product policy (see the module docstring).
         horizon: ``H >= 1``.
-        precision, max_seconds, warn: For ``p_round_before_violation``, as in
-            :func:`policy_satisfaction`.
+        precision, max_seconds, warn, max_sweeps: For ``p_round_before_violation``,
+            as in :func:`policy_satisfaction`.
 
     """
     if horizon < 1:
@@ -353,7 +367,7 @@ def horizon_metrics(
     M.data = np.maximum(M.data, 0.0)  # P - R of a round-only transition: exactly 0, or -0.0
     done = np.zeros(n + 1, dtype=bool)
     done[n] = True
-    bounds = chain_reach(M, done, precision, max_seconds)
+    bounds = chain_reach(M, done, precision, max_seconds, max_sweeps)
     _check_precision("P(round before violation)", bounds, precision, warn)
     first = bounds.value[:n]
     (safe_s, safe_0), (rounds_s, rounds_0), (first_s, first_0) = (per_start(p, v) for v in (safe, rounds, first))

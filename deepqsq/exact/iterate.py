@@ -133,3 +133,123 @@ def raise_sweeps(
         if raised == 0:
             return sweep + 1, True
     return max_sweeps, False
+
+
+@njit(cache=True)
+def prob1_max_kernel(
+    n: int,
+    choice_ptr: np.ndarray,
+    tr_ptr: np.ndarray,
+    tr_dst: np.ndarray,
+    pred_ptr: np.ndarray,
+    pred_tr: np.ndarray,
+    tr_owner: np.ndarray,
+    choice_owner: np.ndarray,
+    target: np.ndarray,
+) -> np.ndarray:
+    """The states from which some policy reaches ``target`` with probability 1.
+
+    Greatest fixpoint over ``U`` (starting from all states): keep the states that
+    reach ``target`` through choices whose successors all lie in ``U``; each round
+    is one backward search over the transitions into reached states.
+
+    Args:
+        pred_ptr, pred_tr: CSR of the transitions entering each state.
+        tr_owner: the choice of each transition; choice_owner: the state of each choice.
+
+    """
+    u = np.ones(n, dtype=np.bool_)
+    n_choices = choice_ptr[n]
+    stays = np.zeros(n_choices, dtype=np.bool_)
+    reached = np.zeros(n, dtype=np.bool_)
+    queue = np.empty(n, dtype=np.int64)
+    while True:
+        for c in range(n_choices):
+            ok = u[choice_owner[c]]
+            if ok:
+                for t in range(tr_ptr[c], tr_ptr[c + 1]):
+                    if not u[tr_dst[t]]:
+                        ok = False
+                        break
+            stays[c] = ok
+        head = 0
+        tail = 0
+        for x in range(n):
+            reached[x] = target[x] and u[x]
+            if reached[x]:
+                queue[tail] = x
+                tail += 1
+        while head < tail:
+            y = queue[head]
+            head += 1
+            for k in range(pred_ptr[y], pred_ptr[y + 1]):
+                c = tr_owner[pred_tr[k]]
+                x = choice_owner[c]
+                if stays[c] and not reached[x]:
+                    reached[x] = True
+                    queue[tail] = x
+                    tail += 1
+        same = True
+        for x in range(n):
+            if reached[x] != u[x]:
+                same = False
+            u[x] = reached[x]
+        if same:
+            return u
+
+
+@njit(cache=True)
+def raise_unit_sweeps(
+    unit_ptr: np.ndarray,
+    unit_states: np.ndarray,
+    unit_of: np.ndarray,
+    choice_ptr: np.ndarray,
+    tr_ptr: np.ndarray,
+    tr_dst: np.ndarray,
+    tr_prob: np.ndarray,
+    u: np.ndarray,
+    max_sweeps: int,
+) -> tuple[int, bool]:
+    """:func:`raise_sweeps` with ``u`` constant on units: a unit's value is raised to
+    the largest *conditional exit value* of its choices, ``sum_{y outside} P(c, y) u(y) /
+    P(c, outside)``. For ``u`` constant on a unit ``U`` the inequality ``P(c) u <= u(U)``
+    is equivalent to that value being at most ``u(U)`` (choices that stay inside hold it
+    with equality), so a sweep that raises nothing proves ``B(u) <= u`` everywhere: a
+    pre-fixed point, an upper bound on maximal reachability. Collapsing a set of states
+    that a policy can circulate in for 10^6 steps turns that many raising sweeps into
+    one.
+
+    Args:
+        unit_of: int64 per state: its unit, -1 for states outside every unit (fixed).
+
+    """
+    n_units = unit_ptr.shape[0] - 1
+    for sweep in range(max_sweeps):
+        raised = 0
+        for v in range(n_units):
+            x0 = unit_states[unit_ptr[v]]
+            best = u[x0]
+            for k in range(unit_ptr[v], unit_ptr[v + 1]):
+                x = unit_states[k]
+                for c in range(choice_ptr[x], choice_ptr[x + 1]):
+                    out_mass = 0.0
+                    out_value = 0.0
+                    for t in range(tr_ptr[c], tr_ptr[c + 1]):
+                        y = tr_dst[t]
+                        if unit_of[y] != v:
+                            out_mass += tr_prob[t]
+                            out_value += tr_prob[t] * u[y]
+                    if out_mass > 0.0:
+                        cand = out_value / out_mass
+                        if cand > best:
+                            best = cand
+            if best > 1.0:
+                best = 1.0
+            if best > u[x0] + ROUNDING:
+                raised += 1
+            if best > u[x0]:
+                for k in range(unit_ptr[v], unit_ptr[v + 1]):
+                    u[unit_states[k]] = best
+        if raised == 0:
+            return sweep + 1, True
+    return max_sweeps, False

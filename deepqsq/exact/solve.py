@@ -29,15 +29,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from deepqsq.exact.attractor import ChoiceModel, attractor
-from deepqsq.exact.iterate import interval_sweeps, raise_sweeps
+from deepqsq.exact.iterate import interval_sweeps, prob1_max_kernel, raise_sweeps, raise_unit_sweeps
+from deepqsq.exact.mec import EndComponents, end_components
 from deepqsq.graphs import backward_reachable, strongly_connected
 
 DEFAULT_PRECISION = 1e-9
 """Absolute error bound the solvers aim for: the true value lies within this of the
 reported value (``(lower + upper) / 2``)."""
 
-MAX_SECONDS = 600.0
-"""Interval iteration gives up after this long and reports the precision reached."""
+MAX_SECONDS = 120.0
+"""Interval iteration gives up after this long and reports the precision reached (only
+models that defeat every other stage get there; the result then depends on the
+machine's speed, and the reported precision says how far it got)."""
 
 _SWEEPS_PER_CALL = 200
 """Sweeps per compiled call between checks of the clock."""
@@ -71,65 +74,6 @@ class Bounds:
         return float(np.max(self.upper - self.lower, initial=0.0) / 2)
 
 
-# --------------------------------------------------------------------------- MECs
-@dataclass(frozen=True)
-class EndComponents:
-    """MEC decomposition.
-
-    Attributes:
-        label: int64 ``(n,)``: MEC index of each state, -1 outside every MEC.
-        choice_in: bool ``(n_choices,)``: the choice belongs to its state's MEC.
-        accepting: bool ``(n_mecs,)``.
-
-    """
-
-    label: np.ndarray
-    choice_in: np.ndarray
-    accepting: np.ndarray
-
-    @property
-    def target(self) -> np.ndarray:
-        """bool ``(n,)``: states in accepting MECs."""
-        return (self.label >= 0) & self.accepting[np.maximum(self.label, 0)]
-
-
-def end_components(p, active: np.ndarray | None = None) -> EndComponents:
-    """Maximal end components of the product (of the sub-MDP of ``active`` choices)."""
-    n = p.n_states
-    cs = p.choice_state
-    tc = p.tr_choice
-    active_choice = np.ones(p.n_choices, dtype=bool) if active is None else active.copy()
-    labels = np.zeros(n, dtype=np.int64)
-    while True:
-        active_state = np.zeros(n, dtype=bool)
-        active_state[cs[active_choice]] = True
-        # A choice stays only if all its successors are active states ...
-        remove = np.zeros(p.n_choices, dtype=bool)
-        remove[tc[~active_state[p.tr_dst]]] = True
-        remove &= active_choice
-        # ... and lie in its own SCC of the graph of the remaining choices.
-        t_act = (active_choice & ~remove)[tc]
-        _, labels = strongly_connected(n, cs[tc[t_act]], p.tr_dst[t_act])
-        leaving = t_act & (labels[cs[tc]] != labels[p.tr_dst])
-        remove[tc[leaving]] = True
-        if not remove.any():
-            break
-        active_choice &= ~remove
-    active_state = np.zeros(n, dtype=bool)
-    active_state[cs[active_choice]] = True
-    label = np.where(active_state, labels, -1)
-    uniq, label_c = np.unique(label[active_state], return_inverse=True)
-    compact = np.full(n, -1, dtype=np.int64)
-    compact[active_state] = label_c.ravel()
-    accepting = np.zeros(len(uniq), dtype=bool)
-    if hasattr(p, "tr_acc"):
-        acc_choice = np.zeros(p.n_choices, dtype=bool)
-        acc_choice[tc[p.tr_acc]] = True
-        acc_choice &= active_choice
-        accepting[compact[cs[acc_choice]]] = True
-    return EndComponents(label=compact, choice_in=active_choice, accepting=accepting)
-
-
 # ------------------------------------------------------------------ qualitative
 def _stays(p: ChoiceModel, inside: np.ndarray) -> np.ndarray:
     """bool ``(n_choices,)``: every successor of the choice lies in ``inside``."""
@@ -142,16 +86,22 @@ def prob1_max(p: ChoiceModel, target: np.ndarray) -> np.ndarray:
     """States from which some policy reaches ``target`` with probability 1.
 
     Greatest fixpoint over ``U``: keep the states that reach ``target`` using only
-    choices that never leave ``U`` (each inner step is one graph search).
+    choices that never leave ``U`` (each round one backward search, compiled).
     """
-    cs, tc = p.choice_state, p.tr_choice
-    u = np.ones(p.n_states, dtype=bool)
-    while True:
-        ok_t = (_stays(p, u) & u[cs])[tc]
-        r = backward_reachable(p.n_states, cs[tc[ok_t]], p.tr_dst[ok_t], target & u) & u
-        if (r == u).all():
-            return u
-        u = r
+    tc = p.tr_choice
+    order = np.argsort(p.tr_dst, kind="stable")
+    pred_ptr = np.searchsorted(p.tr_dst[order], np.arange(p.n_states + 1)).astype(np.int64)
+    return prob1_max_kernel(
+        p.n_states,
+        p.choice_ptr.astype(np.int64),
+        p.tr_ptr.astype(np.int64),
+        p.tr_dst.astype(np.int64),
+        pred_ptr,
+        order.astype(np.int64),
+        tc.astype(np.int64),
+        p.choice_state.astype(np.int64),
+        np.asarray(target, dtype=bool),
+    )
 
 
 def _state_max(p: ChoiceModel, q: np.ndarray) -> np.ndarray:
@@ -170,14 +120,27 @@ def _matrix(p: ChoiceModel):
 
 
 # ------------------------------------------------------------ interval iteration
-def _units(p: ChoiceModel, maybe: np.ndarray, settled: np.ndarray):
-    """Units (collapsed MECs of the ``maybe`` sub-MDP, single states otherwise) in
-    Gauss-Seidel order (nearest to ``settled`` first) and the exit choices.
+@dataclass(frozen=True, eq=False)
+class _Units:
+    """The undecided states grouped for interval iteration.
+
+    Attributes:
+        ptr, states: CSR of the units (collapsed MECs of the ``maybe`` sub-MDP, single
+            states otherwise), in Gauss-Seidel order: nearest to the settled states first.
+        exit_ok: bool ``(n_choices,)``: the choice leaves its unit (counts in a sweep).
+        inner: bool ``(n_choices,)``: the choice stays inside a collapsed MEC.
+
     """
+
+    ptr: np.ndarray
+    states: np.ndarray
+    exit_ok: np.ndarray
+    inner: np.ndarray
+
+
+def _units(p: ChoiceModel, maybe: np.ndarray, settled: np.ndarray) -> _Units:
     cs = p.choice_state
-    inner = _stays(p, maybe) & maybe[cs]
-    mecs = end_components(p, inner)
-    exit_ok = ~mecs.choice_in
+    mecs = end_components(p, _stays(p, maybe) & maybe[cs])
     states = np.flatnonzero(maybe)
     unit = np.where(mecs.label[states] >= 0, mecs.label[states], -1)
     n_mec = int(mecs.label.max(initial=-1)) + 1
@@ -189,8 +152,8 @@ def _units(p: ChoiceModel, maybe: np.ndarray, settled: np.ndarray):
     order = np.lexsort((unit, key[unit]))
     states, unit = states[order], unit[order]
     bounds = np.flatnonzero(np.r_[True, unit[1:] != unit[:-1]])
-    unit_ptr = np.r_[bounds, len(states)].astype(np.int64)
-    return unit_ptr, states.astype(np.int64), exit_ok
+    ptr = np.r_[bounds, len(states)].astype(np.int64)
+    return _Units(ptr=ptr, states=states.astype(np.int64), exit_ok=~mecs.choice_in, inner=mecs.choice_in)
 
 
 def _distance_to(p: ChoiceModel, goal: np.ndarray) -> np.ndarray:
@@ -208,21 +171,29 @@ def _distance_to(p: ChoiceModel, goal: np.ndarray) -> np.ndarray:
 
 
 def _iterate(
-    p: ChoiceModel, lo, hi, maybe, settled, precision: float, max_seconds: float, max_sweeps: int | None = None
+    p: ChoiceModel, units: _Units, lo, hi, precision: float, max_seconds: float, max_sweeps: int | None = None
 ) -> int:
-    """Interval iteration on the ``maybe`` states, in place; returns the sweeps done.
+    """Interval iteration on the units' states, in place; returns the sweeps done.
+
     Stops at ``2 * precision``, after ``max_sweeps`` sweeps, or after ``max_seconds``.
+    Between compiled chunks, units already within ``2 * precision`` are dropped from
+    the sweeps (their bounds stay valid and only ever tighten).
     """
-    unit_ptr, states, exit_ok = _units(p, maybe, settled)
-    args = (unit_ptr, states, p.choice_ptr, p.tr_ptr, p.tr_dst, p.tr_prob.astype(np.float64), exit_ok)
+    args = (p.choice_ptr, p.tr_ptr, p.tr_dst, p.tr_prob.astype(np.float64), units.exit_ok)
+    ptr, states = units.ptr, units.states
     deadline = time.monotonic() + max_seconds
     sweeps = 0
-    while True:
+    while len(states):
         chunk = _SWEEPS_PER_CALL if max_sweeps is None else min(_SWEEPS_PER_CALL, max_sweeps - sweeps)
-        done, gap = interval_sweeps(*args, lo, hi, 2.0 * precision, chunk)
+        done, gap = interval_sweeps(ptr, states, *args, lo, hi, 2.0 * precision, chunk)
         sweeps += done
         if gap <= 2.0 * precision or time.monotonic() > deadline or sweeps == max_sweeps:
-            return sweeps
+            break
+        wide = np.maximum.reduceat(hi[states] - lo[states], ptr[:-1]) > 2.0 * precision
+        sizes = np.diff(ptr)[wide]
+        states = np.concatenate([states[a:b] for a, b in zip(ptr[:-1][wide], ptr[1:][wide], strict=True)])
+        ptr = np.r_[0, np.cumsum(sizes)].astype(np.int64)
+    return sweeps
 
 
 # --------------------------------------------------------- maximal reachability
@@ -243,7 +214,7 @@ class Reach:
     policy_bounds: Bounds
 
 
-ITERATION_FIRST_SWEEPS = 1000
+ITERATION_FIRST_SWEEPS = 200
 """Interval iteration runs this many sweeps before policy iteration with a certified upper
 bound takes over (the upper bound of interval iteration can stall for 10^15 sweeps on
 models where some policies drift, e.g. frozen lakes)."""
@@ -281,10 +252,11 @@ def max_reach(
     sweeps = 0
     method = "graph"
     deadline = time.monotonic() + max_seconds
-    if maybe.any():
+    units = _units(p, maybe, one) if maybe.any() else None
+    if units is not None:
         method = "interval iteration"
-        sweeps = _iterate(p, lo, hi, maybe, one, precision, max_seconds, ITERATION_FIRST_SWEEPS)
-    policy = _justified_policy(p, lo, target, one, maybe)
+        sweeps = _iterate(p, units, lo, hi, precision, max_seconds, ITERATION_FIRST_SWEEPS)
+    policy = _justified_policy(p, lo, target, one, maybe, units)
     own = _policy_bounds(p, policy, target, precision, max_seconds, _QUICK_SWEEPS)
     if maybe.any() and float(np.max(hi - np.maximum(lo, own.lower))) > 2.0 * precision:
         policy, own, upper = _policy_iteration(p, policy, own, target, one, maybe, precision, deadline)
@@ -292,7 +264,7 @@ def max_reach(
             hi = np.minimum(hi, upper)
             method = "policy iteration, certified"
         elif time.monotonic() < deadline:
-            sweeps += _iterate(p, lo, hi, maybe, one, precision, deadline - time.monotonic())
+            sweeps += _iterate(p, units, lo, hi, precision, deadline - time.monotonic())
     if own.precision > precision and time.monotonic() < deadline:
         own = _policy_bounds(p, policy, target, precision, deadline - time.monotonic())
     lo = np.maximum(lo, own.lower)
@@ -304,7 +276,7 @@ _QUICK_SWEEPS = 500
 certificate is what counts; a policy whose chain needs iteration is improved anyway)."""
 
 
-def _justified_policy(p: ChoiceModel, lo: np.ndarray, target, one, maybe) -> np.ndarray:
+def _justified_policy(p: ChoiceModel, lo: np.ndarray, target, one, maybe, units: _Units | None) -> np.ndarray:
     """In ``one`` a choice that stays in ``one`` towards ``target``; in ``maybe`` a
     choice whose value under ``lo`` is at least ``lo`` (or one inside a collapsed
     end component), towards ``target``; elsewhere the first choice.
@@ -312,8 +284,8 @@ def _justified_policy(p: ChoiceModel, lo: np.ndarray, target, one, maybe) -> np.
     cs = p.choice_state
     q_lo = _matrix(p) @ lo
     allowed = np.where(one[cs], _stays(p, one), q_lo >= lo[cs] - 1e-12)
-    if maybe.any():
-        allowed |= end_components(p, _stays(p, maybe) & maybe[cs]).choice_in & maybe[cs]
+    if units is not None:
+        allowed |= units.inner
     policy = attractor(p, allowed, target, (one | maybe) & ~target)
     rest = (policy < 0) & ~target & (np.diff(p.choice_ptr) > 0)
     policy[rest] = p.choice_ptr[:-1][rest]
@@ -339,6 +311,9 @@ def _policy_chain(p: ChoiceModel, policy: np.ndarray):
     return sp.csr_matrix((w[keep], (rows, p.tr_dst[keep])), shape=(p.n_states, p.n_states))
 
 
+_NOISE = 1e-14
+"""Gains below this are not trusted in policy iteration's last rounds."""
+
 RAISE_SWEEPS = 20_000
 """Gauss-Seidel sweeps allowed to raise a candidate upper bound to a pre-fixed point."""
 
@@ -350,35 +325,87 @@ def _policy_iteration(p: ChoiceModel, policy, own: Bounds, target, one, maybe, p
     """
     M = _matrix(p)
     cs = p.choice_state
+    strict = True
     for _ in range(100):
         x = own.value
         q = M @ x
-        best = _state_max(p, q)
-        # Gains below the evaluation's error are noise: switching on them cycles.
-        noise = max(1e-14, own.precision / 8)
-        improve = maybe & (best > x + noise)
-        if not improve.any() or time.monotonic() > deadline:
+        # First a gain counts only beyond the certified error of the values it compares
+        # (per state: most values are exact to 1e-17, a few of a drifting chain only to
+        # 1e-12); once nothing passes that, gains beyond 1e-14 (the solve's actual error
+        # is a few 1e-15) count, and a switch is kept only if no value falls by more
+        # than that (true improvements never lower a value).
+        err = own.upper - own.lower
+        noise = M @ err + err[cs] + 4e-16 if strict else _NOISE
+        better = (q - x[cs] > noise) & maybe[cs]
+        if not better.any():
+            if not strict:
+                break
+            strict = False
+            continue
+        if time.monotonic() > deadline:
             break
-        pick = np.flatnonzero((q >= best[cs]) & improve[cs])
+        score = np.where(better, q, -np.inf)
+        pick = np.flatnonzero(better & (score >= _state_max(p, score)[cs]))
         first = np.unique(cs[pick], return_index=True)[1]
         candidate = policy.copy()
         candidate[cs[pick[first]]] = pick[first]
         evaluated = _policy_bounds(p, candidate, target, precision, deadline - time.monotonic(), _QUICK_SWEEPS)
         if evaluated.precision > max(own.precision, precision):
             break  # its chain is ill-conditioned: keep the policy whose values are certified
+        if not strict and np.any(evaluated.value[maybe] < own.value[maybe] - _NOISE):
+            break  # a switch on rounding noise: keep the policy
         policy, own = candidate, evaluated
-    # Candidate upper bound just above the policy's values, raised until B cannot raise it.
+    upper = _certify_upper(p, own, one, maybe, precision, deadline)
+    return policy, own, upper
+
+
+def _certify_upper(p: ChoiceModel, own: Bounds, one, maybe, precision: float, deadline: float):
+    """An upper bound on Pmax just above the policy's values, proved to be a pre-fixed
+    point of the Bellman operator, or None.
+
+    First the candidate ``own.upper + precision / 2`` is raised state by state
+    (:func:`~deepqsq.exact.iterate.raise_sweeps`). Where a policy can circulate for
+    millions of steps among states of nearly equal value, that raising converges as
+    slowly as value iteration; then the candidate is raised on *units* instead, the
+    strongly connected sets of such states (near-tie choices, values within
+    ``precision / 10``), each raised at once to its best conditional exit value
+    (:func:`~deepqsq.exact.iterate.raise_unit_sweeps`), which is sound for any
+    grouping but looser.
+    """
+    states = np.flatnonzero(maybe).astype(np.int64)
+    model = (p.choice_ptr, p.tr_ptr, p.tr_dst, p.tr_prob.astype(np.float64))
     u = np.where(one, 1.0, 0.0)
     u[maybe] = np.minimum(own.upper[maybe] + precision / 2, 1.0)
-    states = np.flatnonzero(maybe).astype(np.int64)
-    args = (states, p.choice_ptr, p.tr_ptr, p.tr_dst, p.tr_prob.astype(np.float64), u)
     for _ in range(RAISE_SWEEPS // _SWEEPS_PER_CALL):
-        _, verified = raise_sweeps(*args, _SWEEPS_PER_CALL)
+        _, verified = raise_sweeps(states, *model, u, _SWEEPS_PER_CALL)
         if verified:
-            return policy, own, u
+            return u
         if float(np.max(u[maybe] - own.lower[maybe])) > 2.0 * precision or time.monotonic() > deadline:
-            break  # raised past the precision asked: no use going on
-    return policy, own, None
+            break
+    # Units: SCCs of the transitions of near-tie choices between states of near-equal value.
+    cs, tc = p.choice_state, p.tr_choice
+    x = own.value
+    gain = _matrix(p) @ x - x[cs]
+    tie = ((gain >= -precision / 10) & maybe[cs])[tc] & maybe[p.tr_dst]
+    tie &= np.abs(x[p.tr_dst] - x[cs[tc]]) <= precision / 10
+    _, label = strongly_connected(p.n_states, cs[tc][tie], p.tr_dst[tie])
+    order = np.argsort(label[states], kind="stable")
+    members = states[order]
+    lab = label[members]
+    ptr = np.r_[np.flatnonzero(np.r_[True, lab[1:] != lab[:-1]]), len(members)].astype(np.int64)
+    unit_of = np.full(p.n_states, -1, dtype=np.int64)
+    unit_of[members] = np.repeat(np.arange(len(ptr) - 1), np.diff(ptr))
+    u = np.where(one, 1.0, 0.0)
+    u[maybe] = own.upper[maybe] + precision / 2
+    u[members] = np.repeat(np.maximum.reduceat(u[members], ptr[:-1]), np.diff(ptr))
+    u = np.minimum(u, 1.0)
+    for _ in range(RAISE_SWEEPS // _SWEEPS_PER_CALL):
+        _, verified = raise_unit_sweeps(ptr, members, unit_of, *model, u, _SWEEPS_PER_CALL)
+        if verified:
+            return u
+        if time.monotonic() > deadline:
+            break
+    return None
 
 
 def mec_policy(p, mecs: EndComponents) -> np.ndarray:
@@ -526,7 +553,7 @@ def chain_reach(
         lo[idx], hi[idx] = certified
     if certified is None or float(np.max(hi[idx] - lo[idx])) > 2.0 * precision:
         chain = _Chain(np.arange(n + 1, dtype=np.int64), P.indptr.astype(np.int64), P.indices.astype(np.int64), P.data)
-        sweeps = _iterate(chain, lo, hi, maybe, one, precision, max_seconds, max_sweeps)
+        sweeps = _iterate(chain, _units(chain, maybe, one), lo, hi, precision, max_seconds, max_sweeps)
         return Bounds(lower=lo, upper=hi, method="interval iteration", sweeps=sweeps)
     return Bounds(lower=lo, upper=hi, method=method)
 

@@ -17,6 +17,21 @@ import numpy as np
 
 from deepqsq.exact import build_product, horizon_metrics, max_expected_rounds, pmax, policy_satisfaction
 
+EVAL_SWEEPS = 5_000
+"""Interval-iteration sweeps allowed per learned policy where its chain's LU
+certificate is not tight (a wandering learned policy): the reported precision says
+what was reached, and the result does not depend on the machine's speed."""
+
+
+def satisfaction(product, policy):
+    """Exact satisfaction of a learned policy, with the sweep cap of training reports."""
+    return policy_satisfaction(product, policy, warn=False, max_sweeps=EVAL_SWEEPS)
+
+
+def horizon(product, policy, steps: int):
+    """Horizon metrics of a learned policy, with the sweep cap of training reports."""
+    return horizon_metrics(product, policy, steps, warn=False, max_sweeps=EVAL_SWEEPS)
+
 
 def _stats(values: np.ndarray) -> dict[str, float]:
     v = np.asarray(values, dtype=float)
@@ -60,7 +75,7 @@ def exact_evaluation(runner, model, task, horizon: int):
     product = build_product(model, task)
     res = pmax(model, task, product=product, warn=False)
     policies = runner.greedy_policy(product)
-    sats = [policy_satisfaction(product, pol) for pol in policies]
+    sats = [satisfaction(product, pol) for pol in policies]
     values = runner.state_values()  # (R, S, E)
     starts = model.start_states
     start_e = task.automaton.next[task.automaton.initial, model.letters(task.ldgba.aps)]
@@ -73,6 +88,8 @@ def exact_evaluation(runner, model, task, horizon: int):
         "product_states": product.n_states,
         "policy_satisfaction": [s.probability for s in sats],
         "policy_satisfaction_mean": float(np.mean([s.probability for s in sats])),
+        "policy_satisfaction_precision": [s.precision for s in sats],
+        "pmax_precision": res.precision,
         "value_error": errors,
         "value_error_max": float(max(errors)),
         "values_start_mean": [
@@ -82,8 +99,10 @@ def exact_evaluation(runner, model, task, horizon: int):
     safe = runner.config.safety.enabled
     safe_policies = runner.greedy_policy(product, safe=True) if safe else None
     if safe:
-        safe_sats = [policy_satisfaction(product, pol).probability for pol in safe_policies]
+        safe_results = [satisfaction(product, pol) for pol in safe_policies]
+        safe_sats = [s.probability for s in safe_results]
         out["safe_policy_satisfaction"] = safe_sats
+        out["safe_policy_satisfaction_precision"] = [s.precision for s in safe_results]
         out["safe_policy_satisfaction_mean"] = float(np.mean(safe_sats))
     # Horizon-bounded metrics always: with Pmax = 0 they are what ranks policies, and
     # with Pmax = 1 (any safe, recurrent policy satisfies the task) E[rounds within H]
@@ -92,7 +111,7 @@ def exact_evaluation(runner, model, task, horizon: int):
     for prefix, pols in (("", policies), ("safe_", safe_policies)):
         if pols is None:
             continue
-        metrics = [horizon_metrics(product, pol, horizon).as_dict() for pol in pols]
+        metrics = [horizon(product, pol, horizon).as_dict() for pol in pols]
         out[f"{prefix}horizon_metrics"] = metrics
         mean = {
             k: float(np.mean([m[k] for m in metrics]))
