@@ -40,7 +40,7 @@ def register(sub) -> None:
         type=_positive,
         default=None,
         metavar="S",
-        help="time allowed for iterative solving before the precision reached is reported (default 600)",
+        help="time allowed for iterative solving before the precision reached is reported (default 120)",
     )
     p.set_defaults(run=run)
 

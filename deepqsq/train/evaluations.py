@@ -90,7 +90,7 @@ class PeriodicEvaluation:
         nan = math.nan
         if prep.model is not None:
             from deepqsq.exact import build_product, max_expected_rounds, pmax
-            from deepqsq.train.report import horizon, satisfaction
+            from deepqsq.train.report import learned_horizon_metrics, learned_satisfaction
 
             if self._product is None:
                 self._product = build_product(prep.model, prep.task)
@@ -105,8 +105,9 @@ class PeriodicEvaluation:
             rows = [head | dict.fromkeys(COLUMNS[6:], nan) for _ in range(runner.runs)]
             for prefix, pols in policies.items():
                 for row, pol in zip(rows, pols, strict=True):
-                    row[f"{prefix}satisfaction"] = satisfaction(product, pol).probability
-                    row[f"{prefix}expected_rounds"] = horizon(product, pol, self.horizon).expected_rounds
+                    row[f"{prefix}satisfaction"] = learned_satisfaction(product, pol).probability
+                    metrics = learned_horizon_metrics(product, pol, self.horizon)
+                    row[f"{prefix}expected_rounds"] = metrics.expected_rounds
             return rows
         results = runner.monte_carlo(episodes=self.mc_episodes, horizon=self.horizon)
         safe = (

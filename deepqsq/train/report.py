@@ -23,12 +23,12 @@ certificate is not tight (a wandering learned policy): the reported precision sa
 what was reached, and the result does not depend on the machine's speed."""
 
 
-def satisfaction(product, policy):
+def learned_satisfaction(product, policy):
     """Exact satisfaction of a learned policy, with the sweep cap of training reports."""
     return policy_satisfaction(product, policy, warn=False, max_sweeps=EVAL_SWEEPS)
 
 
-def horizon(product, policy, steps: int):
+def learned_horizon_metrics(product, policy, steps: int):
     """Horizon metrics of a learned policy, with the sweep cap of training reports."""
     return horizon_metrics(product, policy, steps, warn=False, max_sweeps=EVAL_SWEEPS)
 
@@ -75,7 +75,7 @@ def exact_evaluation(runner, model, task, horizon: int):
     product = build_product(model, task)
     res = pmax(model, task, product=product, warn=False)
     policies = runner.greedy_policy(product)
-    sats = [satisfaction(product, pol) for pol in policies]
+    sats = [learned_satisfaction(product, pol) for pol in policies]
     values = runner.state_values()  # (R, S, E)
     starts = model.start_states
     start_e = task.automaton.next[task.automaton.initial, model.letters(task.ldgba.aps)]
@@ -99,7 +99,7 @@ def exact_evaluation(runner, model, task, horizon: int):
     safe = runner.config.safety.enabled
     safe_policies = runner.greedy_policy(product, safe=True) if safe else None
     if safe:
-        safe_results = [satisfaction(product, pol) for pol in safe_policies]
+        safe_results = [learned_satisfaction(product, pol) for pol in safe_policies]
         safe_sats = [s.probability for s in safe_results]
         out["safe_policy_satisfaction"] = safe_sats
         out["safe_policy_satisfaction_precision"] = [s.precision for s in safe_results]
@@ -111,7 +111,7 @@ def exact_evaluation(runner, model, task, horizon: int):
     for prefix, pols in (("", policies), ("safe_", safe_policies)):
         if pols is None:
             continue
-        metrics = [horizon(product, pol, horizon).as_dict() for pol in pols]
+        metrics = [learned_horizon_metrics(product, pol, horizon).as_dict() for pol in pols]
         out[f"{prefix}horizon_metrics"] = metrics
         mean = {
             k: float(np.mean([m[k] for m in metrics]))
