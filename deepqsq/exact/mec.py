@@ -122,25 +122,15 @@ def _tarjan(n, choice_ptr, tr_ptr, tr_dst, active, comp, dirty, first):
     on_stack = np.zeros(n, dtype=np.bool_)
     stack = np.empty(n, dtype=np.int64)
     # Call stack: node, current choice, current transition.
-    cs_node = np.empty(n, dtype=np.int64)
-    cs_choice = np.empty(n, dtype=np.int64)
-    cs_tr = np.empty(n, dtype=np.int64)
+    frames = np.empty((3, n), dtype=np.int64)
+    cs_node, cs_choice, cs_tr = frames[0], frames[1], frames[2]
     counter = 0
     n_comp = first
     top = 0
     for root in range(n):
         if index[root] >= 0 or not dirty[root]:
             continue
-        depth = 0
-        cs_node[0] = root
-        cs_choice[0] = choice_ptr[root]
-        cs_tr[0] = tr_ptr[choice_ptr[root]] if choice_ptr[root] < choice_ptr[root + 1] else 0
-        index[root] = counter
-        low[root] = counter
-        counter += 1
-        stack[top] = root
-        top += 1
-        on_stack[root] = True
+        depth, counter, top = _push(root, -1, counter, top, choice_ptr, tr_ptr, frames, index, low, stack, on_stack)
         while depth >= 0:
             x = cs_node[depth]
             c = cs_choice[depth]
@@ -160,16 +150,9 @@ def _tarjan(n, choice_ptr, tr_ptr, tr_dst, active, comp, dirty, first):
                     if index[y] < 0:
                         cs_choice[depth] = c
                         cs_tr[depth] = t
-                        depth += 1
-                        cs_node[depth] = y
-                        cs_choice[depth] = choice_ptr[y]
-                        cs_tr[depth] = tr_ptr[choice_ptr[y]] if choice_ptr[y] < choice_ptr[y + 1] else 0
-                        index[y] = counter
-                        low[y] = counter
-                        counter += 1
-                        stack[top] = y
-                        top += 1
-                        on_stack[y] = True
+                        depth, counter, top = _push(
+                            y, depth, counter, top, choice_ptr, tr_ptr, frames, index, low, stack, on_stack
+                        )
                         descended = True
                         break
                     elif on_stack[y] and index[y] < low[x]:
@@ -197,3 +180,17 @@ def _tarjan(n, choice_ptr, tr_ptr, tr_dst, active, comp, dirty, first):
                 if low[x] < low[parent]:
                     low[parent] = low[x]
     return n_comp
+
+
+@njit(cache=True, inline="always")
+def _push(y, depth, counter, top, choice_ptr, tr_ptr, frames, index, low, stack, on_stack):
+    """Tarjan: enter ``y`` (a new frame on the call stack, a new entry on the stack)."""
+    depth += 1
+    frames[0, depth] = y
+    frames[1, depth] = choice_ptr[y]
+    frames[2, depth] = tr_ptr[choice_ptr[y]] if choice_ptr[y] < choice_ptr[y + 1] else 0
+    index[y] = counter
+    low[y] = counter
+    stack[top] = y
+    on_stack[y] = True
+    return depth, counter + 1, top + 1
