@@ -257,6 +257,8 @@ def test_paper_epsilon_rule_takes_jumps_at_once():
     [
         ["safety.update=global"],
         ["safety.update=local", "safety.mode=horizon"],
+        ["safety.update=local", "safety.mode=eq20"],
+        ["safety.update=local", "safety.mode=one_step"],
         ["agent.kind=dqn", "dqn.n_envs=2", "dqn.learning_starts=20", "dqn.batch_size=16", "safety.refresh_interval=7"],
         [
             "env.id=deepqsq/ContinuousNav-v0",
@@ -268,7 +270,14 @@ def test_paper_epsilon_rule_takes_jumps_at_once():
             "train.eval_episodes=5",
         ],
     ],
-    ids=["tabular-global", "tabular-local", "dqn-grid", "dqn-nav"],
+    ids=[
+        "tabular-global",
+        "tabular-local-horizon",
+        "tabular-local-eq20",
+        "tabular-local-one-step",
+        "dqn-grid",
+        "dqn-nav",
+    ],
 )
 def test_periodic_evaluation_does_not_change_training(tmp_path, overrides):
     """Evaluating every episode leaves training exactly as without evaluations."""

@@ -370,11 +370,6 @@ class DQNRunner:
             )
         return results
 
-    def refresh_safety(self) -> None:
-        """Nothing to do: evaluations and plots compute the learned tables themselves,
-        leaving the ones the agent acts with (refreshed on their own schedule) alone.
-        """
-
     def greedy_table(self) -> np.ndarray:
         """int ``(S, E)``: run 0's greedy product action per product pair (model envs)."""
         n_s, n_e = self.model.n_states, self.task.automaton.n_states

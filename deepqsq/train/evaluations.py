@@ -99,7 +99,6 @@ class PeriodicEvaluation:
             product = self._product
             policies = {"": runner.greedy_policy(product)}
             if prep.config.safety.enabled:
-                runner.refresh_safety()
                 policies["safe_"] = runner.greedy_policy(product, safe=True)
             head = {"method": "exact", "pmax": self._pmax, "max_expected_rounds": self._max_rounds}
             rows = [head | dict.fromkeys(COLUMNS[6:], nan) for _ in range(runner.runs)]

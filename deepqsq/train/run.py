@@ -194,7 +194,6 @@ def train(
     summary = summarize(prep, tr.progress)
     pmax_per_state = summary.pop("_pmax_per_state")
     if config.train.plots:
-        prep.runner.refresh_safety()
         summary["plots"] = write_all(
             out,
             prep.env,

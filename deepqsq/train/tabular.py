@@ -370,21 +370,22 @@ class TabularRunner:
             product: The exact product.
             safe: ``False``: Algorithm 1's output ``argmax_u Q(x, u)`` (line 31);
                 ``True``: Eq. 25 without exploration, ``argmax_u Q(x, u) + beta Q_s(s, u)``
-                (the rule the agent acts by), with the safety values at the end of training.
+                (the rule the agent acts by), with safety values recomputed from the
+                counts so far (:meth:`current_safety`; the agent's own tables are left
+                alone, so evaluating never changes training).
 
         """
         live = product.env_state >= 0
         s = np.where(live, product.env_state, 0)
         e = product.eldgba
         mask = self._mask(s, e) & live[:, None]
+        safety = self.current_safety() if safe else None
         out = []
         for r in range(self.runs):
             scores = self.q.q[r, s, e]
             if safe:
                 n_eps = scores.shape[1] - self.model.n_actions
-                qs = np.concatenate(
-                    [self.safety.qs[r][s], np.repeat(self.safety.us[r][s][:, None], n_eps, axis=1)], axis=1
-                )
+                qs = np.concatenate([safety.qs[r][s], np.repeat(safety.us[r][s][:, None], n_eps, axis=1)], axis=1)
                 scores = scores + self.safety_params.beta * qs
             out.append(greedy_policy(scores, mask))
         return np.stack(out)
@@ -415,13 +416,21 @@ class TabularRunner:
         return np.argmax(np.where(mask, self.q.q[0, s, e], -np.inf), axis=1).reshape(n_s, n_e)
 
     def safety_tables(self) -> tuple[np.ndarray, np.ndarray] | None:
-        """Run 0's ``(V_s, max_a Q_s)`` per state (Eq. 19 and the maximal action safety)."""
-        qs = np.where(self.model.available, self.safety.qs[0], -np.inf).max(axis=1)
-        return self.safety.vs[0].copy(), qs
+        """Run 0's ``(V_s, max_a Q_s)`` per state (Eq. 19 and the maximal action safety),
+        recomputed from the counts so far.
+        """
+        safety = self.current_safety()
+        qs = np.where(self.model.available, safety.qs[0], -np.inf).max(axis=1)
+        return safety.vs[0].copy(), qs
 
-    def refresh_safety(self) -> None:
-        """Recompute every run's safety values (for reports and plots)."""
-        recompute(self.safety, self.safety_params, self.model.available)
+    def current_safety(self) -> SafetyArrays:
+        """Every run's safety values recomputed from its counts so far (Eq. 18-20), in a
+        copy: with local updates the agent's own ``Q_s`` is refreshed only where it
+        steps, and evaluation must not change what it acts with.
+        """
+        safety = SafetyArrays(*(a.copy() for a in self.safety))
+        recompute(safety, self.safety_params, self.model.available)
+        return safety
 
     # ------------------------------------------------------- checkpoints
     def state_dict(self) -> dict:
