@@ -170,7 +170,7 @@ def test_slippery_horizon_metrics_are_proper_probabilities():
 
 @pytest.mark.parametrize("formula, expected", [("b U X b", 0.7), ("a U X X b", 1 / 2 + 1 / 4 + 1 / 12)])
 def test_notes_formulas_lose_nothing(formula, expected):
-    """NOTES section 4: a semi-deterministic automaton loses probability on these."""
+    """docs/paper.md, automata: a semi-deterministic automaton loses probability on these."""
     # One state chain with labels drawn i.i.d.: a w.p. 1/2, b w.p. p_b, so values are closed-form.
     if formula == "b U X b":
         # s0 (start, unlabelled) then i.i.d. b w.p. 0.7: b U X b holds iff the 2nd letter is b

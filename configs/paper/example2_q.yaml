@@ -1,11 +1,11 @@
 # The paper's Example 2 (Fig. 12), the 10 x 10 slippery grid (15% uniform slips):
 # Q-learning without safety values (Table 1, first row). Budget of the paper: 10 runs x 1,000 episodes x 4,000 steps.
-# Pmax = 0 here (NOTES 2.10): the summary reports horizon-bounded metrics instead.
+# Pmax = 0 here (docs/paper.md R10): the summary reports horizon-bounded metrics instead.
 env:
   id: deepqsq/SlipperyGrid-v0
   kwargs: {p: 0.15}
 task:
-  formula: GF(goal1 & F goal2) & G !unsafe   # Eq. 32 as NOTES 2.5 reads it
+  formula: GF(goal1 & F goal2) & G !unsafe   # Eq. 32 as docs/paper.md R5 reads it
   r_F: 0.99
   gamma_F: 0.99999
   shaping: false

@@ -1,6 +1,6 @@
 """LTL → LDGBA (Definition 1) with Spot, limit-deterministic for every formula.
 
-The construction (NOTES section 4) starts from Spot's *deterministic* automaton with
+The construction (docs/paper.md, automata) starts from Spot's *deterministic* automaton with
 generic (Emerson-Lei) transition-based acceptance, which keeps the product good for
 MDPs: no probability is lost by the agent resolving nondeterminism.
 

@@ -4,7 +4,7 @@ An E-LDGBA state is a pair ``(q, T)``: an LDGBA state and the *frontier* ``T``, 
 accepting sets not yet visited in the current round, stored as a bit mask (bit ``j``
 stands for ``F_{j+1}``). We store the frontier *after* the update for the state just
 entered; whether a transition is accepting is a property of the transition, computed
-from the frontier before the update (NOTES section 2.3):
+from the frontier before the update (docs/paper.md R3):
 
 * on entering ``q'``, every ``F_j`` in ``T`` that contains ``q'`` is removed;
 * the transition is *accepting* (reward ``1 - r_F``, Eq. 11) iff it removed a set;
@@ -29,7 +29,7 @@ from deepqsq.automata.ldgba import LDGBA
 
 
 def frontier_update(frontier, sets, full: int):
-    """Eq. 9 as resolved in NOTES section 2.3, on bit masks (ints or int arrays).
+    """Eq. 9 as resolved in docs/paper.md R3, on bit masks (ints or int arrays).
 
     Args:
         frontier: ``T`` before the step (bit ``j`` = ``F_{j+1}`` not yet visited).

@@ -159,7 +159,7 @@ def translate_deterministic(f: Any) -> Any:
     """Spot's deterministic automaton with generic (Emerson-Lei) acceptance for ``f``."""
     spot = _spot()
     aut = spot.translate(f, "generic", "deterministic")
-    if not spot.is_deterministic(aut):  # pragma: no cover - never seen (NOTES section 4)
+    if not spot.is_deterministic(aut):  # pragma: no cover - never seen (docs/paper.md, automata)
         raise RuntimeError(f"Spot did not return a deterministic automaton for {f}")
     return aut
 

@@ -50,7 +50,7 @@ class AgentConfig:
     alpha: float = 0.1
     """The constant learning rate, or the exponent of learning_rate: power (in (0.5, 1])."""
     epsilon_actions: Literal["learned", "paper"] = "learned"
-    """ε-actions: learned like the others (NOTES section 7) or taken whenever available (Alg. 1 line 18)."""
+    """ε-actions: learned like the others (docs/paper.md R11) or taken whenever available (Alg. 1 line 18)."""
 
 
 @dataclass(frozen=True)
@@ -126,7 +126,7 @@ class SafetyConfig:
     beta: float = 1.0
     """Weight of the action safety value in argmax Q + beta Q_s (Eq. 25)."""
     mode: Literal["one_step", "eq20", "horizon"] = "one_step"
-    """Q_s: probability that the next state is safe (NOTES 2.2), Eq. 20 literally, or H-step."""
+    """Q_s: probability that the next state is safe (docs/paper.md R2), Eq. 20 literally, or H-step."""
     horizon: int = 3
     """H for mode horizon: probability of staying safe for H steps under the safest actions."""
     update: Literal["global", "local"] = "global"

@@ -8,8 +8,8 @@ The agent's own transitions train two networks:
 * ``P̄(s' | s, a)``: on grids a categorical over the 5 displacements stay, up, down,
   left, right; on continuous states a Gaussian mixture over the displacement.
 
-``Q_s(s, a) = E_{s' ~ P̄(. | s, a)} u(s')`` (Eq. 23 in the one-step form NOTES section
-2.2 chooses): an exact sum over displacements on grids, ``samples`` draws on
+``Q_s(s, a) = E_{s' ~ P̄(. | s, a)} u(s')`` (Eq. 23 in the one-step form of docs/paper.md
+R2): an exact sum over displacements on grids, ``samples`` draws on
 continuous states. ``V_s(s) = min_a Q_s(s, a)`` (Eq. 22). On grids the values of all
 states are tabulated after every ``refresh_interval`` updates; on continuous states
 they are computed for the current positions at each step.

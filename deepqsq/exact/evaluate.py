@@ -7,7 +7,7 @@
   product policy, deterministic or stochastic (its Markov chain's accepting bottom
   SCCs and their absorption probabilities).
 * :func:`horizon_metrics`: horizon-bounded exact metrics of a policy for tasks
-  where Pmax is 0 (NOTES section 2.10): the probability of no violation within
+  where Pmax is 0 (docs/paper.md R10): the probability of no violation within
   ``H`` steps, the expected number of completed rounds within ``H`` steps, and the
   probability of completing one round before any violation.
 
@@ -291,7 +291,7 @@ def _check_precision(what: str, bounds: Bounds, precision: float, warn: bool) ->
 
 @dataclass(frozen=True, eq=False)
 class HorizonMetrics:
-    """Result of :func:`horizon_metrics` (NOTES section 2.10).
+    """Result of :func:`horizon_metrics` (docs/paper.md R10).
 
     Each metric is given from the initial distribution and per environment start
     state (``*_per_state`` arrays).

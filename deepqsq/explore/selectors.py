@@ -6,7 +6,7 @@ small Python object (:class:`Selector`: a ``kind`` code and a per-episode parame
 and one compiled function, :func:`select_one`, dispatching on the code, so the
 tabular training kernel and the batched deep learner share the same code.
 
-Ties are broken uniformly at random (NOTES section 2.8): ``np.argmax`` would pick the
+Ties are broken uniformly at random (docs/paper.md R8): ``np.argmax`` would pick the
 first action and bias early learning.
 """
 

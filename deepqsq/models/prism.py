@@ -365,7 +365,7 @@ def storm_formula(formula) -> str:
     """An LTL formula in Storm's syntax, fully parenthesised.
 
     Storm lets ``F``, ``G``, ``X`` reach as far right as they can and binds ``U``
-    looser than ``&`` (NOTES section 4), so every operand is parenthesised;
+    looser than ``&`` (docs/paper.md, automata), so every operand is parenthesised;
     ``W``, ``M``, ``R``, ``->``, ``<->`` and ``xor`` are rewritten with Spot first.
     """
     import spot

@@ -155,7 +155,7 @@ def step_run(T: ProductTables, s: int, e: int, a: int, u: float):
 @njit(cache=True, inline="always")
 def shaping_step(T: ProductTables, tphi: np.ndarray, r: int, accepting: bool, completed: bool, e1: int) -> float:
     """Eq. 13-15 after an environment step of run ``r`` into ``e1``: the bonus, and
-    the update of the run's shaping frontier ``tphi[r]`` (NOTES section 2.4).
+    the update of the run's shaping frontier ``tphi[r]`` (docs/paper.md R4).
     """
     bonus = T.bonus if (not accepting and tphi[r, e1]) else 0.0
     if completed:

@@ -6,17 +6,17 @@ batched product and the exact evaluator, so all three agree on every number.
 Reward and discount (Eq. 11-12), per product transition ``x -> x'``:
 
 * ``R = 1 - r_F`` and ``gamma = r_F`` when the transition is accepting (it removes an
-  accepting set from the frontier, NOTES section 2.3);
+  accepting set from the frontier, docs/paper.md R3);
 * ``R = 0`` and ``gamma = gamma_F`` otherwise, ε-moves included.
 
 Shaping (Eq. 13-15, optional): ``R' = R + gamma * Phi(x') - Phi(x)`` with
 ``Phi(x) = 1 - r_F`` iff the automaton state of ``x`` is in the shaping frontier
 ``T_Phi`` of not yet visited, non-accepting automaton states (Eq. 15). We store
 E-LDGBA states with the frontier after the update, where "accepting" is a property
-of the transition entering a state (NOTES section 2.3); so the paper's
+of the transition entering a state (docs/paper.md R3); so the paper's
 ``T_Phi0 = Q̄ minus (Q̄_F, q̄0, Q̄_sink)`` becomes: every live E-LDGBA state except
 the initial one, entered by a *non-accepting* transition. Per step, with ``T_Phi``
-read before the step (NOTES section 2.4):
+read before the step (docs/paper.md R4):
 
 * a non-accepting, non-ε transition into ``e' ∈ T_Phi`` earns ``gamma_F * (1 - r_F)``
   and removes ``e'`` from ``T_Phi``;
@@ -57,9 +57,9 @@ class Task:
         gamma_F: Discount on every other transition.
         shaping: Add the potential-based shaping of Eq. 13-15.
         on_violation: ``"continue"`` (the run goes on after the automaton enters a
-            rejecting sink, NOTES section 2.7) or ``"terminate"`` (the episode ends
+            rejecting sink, docs/paper.md R7) or ``"terminate"`` (the episode ends
             there: every sink has value 0).
-        unsafe: Labels whose states are unsafe (Eq. 17 as NOTES section 2.1 reads it:
+        unsafe: Labels whose states are unsafe (Eq. 17 as docs/paper.md R1 reads it:
             ``L(s) ∩ L_us ≠ ∅``). Default: the propositions that alone violate the
             safety part of the formula (``c`` for ``G !c``).
         ldgba: The LDGBA (built from ``formula`` when not given).

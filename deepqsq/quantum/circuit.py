@@ -17,10 +17,10 @@ tests hold golden tables for them):
 * **Iterations**: the loop of Algorithm 2, ``while iteration < pi/(4 theta) - 1/2``
   with ``sin theta = 1/sqrt(2**n)``, i.e. the bound rounded up. The bound is computed
   with a tolerance: for ``n = 2`` it is exactly 1 but evaluates to
-  0.9999999999999998 in floating point (NOTES section 5).
+  0.9999999999999998 in floating point (docs/paper.md, quantum).
 * **Decomposition**: transpiled at ``optimization_level=0`` into
   ``h, x, cx, t, tdg, p, rz`` (the multi-controlled X without extra ancillas).
-  Higher optimization levels merge gates and change the noise (NOTES section 5).
+  Higher optimization levels merge gates and change the noise (docs/paper.md, quantum).
 * **Noise** (the paper's qiskit noise model): depolarizing error ``p_gate`` after
   every ``h`` and ``x`` (one-qubit) and every ``cx`` (two-qubit); the phase gates
   ``t, tdg, p, rz`` are noiseless; each measured bit is flipped with probability

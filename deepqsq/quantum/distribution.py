@@ -1,7 +1,7 @@
 """Outcome distributions of the noisy Grover circuit: exact tables and real shots.
 
 One noisy single-shot selection is one draw from a fixed table
-``P(outcome | n, marked, p_gate, p_meas)`` (NOTES section 5). Two methods give it:
+``P(outcome | n, marked, p_gate, p_meas)`` (docs/paper.md, quantum). Two methods give it:
 
 * ``exact``: Aer's density-matrix simulation of the decomposed circuit with the gate
   noise, then the readout confusion matrix (``save_probabilities`` ignores readout
@@ -17,7 +17,7 @@ One noisy single-shot selection is one draw from a fixed table
 names no action: it is rejected and the circuit is measured again, so the action
 distribution is the outcome distribution restricted to ``0..M-1`` and renormalised.
 Mapping such outcomes to the greedy action or taking them modulo ``M`` would move
-probability to particular actions and distort exploration (NOTES section 5).
+probability to particular actions and distort exploration (docs/paper.md, quantum).
 """
 
 from __future__ import annotations

@@ -3,12 +3,12 @@
 The agent observes the safety status of the states it visits and counts its
 transitions:
 
-* Eq. 17 (as NOTES section 2.1 reads it): ``u_s(s) = 0`` if ``L(s) ∩ L_us ≠ ∅``,
+* Eq. 17 (as docs/paper.md R1 reads it): ``u_s(s) = 0`` if ``L(s) ∩ L_us ≠ ∅``,
   else 1; or, with noisy labels, the running average of Eq. 21
   ``u_s ← u_s + (obs - u_s) / (N_s(s) + 1)``;
 * Eq. 18: the MLE ``p̃(s, a, s') = N(s, a, s') / N(s, a)``;
 * Eq. 19: ``V_s(s) = min_a Σ_s' p̃(s, a, s') u_s(s')``;
-* ``Q_s(s, a)``, by ``mode`` (NOTES section 2.2):
+* ``Q_s(s, a)``, by ``mode`` (docs/paper.md R2):
 
   - ``one_step`` (default): ``Σ_s' p̃(s, a, s') u_s(s')``, the probability that the
     next state is safe (what the paper's text and Fig. 8 describe);

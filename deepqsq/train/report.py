@@ -3,7 +3,7 @@
 For environments with an exact model the learned greedy policy of every run is
 evaluated on the product MDP: its exact satisfaction probability next to Pmax, the
 value error ``max_s |U(s, q0) - Pmax(s)|`` over the start states, and, when Pmax
-from the start is 0 (NOTES section 2.10), the horizon-bounded metrics with
+from the start is 0 (docs/paper.md R10), the horizon-bounded metrics with
 ``H = steps_per_episode``. With safety values on, the same for the *safe* greedy
 policy ``argmax Q + beta Q_s`` (``safe_policy_satisfaction``, ``safe_horizon_*``):
 Algorithm 1 outputs ``argmax Q``, the agent acts by Eq. 25.

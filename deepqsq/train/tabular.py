@@ -364,7 +364,7 @@ class TabularRunner:
     # ------------------------------------------------------- evaluation
     def greedy_policy(self, product: ExactProduct, safe: bool = False) -> np.ndarray:
         """float ``(R, n_product, U)``: each run's greedy policy on the product states,
-        ties split uniformly as the agent breaks them (NOTES section 2.8).
+        ties split uniformly as the agent breaks them (docs/paper.md R8).
 
         Args:
             product: The exact product.

@@ -8,7 +8,7 @@ unsafe), ``observation``. Task: ``GF goal1 & GF goal2 & G !unsafe`` or the paper
 
 The default dynamics are "sideways" slips (0.85 intended, 0.075 to each side): with
 the paper's uniform slips every policy eventually steps on an unsafe cell, so Pmax
-would be 0 and could not rank policies (NOTES section 2.10); ``dynamics="uniform",
+would be 0 and could not rank policies (docs/paper.md R10); ``dynamics="uniform",
 p=0.15`` gives the paper's law.
 """
 

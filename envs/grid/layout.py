@@ -1,4 +1,4 @@
-"""Grid layouts in the notation of NOTES section 3, and their exact MDP models.
+"""Grid layouts in the notation of docs/paper.md, environments, and their exact MDP models.
 
 A layout is text, one row per line, tokens separated by spaces:
 

@@ -1,4 +1,4 @@
-"""The paper's two grids (NOTES section 3).
+"""The paper's two grids (docs/paper.md, environments).
 
 * ``deepqsq/SafeAbsorbingGrid-v0``: Example 1, Fig. 6, the "safe absorbing states"
   grid; ``stochastic=True`` gives the intended move with probability 0.8 and each
@@ -6,7 +6,7 @@
   unsafe (``c``). Task: ``PHI1``.
 * ``deepqsq/SlipperyGrid-v0``: Example 2, Fig. 12, a 10 x 10 grid where with
   probability 0.15 the move is replaced by a uniformly random one; start ``S`` at
-  (0, 9). Task: ``PHI2`` (Eq. 32 read as NOTES section 2.5 resolves it).
+  (0, 9). Task: ``PHI2`` (Eq. 32 read as docs/paper.md R5 resolves it).
 """
 
 from __future__ import annotations

@@ -4,7 +4,7 @@ The agent is a point in the unit square. Action ``i`` of ``k`` moves it by ``ste
 heading ``2 pi i / k`` (0 = east, counter-clockwise), plus Gaussian noise of standard
 deviation ``sigma`` per coordinate; the walls of the square stop it (positions are
 clipped). A region is a circle or a polygon with one label; the labels of a position
-are those of the regions containing it (NOTES-style proposition sets).
+are those of the regions containing it (sets of propositions, as on the grids).
 
 Everything is batched: ``step`` moves ``n`` positions at once from given noise, so
 the single gymnasium env, its vector version and the deep learner's batched product
