@@ -1,8 +1,7 @@
 """The product of Definition 4 over a :class:`BatchEnv`, for the deep learner.
 
-Same semantics as :class:`deepqsq.product.ProductEnv` (label of the state entered,
-ε-actions move the automaton only, unavailable actions are no-ops, Eq. 11-15 rewards
-and discounts from the task's tables), written with numpy over the ``n`` rows. The
+The automaton side of every step is :func:`deepqsq.product.law.automaton_step`, the
+one batched implementation of the step law (shared with the gymnasium wrapper). The
 network input of a row is ``[env features, one_hot(q), frontier bits]`` (the
 product's flattened observation).
 """
@@ -14,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from deepqsq.deep.batch_env import BatchEnv
+from deepqsq.product import law
 from deepqsq.product.task import Task
 
 
@@ -71,51 +71,29 @@ class VectorProduct:
     def reset(self, rows: np.ndarray, rng: np.random.Generator) -> None:
         """Start the given rows anew: ``e = delta((q0, F), L(s0))``."""
         self.env.reset(rows, rng)
-        letters = self.env.letters()[rows]
-        self.e[rows] = self.auto.next[self.auto.initial, letters]
-        if self.task.shaping:
-            self.tphi[rows] = self.task.shaping_initial
-            self.tphi[rows, self.e[rows]] = False
+        self.e[rows] = law.start(self.task, self.env.letters()[rows], self.tphi, rows)
 
     def step(self, actions: np.ndarray, active: np.ndarray, rng: np.random.Generator) -> VectorStep:
         """One product action per active row."""
-        auto, task = self.auto, self.task
         actions = np.asarray(actions, dtype=np.int64)
         is_eps = actions >= self.n_env_actions
         env_ok = active & ~is_eps & self.env.available()[self._rows, np.where(is_eps, 0, actions)]
-        moving = np.flatnonzero(env_ok)
-        e0 = self.e.copy()
-        self.env.step(actions, moving, rng)
-        letters = self.env.letters()
-        e_env = auto.next[e0, letters]
-        eps_target = (
-            auto.eps_next[e0, np.where(is_eps, actions - self.n_env_actions, 0)] if auto.n_eps else np.full(self.n, -1)
-        )
-        eps_ok = active & is_eps & (eps_target >= 0)
-        e1 = np.where(env_ok, e_env, np.where(eps_ok, eps_target, e0))
-        accepting = env_ok & auto.accepting[e0, letters]
-        completed = env_ok & auto.round[e0, letters]
-        reward = np.where(env_ok, task.reward_table[e0, letters], 0.0)
-        discount = np.where(env_ok, task.discount_table[e0, letters], task.gamma_F)
-        if task.shaping:
-            bonus = np.where(env_ok, task.shaping_bonus(accepting, self.tphi[self._rows, e1]), 0.0)
-            reward = reward + bonus
-            self.tphi[np.flatnonzero(completed)] = task.shaping_initial
-            visit = np.flatnonzero(env_ok & ~accepting & ~completed)
-            self.tphi[visit, e1[visit]] = False
-        self.e = e1
-        terminated = env_ok & auto.sink[e1] & task.terminate_on_sink
+        self.env.step(actions, np.flatnonzero(env_ok), rng)
+        eps_action = np.where(active & is_eps, actions - self.n_env_actions, -1)
+        out = law.automaton_step(self.task, self.e, self.env.letters(), env_ok, eps_action, self.tphi)
+        self.e = out.eldgba
+        terminated = out.terminated
         cut = getattr(self.env, "last_truncated", None)  # a generic env that cut its episode off
         truncated = np.zeros(self.n, dtype=bool) if cut is None else env_ok & cut & ~terminated
         return VectorStep(
-            reward=reward,
-            discount=discount,
-            accepting=accepting,
-            round_completed=completed,
-            epsilon=is_eps & active,
-            valid=env_ok | eps_ok,
+            reward=out.reward,
+            discount=out.discount,
+            accepting=out.accepting,
+            round_completed=out.round_completed,
+            epsilon=out.epsilon,
+            valid=out.valid,
             terminated=terminated,
             truncated=truncated,
             unsafe=env_ok & self.env.unsafe(),
-            violated=auto.violation[e1],
+            violated=self.auto.violation[out.eldgba],
         )

@@ -40,6 +40,7 @@ import gymnasium as gym
 import numpy as np
 
 from deepqsq.errors import EnvError
+from deepqsq.product import law
 from deepqsq.product.task import Task
 
 Labeler = Callable[[Any, dict[str, Any]], Iterable[str]]
@@ -188,49 +189,38 @@ class ProductEnv(gym.Wrapper):
         obs, info = self.env.reset(seed=seed, options=options)
         labels = self._labels(obs, info)
         self._env_obs, self._env_info = obs, info
-        self._e = self.automaton.start(self._letter(labels))
         if self.task.shaping:
-            self._tphi = self.task.shaping_initial.copy()
-            self._tphi[self._e] = False
+            self._tphi = np.zeros((1, self.automaton.n_states), dtype=bool)
+        self._e = int(law.start(self.task, np.array([self._letter(labels)]), self._tphi)[0])
         self._last_labels = labels
         return self._observation(), self._info(labels, False, False, self.task.gamma_F, False, True)
 
     def step(self, action):
+        """One product step: the law of :func:`deepqsq.product.law.automaton_step` for one run."""
         a = int(action)
         if not 0 <= a < self.action_space.n:
             raise ValueError(f"action {action!r} is outside Discrete({self.action_space.n})")
-        auto, task = self.automaton, self.task
-        if a >= self.n_env_actions:
-            target = int(auto.eps_next[self._e, a - self.n_env_actions])
-            valid = target >= 0
-            if valid:
-                self._e = target
-            labels = self._last_labels
-            info = self._info(labels, False, False, task.gamma_F, True, valid)
-            return self._observation(), 0.0, False, False, info
-        if not self.action_mask()[a]:  # an unavailable action is a no-op: nothing moves
-            info = self._info(self._last_labels, False, False, task.gamma_F, False, False)
-            return self._observation(), 0.0, False, False, info
-        obs, _, env_term, env_trunc, env_info = self.env.step(a)
-        valid = bool(env_info.get("action_valid", True))
-        labels = self._labels(obs, env_info)
-        letter = self._letter(labels)
-        e0 = self._e
-        e1 = int(auto.next[e0, letter])
-        accepting = bool(auto.accepting[e0, letter])
-        completed = bool(auto.round[e0, letter])
-        reward = float(task.reward_table[e0, letter])
-        discount = float(task.discount_table[e0, letter])
-        if task.shaping:
-            tphi = self._tphi
-            reward += float(task.shaping_bonus(accepting, tphi[e1]))
-            if completed:
-                tphi[:] = task.shaping_initial
-            elif not accepting:
-                tphi[e1] = False
-        self._e = e1
-        self._env_obs, self._env_info = obs, env_info
-        self._last_labels = labels
-        terminated = bool(env_term) or (task.terminate_on_sink and bool(auto.sink[e1]))
-        info = self._info(labels, accepting, completed, discount, False, valid)
-        return self._observation(), reward, terminated, bool(env_trunc), info
+        eps = a >= self.n_env_actions
+        moved = not eps and bool(self.action_mask()[a])  # an unavailable env action is a no-op
+        labels, env_term, env_trunc, valid_env = self._last_labels, False, False, True
+        if moved:
+            obs, _, env_term, env_trunc, env_info = self.env.step(a)
+            valid_env = bool(env_info.get("action_valid", True))
+            labels = self._labels(obs, env_info)
+            self._env_obs, self._env_info = obs, env_info
+            self._last_labels = labels
+        out = law.automaton_step(
+            self.task,
+            np.array([self._e]),
+            np.array([self._letter(labels) if moved else 0]),
+            np.array([moved]),
+            np.array([a - self.n_env_actions if eps else -1]),
+            self._tphi,
+        )
+        self._e = int(out.eldgba[0])
+        valid = bool(out.valid[0]) and valid_env
+        info = self._info(
+            labels, bool(out.accepting[0]), bool(out.round_completed[0]), float(out.discount[0]), eps, valid
+        )
+        terminated = bool(env_term) or bool(out.terminated[0])
+        return self._observation(), float(out.reward[0]), terminated, bool(env_trunc), info
