@@ -108,16 +108,16 @@ class ExactProduct:
         return {(int(s), int(e)): x for x, (s, e) in enumerate(zip(self.env_state, self.eldgba, strict=True))}
 
     def index(self, s: int, e: int) -> int:
-        """The product state of ``(s, e)``; sinks map to their collapsed state.
+        """The product state of ``(s, e)``; the violation sink's pairs map to its one
+        collapsed state (reject sinks stay explicit, see the module docstring).
 
         Raises:
             KeyError: If the pair is not reachable.
 
         """
         auto = self.task.automaton
-        if auto.sink[e]:
-            e_norm = int(np.flatnonzero(auto.sink & (auto.violation == auto.violation[e]))[0])
-            return self._lookup[(-1, e_norm)]
+        if auto.violation[e]:
+            return self._lookup[(-1, int(np.flatnonzero(auto.violation)[0]))]
         return self._lookup[(int(s), int(e))]
 
     def action_mask(self) -> np.ndarray:
