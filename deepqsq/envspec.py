@@ -1,11 +1,19 @@
 """Resolving environment specifications: registered ids, ``explicit:PATH``, ``prism:PATH``.
 
-* ``deepqsq/SafeAbsorbingGrid-v0`` (or any gymnasium id): made with ``gymnasium.make``;
-  the ``envs`` package is imported first so that deepqsq's ids are registered.
+* ``deepqsq/SafeAbsorbingGrid-v0`` (or any gymnasium id): made with ``gymnasium.make``.
+  Environment packages register their ids through the ``deepqsq.envs`` entry-point
+  group (this project's ``envs`` package does, see ``pyproject.toml``); every entry
+  point is loaded once before the first ``make``, so deepqsq never imports an
+  environment package by name and a package of yours can register the same way.
 * ``package.module:Name-v0``: the module is imported first (it registers the id),
   as with ``gymnasium.make``; for your own environments.
-* ``explicit:PATH``: an explicit-MDP JSON file (:mod:`deepqsq.models.explicit`).
-* ``prism:PATH``: a PRISM model through stormpy (:mod:`deepqsq.models.prism`).
+* ``explicit:PATH``: an explicit-MDP JSON file (:mod:`deepqsq.models.explicit`), made
+  as ``deepqsq/ExplicitMDP-v0`` with ``path=PATH``.
+* ``prism:PATH``: a PRISM model through stormpy (:mod:`deepqsq.models.prism`), the same
+  with ``kind="prism"``.
+
+The contract an environment can implement to give deepqsq its exact model, labels and
+geometry is :mod:`deepqsq.contract`.
 """
 
 from __future__ import annotations
@@ -15,6 +23,29 @@ from typing import Any
 
 from deepqsq.errors import DeepqsqError, EnvError, one_line
 from deepqsq.models.mdp import ExplicitMDP
+
+ENTRY_POINTS = "deepqsq.envs"
+"""The entry-point group of environment packages: each entry is a function that
+registers the package's gymnasium ids."""
+
+_loaded = False
+
+
+def load_environment_plugins() -> None:
+    """Call every ``deepqsq.envs`` entry point once (they register gymnasium ids)."""
+    global _loaded
+    if _loaded:
+        return
+    from importlib.metadata import entry_points
+
+    for ep in entry_points(group=ENTRY_POINTS):
+        try:
+            ep.load()()
+        except Exception as exc:  # a broken plugin must not break every other environment
+            import warnings
+
+            warnings.warn(f"environment plugin {ep.name!r} ({ep.value}) failed: {one_line(exc)}", stacklevel=2)
+    _loaded = True
 
 
 def make_env(spec: str, kwargs: dict[str, Any] | None = None, **make_kwargs: Any):
@@ -32,17 +63,14 @@ def make_env(spec: str, kwargs: dict[str, Any] | None = None, **make_kwargs: Any
     """
     import gymnasium as gym
 
-    import envs  # noqa: F401  (registers deepqsq's ids)
-
+    load_environment_plugins()
     kwargs = dict(kwargs or {})
     if spec.startswith("explicit:") or spec.startswith("prism:"):
         kind, path = spec.split(":", 1)
-        from envs.explicit import explicit_mdp
-
-        env = explicit_mdp(path=path, kind=kind, **kwargs)
-        if make_kwargs.get("max_episode_steps"):
-            env = gym.wrappers.TimeLimit(env, make_kwargs["max_episode_steps"])
-        return env
+        kwargs.update(path=path, kind=kind)
+        spec = "deepqsq/ExplicitMDP-v0"
+        if spec not in gym.registry:
+            raise EnvError(f"{kind}:PATH needs the environment {spec!r}; is the deepqsq package installed?")
     if ":" in spec:  # "package.module:Name-v0": import the module that registers the id
         module, spec = spec.split(":", 1)
         import importlib
@@ -66,7 +94,9 @@ def make_env(spec: str, kwargs: dict[str, Any] | None = None, **make_kwargs: Any
 
 def exact_model(env) -> ExplicitMDP | None:
     """The exact model behind an environment (through wrappers), if it has one."""
-    return getattr(env.unwrapped, "model", None)
+    from deepqsq.contract import describe
+
+    return describe(env).model
 
 
 def require_model(env, spec: str) -> ExplicitMDP:

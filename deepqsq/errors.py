@@ -33,6 +33,10 @@ class ConfigError(DeepqsqError):
     """An unknown, missing or ill-typed configuration key."""
 
 
+class UsageError(DeepqsqError):
+    """A bad command-line argument."""
+
+
 def one_line(text: str) -> str:
     """Collapse a message to a single line."""
     return " ".join(str(text).split())

@@ -14,7 +14,11 @@ Ids (namespace ``deepqsq``, version 0):
   regions and ``headings`` (4, 8, 16, 32) actions; no exact model.
 
 Every id has a native vector version: ``gymnasium.make_vec(id, num_envs=n)``.
-``gymnasium.make("envs:deepqsq/GridWorld-v0", ...)`` imports this package on the fly.
+``gymnasium.make("envs:deepqsq/GridWorld-v0", ...)`` imports this package on the fly;
+deepqsq itself finds it through the ``deepqsq.envs`` entry point of the project's
+``pyproject.toml`` (:func:`register_all`), without importing it by name. The
+environments implement deepqsq's environment contract (:mod:`deepqsq.contract`): the
+paper's grids declare their default formulas, the grid worlds their geometry.
 """
 
 from __future__ import annotations
@@ -45,16 +49,3 @@ def register_all() -> None:
 
 
 register_all()
-
-
-def default_formula(env_id: str) -> str | None:
-    """The paper's task for the paper's grids (None for other ids)."""
-    from envs.grid.paper import PHI1, PHI2
-
-    two_goals = "GF goal1 & GF goal2 & G !unsafe"
-    return {
-        "deepqsq/SafeAbsorbingGrid-v0": PHI1,
-        "deepqsq/SlipperyGrid-v0": PHI2,
-        "deepqsq/LargeSlipperyGrid-v0": two_goals,
-        "deepqsq/ContinuousNav-v0": two_goals,
-    }.get(env_id)

@@ -34,9 +34,15 @@ from deepqsq.rng import UniformStreams
 
 
 class _ModelMixin:
-    """Observation table and info shared by the single and the vector env."""
+    """Observation table and info shared by the single and the vector env, and the
+    deepqsq environment contract (:mod:`deepqsq.contract`).
+    """
 
     model: ExplicitMDP
+    default_formula: str | None = None
+    """The task to train when a config gives none (set by the factories of the paper's grids)."""
+    label_noise: float = 0.0
+    """Probability that the agent's safety sensor reports the wrong safety status."""
 
     def _setup_model(self, model: ExplicitMDP) -> None:
         self.model = model
@@ -54,6 +60,21 @@ class _ModelMixin:
         """The observation of one state (a fresh array for vector observations)."""
         obs = self._obs_table[state]
         return obs.copy() if isinstance(obs, np.ndarray) else obs
+
+    # ------------------------------------------------ deepqsq contract
+    def exact_model(self) -> ExplicitMDP:
+        """The model this environment simulates."""
+        return self.model
+
+    def grid_geometry(self):
+        """None: an explicit model has no grid (grid worlds override this)."""
+        return None
+
+    def batched(self, aps, unsafe, n: int):
+        """``n`` array copies for deep mode (features: one-hot states)."""
+        from deepqsq.deep.batch_env import ModelBatchEnv
+
+        return ModelBatchEnv(self.model, aps, unsafe, n, np.eye(self.model.n_states, dtype=np.float32))
 
     def state_info(self, state: int) -> dict[str, Any]:
         """The info of a single state."""

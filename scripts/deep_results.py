@@ -284,16 +284,17 @@ def safety(out: Path, figures: Path, deep_prep=None) -> None:
         f"(pairs: {int(avail.sum())} available, {int(many.sum())} with >= 20 tabular visits, "
         f"{int(near.sum())} with exact one-step safety < 1)"
     )
+    from deepqsq.contract import describe
     from deepqsq.train.plots import _grid_of, _plt, _save
 
-    env = deep_prep.env.unwrapped
+    geo = describe(deep_prep.env).grid
     plt = _plt()
     fig, axes = plt.subplots(1, 4, figsize=(17, 4))
     for ax, (title, q) in zip(
         axes[:3], (("exact one-step safety", exact), ("tabular MLE", mle), ("learned (networks)", learned)), strict=True
     ):
         v = np.where(avail, q, np.inf).min(axis=1)
-        im = ax.imshow(_grid_of(env, v), vmin=0.5, vmax=1.0, cmap="viridis")
+        im = ax.imshow(_grid_of(geo, v), vmin=0.5, vmax=1.0, cmap="viridis")
         ax.set_title(f"V_s = min_a Q_s: {title}", fontsize=9)
         ax.set_xticks([])
         ax.set_yticks([])

@@ -227,3 +227,81 @@ def test_continuous_nav_regions_and_vector_env():
     assert truncs[-1] == [True] * 4 and truncs[0] == [False] * 4
     with pytest.raises(Exception, match="headings"):
         gym.make("deepqsq/ContinuousNav-v0", headings=5)
+
+
+def test_the_environment_contract_of_our_ids_and_of_a_plain_env():
+    from deepqsq.contract import GridGeometry, describe
+    from deepqsq.envspec import make_env
+    from envs.grid.paper import PHI1, PHI2
+
+    ex1 = describe(make_env("deepqsq/SafeAbsorbingGrid-v0"))
+    assert ex1.default_formula == PHI1 and ex1.label_names == ("a", "b", "c") and ex1.label_noise == 0.0
+    assert isinstance(ex1.grid, GridGeometry) and (ex1.grid.rows, ex1.grid.cols) == (5, 4)
+    assert ex1.model.n_states == len(ex1.grid.cells) == 19
+    assert describe(make_env("deepqsq/SlipperyGrid-v0")).default_formula == PHI2
+    nav = describe(make_env("deepqsq/ContinuousNav-v0"))
+    assert nav.model is None and nav.grid is None and nav.default_formula.startswith("GF goal1")
+    assert nav.batched(("goal1",), ("unsafe",), 3).n == 3
+    explicit = describe(gym.make("deepqsq/ExplicitMDP-v0", model=ex1.model))
+    assert explicit.model is ex1.model and explicit.grid is None and explicit.default_formula is None
+    plain = describe(gym.make("FrozenLake-v1"))
+    assert (plain.label_names, plain.model, plain.grid, plain.batched, plain.default_formula) == (
+        None,
+        None,
+        None,
+        None,
+        None,
+    )
+
+    class Declares(gym.Wrapper):
+        label_names = ("goal", "hole")
+
+    assert describe(Declares(gym.make("FrozenLake-v1"))).label_names == ("goal", "hole")
+
+
+def test_label_noise_flips_the_safety_sensor_at_its_rate():
+    from deepqsq.errors import LayoutError
+    from envs.grid.paper import safe_absorbing_grid
+
+    env = safe_absorbing_grid(stochastic=True, label_noise=0.3)
+    env.reset(seed=1)
+    flips = [env.step(int(a))[4]["sensor_flipped"] for a in np.random.default_rng(0).integers(0, 4, 4000)]
+    assert abs(np.mean(flips) - 0.3) < 4 * np.sqrt(0.3 * 0.7 / 4000)
+    clean = safe_absorbing_grid()
+    clean.reset(seed=1)
+    assert "sensor_flipped" not in clean.step(0)[4]
+    with pytest.raises(LayoutError, match="label_noise"):
+        safe_absorbing_grid(label_noise=1.0)
+
+
+def test_tabular_learner_draws_the_environments_label_noise():
+    """With Eq. 21's running estimate, a safe cell observed n times under 30% sensor
+    noise has u_s close to 0.7 (1.0 without noise)."""
+    from deepqsq.config import load_config
+    from deepqsq.errors import ConfigError
+    from deepqsq.train.run import prepare
+
+    def trained(noise):
+        sets = [
+            "train.runs=1",
+            "train.episodes=40",
+            "train.steps_per_episode=100",
+            "safety.noisy_labels=true",
+            f"env.kwargs={{stochastic: true, label_noise: {noise}}}",
+        ]
+        prep = prepare(load_config(None, sets))
+        r = prep.runner
+        r.warm_up()
+        for ep in range(1, 41):
+            r.begin_episode(ep)
+            r.advance(100)
+            r.end_episode()
+        unsafe = prep.model.label_mask(prep.task.unsafe)
+        seen = (r.safety.ns[0] >= 30) & ~unsafe
+        return r.safety.us[0][seen]
+
+    assert np.all(trained(0.0) == 1.0)
+    noisy = trained(0.3)
+    assert len(noisy) >= 5 and abs(noisy.mean() - 0.7) < 0.08
+    with pytest.raises(ConfigError, match="label_noise"):
+        prepare(load_config(None, ["agent.kind=dqn", "env.kwargs={label_noise: 0.1}"]))

@@ -13,13 +13,9 @@ import sys
 import warnings
 from collections.abc import Sequence
 
-from deepqsq.errors import DeepqsqError, one_line
+from deepqsq.errors import DeepqsqError, UsageError, one_line
 
 EXIT_USAGE = 2
-
-
-class UsageError(DeepqsqError):
-    """A bad command-line argument."""
 
 
 class _Parser(argparse.ArgumentParser):

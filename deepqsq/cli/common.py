@@ -6,7 +6,7 @@ import json
 import sys
 from typing import Any
 
-from deepqsq.cli import UsageError
+from deepqsq.errors import UsageError
 from deepqsq.io import write_text_atomic
 
 DEFAULT_ENV = "deepqsq/SafeAbsorbingGrid-v0"
@@ -23,15 +23,15 @@ def json_object(text: str, what: str) -> dict[str, Any]:
     return value
 
 
-def formula_for(env: str, formula: str | None) -> str:
-    """The formula given, or the paper's formula for the paper's grids."""
+def formula_for(env_id: str, env, formula: str | None) -> str:
+    """The formula given, or the environment's default (the paper's for its grids)."""
     if formula is not None:
         return formula
-    from envs import default_formula
+    from deepqsq.contract import describe
 
-    default = default_formula(env)
+    default = describe(env).default_formula
     if default is None:
-        raise UsageError(f"--formula is required for environment {env!r}")
+        raise UsageError(f"--formula is required for environment {env_id!r}")
     return default
 
 

@@ -8,8 +8,8 @@ import sys
 import time
 from pathlib import Path
 
-from deepqsq.cli import UsageError
 from deepqsq.cli.common import add_overrides_argument
+from deepqsq.errors import UsageError
 
 
 def register(sub) -> None:

@@ -56,12 +56,13 @@ def _positive(text: str) -> float:
 
 
 def _grid_map(env, values: np.ndarray) -> str | None:
-    layout = getattr(env.unwrapped, "layout", None)
-    cells = getattr(env.unwrapped, "cells", None)
-    if layout is None or cells is None:
+    from deepqsq.contract import describe
+
+    geometry = describe(env).grid
+    if geometry is None:
         return None
-    grid = [["   #  " for _ in range(layout.cols)] for _ in range(layout.rows)]
-    for s, (r, c) in enumerate(cells):
+    grid = [["   #  " for _ in range(geometry.cols)] for _ in range(geometry.rows)]
+    for s, (r, c) in enumerate(geometry.cells):
         grid[r][c] = f"{values[s]:6.4f}"
     return "\n".join(" ".join(row) for row in grid)
 
@@ -76,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
     kwargs = json_object(args.env_kwargs, "--env-kwargs")
     env = make_env(args.env, kwargs)
     model = require_model(env, args.env)
-    task = Task(formula_for(args.env, args.formula))
+    task = Task(formula_for(args.env, env, args.formula))
     missing = task.check_propositions(model.propositions)
     if missing:
         warnings.warn(f"the environment never produces {', '.join(missing)} (used by the formula)", stacklevel=1)

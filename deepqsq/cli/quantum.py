@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from deepqsq.cli import UsageError
+from deepqsq.errors import UsageError
 
 
 def register(sub) -> None:

@@ -9,7 +9,7 @@ values, a description of its geometry (:attr:`BatchEnv.kind`):
 * ``grid``: states are cells; displacements are the 5 moves stay, up, down, left,
   right (:class:`ModelBatchEnv` over a grid world);
 * ``continuous``: states are positions; displacements are 2-D vectors
-  (:class:`NavBatchEnv`);
+  (the navigation world's ``envs.nav.batch.NavBatchEnv``);
 * ``model``: an exact model without geometry (learned safety values unavailable);
 * ``generic``: any gymnasium environment, copies stepped one by one
   (:class:`GymBatchEnv`; learned safety values unavailable).
@@ -142,115 +142,34 @@ class ModelBatchEnv:
         self.state[...] = snap["state"]
 
 
-class NavBatchEnv:
-    """Copies of the continuous navigation world; states are positions.
-
-    Args:
-        world: The :class:`envs.nav.world.NavWorld`.
-        aps: The task's propositions; unsafe: its unsafe labels; n: number of copies.
-
-    """
-
-    kind = "continuous"
-
-    def __init__(self, world, aps: Sequence[str], unsafe: Sequence[str], n: int) -> None:
-        self.world = world
-        self.n = int(n)
-        self.n_actions = world.headings
-        self.feature_dim = 2
-        names = world.label_names
-        # Map the world's label masks to task letters and unsafe flags, once.
-        size = 1 << len(names)
-        self.letter_of = np.zeros(size, dtype=np.int64)
-        self.unsafe_of = np.zeros(size, dtype=bool)
-        for m in range(size):
-            labels = {p for i, p in enumerate(names) if (m >> i) & 1}
-            self.letter_of[m] = sum(1 << i for i, p in enumerate(aps) if p in labels)
-            self.unsafe_of[m] = bool(labels & set(unsafe))
-        self.pos = np.zeros((self.n, 2))
-        self._mask = np.zeros(self.n, dtype=np.int64)
-        self._available = np.ones((self.n, self.n_actions), dtype=bool)
-
-    def reset(self, rows: np.ndarray, rng: np.random.Generator) -> None:
-        self.pos[rows] = self.world.sample_start(rng, len(rows))
-        self._mask[rows] = self.world.label_mask(self.pos[rows])
-
-    def step(self, actions: np.ndarray, rows: np.ndarray, rng: np.random.Generator) -> None:
-        noise = rng.standard_normal((len(rows), 2))
-        self.pos[rows] = self.world.move(self.pos[rows], actions[rows], noise)
-        self._mask[rows] = self.world.label_mask(self.pos[rows])
-
-    def features(self) -> np.ndarray:
-        return self.pos.astype(np.float32)
-
-    def letters(self) -> np.ndarray:
-        return self.letter_of[self._mask]
-
-    def available(self) -> np.ndarray:
-        return self._available
-
-    def unsafe(self) -> np.ndarray:
-        return self.unsafe_of[self._mask]
-
-    def unsafe_at(self, pos: np.ndarray) -> np.ndarray:
-        """bool: positions that are unsafe (for Monte Carlo checks)."""
-        return self.unsafe_of[self.world.label_mask(pos)]
-
-    def resized(self, n: int) -> NavBatchEnv:
-        """A fresh copy with ``n`` rows."""
-        clone = NavBatchEnv.__new__(NavBatchEnv)
-        clone.__dict__.update(self.__dict__)
-        clone.n = int(n)
-        clone.pos = np.zeros((clone.n, 2))
-        clone._mask = np.zeros(clone.n, dtype=np.int64)
-        clone._available = np.ones((clone.n, self.n_actions), dtype=bool)
-        return clone
-
-    def snapshot(self) -> dict:
-        return {"pos": self.pos.copy(), "mask": self._mask.copy()}
-
-    def restore(self, snap: dict) -> None:
-        self.pos[...] = snap["pos"]
-        self._mask[...] = snap["mask"]
-
-
 def make_batch_env(env, task, n: int) -> BatchEnv:
     """The batched version of a made environment.
 
-    Grid worlds and explicit models step as arrays (:class:`ModelBatchEnv`), the
-    navigation world too (:class:`NavBatchEnv`); any other registered gymnasium
-    environment runs as ``n`` copies made from its spec (:class:`GymBatchEnv`, labels
-    in ``info["labels"]``).
+    An environment that implements ``batched`` (:mod:`deepqsq.contract`: the grid
+    worlds, explicit models and the navigation world) makes its own array copies; any
+    other registered gymnasium environment runs as ``n`` copies made from its spec
+    (:class:`GymBatchEnv`, labels in ``info["labels"]``).
 
     Raises:
         EnvError: For an environment without a spec to copy, or with a non-numeric
             observation or non-discrete action space.
 
     """
-    base = env.unwrapped
-    world = getattr(base, "world", None)
-    if world is not None:
-        return NavBatchEnv(world, task.ldgba.aps, task.unsafe, n)
-    model = getattr(base, "model", None)
-    if model is None:
-        spec = env.spec
-        if spec is None:
-            raise EnvError("deep training on a generic environment needs a registered gymnasium id to copy it")
-        import gymnasium as gym
+    from deepqsq.contract import describe
 
-        def factory():
-            return gym.make(spec, disable_env_checker=True)
+    view = describe(env)
+    batch = view.batched(task.ldgba.aps, task.unsafe, n) if view.batched is not None else None
+    if batch is not None:
+        return batch
+    spec = env.spec
+    if spec is None:
+        raise EnvError("deep training on a generic environment needs a registered gymnasium id to copy it")
+    import gymnasium as gym
 
-        return GymBatchEnv([factory() for _ in range(n)], task.ldgba.aps, task.unsafe, task.ldgba.letter, factory)
-    layout = getattr(base, "layout", None)
-    if layout is not None:
-        from envs.grid.env import grid_features
+    def factory():
+        return gym.make(spec, disable_env_checker=True)
 
-        mode = base.observation_mode if base.observation_mode != "index" else "rowcol"
-        _, table = grid_features(layout, base.cells, mode)
-        return ModelBatchEnv(model, task.ldgba.aps, task.unsafe, n, table, cells=base.cells)
-    table = np.eye(model.n_states, dtype=np.float32)  # one-hot states for explicit models
-    return ModelBatchEnv(model, task.ldgba.aps, task.unsafe, n, table)
+    return GymBatchEnv([factory() for _ in range(n)], task.ldgba.aps, task.unsafe, task.ldgba.letter, factory)
 
 
 class GymBatchEnv:

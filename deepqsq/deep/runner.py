@@ -99,7 +99,9 @@ class DQNRunner:
         self.task, self.config, self.selector = task, config, selector
         self.runs = config.train.runs
         self.device = _device(config.dqn.device)
-        self.model = getattr(env.unwrapped, "model", None)
+        from deepqsq.contract import describe
+
+        self.model = describe(env).model
         self.beta = config.safety.beta if config.safety.enabled else 0.0
         self.state = [_Run(env, task, config, config.train.seed + r, self.device) for r in range(self.runs)]
         self.n_actions = self.state[0].product.n_actions

@@ -12,8 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+import deepqsq.product.law as law
 from deepqsq.deep.batch_env import BatchEnv
-from deepqsq.product import law
 from deepqsq.product.task import Task
 
 

@@ -21,7 +21,9 @@ from numba import njit
 
 from deepqsq.explore.schedules import Schedule
 
-GREEDY, EGREEDY, BOLTZMANN, QUANTUM = 0, 1, 2, 3
+GREEDY, EGREEDY, BOLTZMANN, MARKED_TABLE = 0, 1, 2, 3
+QUANTUM = MARKED_TABLE
+"""Algorithm 2 samples through the marked-table primitive."""
 
 NO_TABLE = np.zeros((1, 1, 1))
 """The selector table of selectors that need none (see :meth:`Selector.table`)."""
@@ -31,7 +33,7 @@ class Selector(Protocol):
     """What the trainer needs from an action selector."""
 
     kind: int
-    """The code :func:`select_one` dispatches on."""
+    """The sampling primitive :func:`select_one` runs (module docstring)."""
 
     n_uniforms: int
     """Uniforms one selection consumes (1, or 2 for the quantum selector)."""
@@ -47,8 +49,9 @@ class Selector(Protocol):
 
 @dataclass(frozen=True)
 class Greedy:
-    """Always the best action (ties at random); for evaluation."""
+    """Always the best action (ties at random); for evaluation (the schedule is unused)."""
 
+    schedule: Schedule | None = None
     kind: int = GREEDY
     n_uniforms: int = 1
 
@@ -154,10 +157,10 @@ def softmax_sample(scores: np.ndarray, mask: np.ndarray, temperature: float, u: 
 
 
 @njit(cache=True, inline="always")
-def quantum_sample(scores: np.ndarray, mask: np.ndarray, table: np.ndarray, u: float, u2: float) -> int:
-    """Algorithm 2 from its outcome table: mark the best available action (ties by
-    ``u``), then draw the measured one from ``table[M, marked]`` (cumulative, over the
-    ``M`` available actions in increasing order) with ``u2``.
+def marked_table_sample(scores: np.ndarray, mask: np.ndarray, table: np.ndarray, u: float, u2: float) -> int:
+    """Mark the best available action (ties by ``u``), then draw the action from
+    ``table[M, marked]`` (cumulative, over the ``M`` available actions in increasing
+    order) with ``u2``; Algorithm 2 from its outcome table.
     """
     best = argmax_random(scores, mask, u)
     n_avail = 0
@@ -191,7 +194,7 @@ def select_one(
     the branch, the rescaled number is again uniform, so one draw does the work of three.
 
     Args:
-        kind: ``GREEDY``, ``EGREEDY``, ``BOLTZMANN`` or ``QUANTUM``.
+        kind: ``GREEDY``, ``EGREEDY``, ``BOLTZMANN`` or ``MARKED_TABLE``.
         param: ε, the temperature, or the noise level (informative only: the quantum
             selector's distribution is in ``table``).
         scores: float ``(U,)``: ``Q + beta * Q_s``.
@@ -207,8 +210,8 @@ def select_one(
         a = argmax_random(scores, mask, (u - param) / (1.0 - param))
     elif kind == BOLTZMANN and param > 0.0:
         a = softmax_sample(scores, mask, param, u)
-    elif kind == QUANTUM:
-        a = quantum_sample(scores, mask, table, u, u2)
+    elif kind == MARKED_TABLE:
+        a = marked_table_sample(scores, mask, table, u, u2)
     else:
         a = argmax_random(scores, mask, u)
     return a
@@ -226,20 +229,3 @@ def select_batch(
         u2 = u[i, 1] if u.shape[1] > 1 else 0.0
         out[i] = select_one(kind, param, scores[i], mask[i], u[i, 0], u2, table)
     return out
-
-
-def make_selector(kind: str, schedule: Schedule, **options) -> Selector:
-    """A selector by name: ``egreedy``, ``boltzmann``, ``greedy`` or ``quantum``
-    (``options`` go to :class:`deepqsq.quantum.selector.QuantumSelector`).
-    """
-    if kind == "egreedy":
-        return EpsilonGreedy(schedule)
-    if kind == "boltzmann":
-        return Boltzmann(schedule)
-    if kind == "greedy":
-        return Greedy()
-    if kind == "quantum":
-        from deepqsq.quantum.selector import QuantumSelector
-
-        return QuantumSelector(schedule, **options)
-    raise ValueError(f"unknown selector {kind!r}")

@@ -39,8 +39,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+import deepqsq.product.law as law
 from deepqsq.errors import EnvError
-from deepqsq.product import law
 from deepqsq.product.task import Task
 
 Labeler = Callable[[Any, dict[str, Any]], Iterable[str]]
@@ -48,9 +48,13 @@ Labeler = Callable[[Any, dict[str, Any]], Iterable[str]]
 
 
 def env_propositions(env: gym.Env) -> frozenset[str] | None:
-    """The propositions an environment can produce, when it has an exact model."""
-    model = getattr(env.unwrapped, "model", None)
-    return None if model is None else model.propositions
+    """The propositions an environment declares it can produce (:mod:`deepqsq.contract`)."""
+    from deepqsq.contract import describe
+
+    view = describe(env)
+    if view.model is not None:
+        return view.model.propositions
+    return None if view.label_names is None else frozenset(view.label_names)
 
 
 class ProductEnv(gym.Wrapper):

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from deepqsq.explore.schedules import Schedule
-from deepqsq.explore.selectors import QUANTUM
+from deepqsq.explore.selectors import MARKED_TABLE
 from deepqsq.quantum.distribution import action_table, check_probability
 
 
@@ -35,7 +35,7 @@ class QuantumSelector:
     schedule: Schedule
     p_meas: float | None = None
     resolution: float = 0.005
-    kind: int = QUANTUM
+    kind: int = MARKED_TABLE
     n_uniforms: int = 2
     _tables: dict = field(default_factory=dict, repr=False, compare=False)
 

@@ -13,7 +13,7 @@
 * ``trajectories.png`` (Figs. 12-13): greedy trajectories of the first runs from the
   start, until the first completed round (or a step cap).
 
-Grid maps need a grid environment (``layout`` and ``cells``); the curves are drawn
+Grid maps need a grid environment (``grid_geometry()`` of :mod:`deepqsq.contract`); the curves are drawn
 for every environment.
 """
 
@@ -47,19 +47,18 @@ def _save(fig, path: Path) -> None:
     _plt().close(fig)
 
 
-def _grid_of(env, values: np.ndarray) -> np.ndarray:
-    lay = env.layout
-    grid = np.full((lay.rows, lay.cols), np.nan)
-    for s, (r, c) in enumerate(env.cells):
+def _grid_of(geo, values: np.ndarray) -> np.ndarray:
+    grid = np.full((geo.rows, geo.cols), np.nan)
+    for s, (r, c) in enumerate(geo.cells):
         grid[r, c] = values[s]
     return grid
 
 
-def _heat(ax, env, values: np.ndarray, title: str, vmin=0.0, vmax=1.0, annotate=True) -> None:
-    grid = _grid_of(env, values)
+def _heat(ax, geo, values: np.ndarray, title: str, vmin=0.0, vmax=1.0, annotate=True) -> None:
+    grid = _grid_of(geo, values)
     ax.imshow(grid, vmin=vmin, vmax=vmax, cmap="viridis")
-    lay = env.layout
-    for s, (r, c) in enumerate(env.cells):
+    lay = geo
+    for s, (r, c) in enumerate(geo.cells):
         labels = ",".join(sorted(lay.labels[r * lay.cols + c]))
         if annotate and lay.rows * lay.cols <= 144:
             ax.text(c, r + 0.3, f"{values[s]:.2f}", ha="center", va="center", fontsize=7, color="w")
@@ -80,8 +79,8 @@ def _heat(ax, env, values: np.ndarray, title: str, vmin=0.0, vmax=1.0, annotate=
     ax.set_yticks([])
 
 
-def value_maps(env, runner, task, pmax_per_state: np.ndarray | None, path: Path) -> None:
-    """Fig. 7 / 9a / 10 analogue for run 0."""
+def value_maps(geo, model, runner, task, pmax_per_state: np.ndarray | None, path: Path) -> None:
+    """Fig. 7 / 9a / 10 analogue for run 0 (``geo``: the grid's :class:`~deepqsq.contract.GridGeometry`)."""
     plt = _plt()
     auto = task.automaton
     values = runner.state_values()[0]  # (S, E)
@@ -91,13 +90,13 @@ def value_maps(env, runner, task, pmax_per_state: np.ndarray | None, path: Path)
     cols = min(panels, 4)
     rows = (panels + cols - 1) // cols
     fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 3.0 * rows), squeeze=False)
-    n_env = env.model.n_actions
+    n_env = model.n_actions
     for i, e in enumerate(live):
         ax = axes.flat[i]
-        _heat(ax, env, values[:, e], f"U(s, {auto.name(e)})")
+        _heat(ax, geo, values[:, e], f"U(s, {auto.name(e)})")
         best = greedy[:, e]
-        for s, (r, c) in enumerate(env.cells):
-            if env.layout.absorbing[r, c]:
+        for s, (r, c) in enumerate(geo.cells):
+            if geo.absorbing[r, c]:
                 continue
             a = int(best[s])
             if a >= n_env:
@@ -106,14 +105,14 @@ def value_maps(env, runner, task, pmax_per_state: np.ndarray | None, path: Path)
                 dx, dy = ARROWS[a]
                 ax.arrow(c - dx / 2, r - dy / 2, dx, dy, head_width=0.15, color="r", length_includes_head=True)
     if pmax_per_state is not None:
-        _heat(axes.flat[len(live)], env, pmax_per_state, "exact Pmax(s)")
+        _heat(axes.flat[len(live)], geo, pmax_per_state, "exact Pmax(s)")
     for ax in axes.flat[panels:]:
         ax.axis("off")
     fig.suptitle(f"learned values and greedy policy (run 0): {task.ldgba.formula}", fontsize=9)
     _save(fig, path)
 
 
-def safety_maps(env, runner, path: Path) -> bool:
+def safety_maps(geo, runner, path: Path) -> bool:
     """Fig. 8 / 9b analogue for run 0 (False when the runner has no safety values)."""
     tables = runner.safety_tables()
     if tables is None:
@@ -121,8 +120,8 @@ def safety_maps(env, runner, path: Path) -> bool:
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(6.4, 3.0))
     vs, qs = tables
-    _heat(axes[0], env, vs, "state safety V_s(s) (Eq. 19)")
-    _heat(axes[1], env, qs, "max_a Q_s(s, a)")
+    _heat(axes[0], geo, vs, "state safety V_s(s) (Eq. 19)")
+    _heat(axes[1], geo, qs, "max_a Q_s(s, a)")
     _save(fig, path)
     return True
 
@@ -182,16 +181,15 @@ def curves(rows: list[list], runs: int, out: Path) -> None:
     _save(fig, out / "learning_curve.png")
 
 
-def trajectories(env, runner, task, steps: int, path: Path, runs: int = 2) -> None:
+def trajectories(geo, model, runner, task, steps: int, path: Path, runs: int = 2) -> None:
     """Figs. 12-13 analogue: greedy trajectories from the start state."""
     plt = _plt()
-    model = env.model
     start = int(model.start_states[0])
     fig, axes = plt.subplots(1, min(runs, runner.runs), figsize=(3.6 * min(runs, runner.runs), 3.4), squeeze=False)
     for i, ax in enumerate(axes.flat):
         traj = runner.greedy_trajectory(i, start, steps, seed=i)
-        cells = np.array([env.cells[s if s >= 0 else -2 - s] for s in traj], dtype=float)
-        _heat(ax, env, np.zeros(model.n_states), f"greedy trajectory, run {i}", annotate=False)
+        cells = np.array([geo.cells[s if s >= 0 else -2 - s] for s in traj], dtype=float)
+        _heat(ax, geo, np.zeros(model.n_states), f"greedy trajectory, run {i}", annotate=False)
         ax.plot(cells[:, 1], cells[:, 0], "-", color="r", lw=1.2, alpha=0.8)
         ax.plot(cells[0, 1], cells[0, 0], "o", color="w")
     _save(fig, path)
@@ -266,13 +264,16 @@ def write_all(
     if evaluations:
         satisfaction_curve(evaluations, runner.runs, out / "satisfaction.png")
         written.append("satisfaction.png")
-    unwrapped = env.unwrapped
-    if getattr(unwrapped, "layout", None) is not None:
-        value_maps(unwrapped, runner, task, pmax_per_state, out / "value_maps.png")
+    from deepqsq.contract import describe
+
+    view = describe(env)
+    if view.grid is not None and view.model is not None:
+        geo, model = view.grid, view.model
+        value_maps(geo, model, runner, task, pmax_per_state, out / "value_maps.png")
         written.append("value_maps.png")
-        if safety_maps(unwrapped, runner, out / "safety_maps.png"):
+        if safety_maps(geo, runner, out / "safety_maps.png"):
             written.append("safety_maps.png")
-        cap = min(steps, 4 * (unwrapped.layout.rows + unwrapped.layout.cols))
-        trajectories(unwrapped, runner, task, cap, out / "trajectories.png")
+        cap = min(steps, 4 * (geo.rows + geo.cols))
+        trajectories(geo, model, runner, task, cap, out / "trajectories.png")
         written.append("trajectories.png")
     return written

@@ -31,27 +31,12 @@ class Prepared:
     runner: Any
 
 
-def _formula(config: Config) -> str:
+def _formula(config: Config, view) -> str:
     if config.task.formula is not None:
         return config.task.formula
-    from envs import default_formula
-
-    default = default_formula(config.env.id)
-    if default is None:
+    if view.default_formula is None:
         raise ConfigError(f"task.formula is required for environment {config.env.id!r}")
-    return default
-
-
-def _env_labels(env) -> frozenset[str] | None:
-    """The labels a model-free environment declares (``None``: it declares none)."""
-    world = getattr(env.unwrapped, "world", None)
-    if world is not None:
-        return frozenset(world.label_names)
-    try:  # declared by the env or any of its wrappers
-        names = env.get_wrapper_attr("label_names")
-    except AttributeError:
-        return None
-    return frozenset(names)
+    return view.default_formula
 
 
 def prepare(config: Config) -> Prepared:
@@ -61,23 +46,31 @@ def prepare(config: Config) -> Prepared:
         ConfigError, EnvError, FormulaError, ModelError, LayoutError: bad input, named.
 
     """
+    from deepqsq.contract import describe
     from deepqsq.envspec import make_env, require_model
     from deepqsq.explore import Schedule, make_selector
     from deepqsq.product import Task
     from deepqsq.train.tabular import TabularRunner
 
     env = make_env(config.env.id, config.env.kwargs)
-    model = getattr(env.unwrapped, "model", None) if config.agent.kind == "dqn" else require_model(env, config.env.id)
+    view = describe(env)
+    model = view.model if config.agent.kind == "dqn" else require_model(env, config.env.id)
+    if config.agent.kind == "dqn" and view.label_noise > 0:
+        raise ConfigError(
+            f"environment {config.env.id!r} has label_noise {view.label_noise}: noisy safety labels are "
+            "simulated by the tabular learner only (agent.kind: dqn does not honour them)"
+        )
     t = config.task
     task = Task(
-        _formula(config),
+        _formula(config, view),
         r_F=t.r_F,
         gamma_F=t.gamma_F,
         shaping=t.shaping,
         on_violation=t.on_violation,
         unsafe=t.unsafe,
     )
-    produced = model.propositions if model is not None else _env_labels(env)
+    produced = model.propositions if model is not None else view.label_names
+    produced = None if produced is None else frozenset(produced)
     if produced is not None:  # a generic env that declares no label_names is taken on trust
         missing = sorted(set(task.ldgba.aps) - produced)
         if missing:
@@ -104,8 +97,7 @@ def prepare(config: Config) -> Prepared:
 
         runner = DQNRunner(env, task, config, selector)
     else:
-        noise = float(getattr(env.unwrapped, "label_noise", 0.0))
-        runner = TabularRunner(model, task, config, selector, label_noise=noise)
+        runner = TabularRunner(model, task, config, selector, label_noise=view.label_noise)
     return Prepared(config=config, env=env, model=model, task=task, runner=runner)
 
 

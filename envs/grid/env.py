@@ -10,7 +10,14 @@ Keyword arguments (both classes):
 * ``observation``: ``"index"`` (default; ``Discrete(n_cells)``, the state index of
   the exact model), ``"coords"`` (``Box`` of ``(row, col)`` scaled to ``[0, 1]``) or
   ``"rowcol"`` (``Box`` of a one-hot row followed by a one-hot column: ``rows + cols``
-  features, a good input for networks on large grids).
+  features, a good input for networks on large grids);
+* ``label_noise``: probability in ``[0, 1)`` that the agent's safety sensor reports
+  the wrong safety status of the cell entered (Eq. 21's noisy labels; default 0). The
+  automaton still reads the true labels; ``info["sensor_flipped"]`` says whether the
+  sensor's reading of the cell entered is wrong (one extra uniform per step when the
+  noise is positive; the agent's observed status is the true one flipped), and the
+  tabular learner, which simulates the model itself, draws the same noise;
+* ``default_formula``: the task trained when a config gives none.
 
 Actions are ``up, down, left, right`` (:data:`envs.grid.layout.ACTIONS`). ``info``
 adds ``cell`` (``(row, col)``) to the model-env keys.
@@ -24,6 +31,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
+from deepqsq.contract import GridGeometry
 from deepqsq.errors import LayoutError
 from envs.grid.layout import ACTIONS, GridLayout, grid_model
 from envs.model_env import ModelEnv, ModelVectorEnv
@@ -58,9 +66,15 @@ class _GridMixin:
         p: float | None,
         start_exclude: Sequence[str],
         observation: str,
+        label_noise: float = 0.0,
+        default_formula: str | None = None,
     ):
         if observation not in OBSERVATIONS:
             raise LayoutError(f"observation {observation!r} is unknown; choose one of {', '.join(OBSERVATIONS)}")
+        if not (isinstance(label_noise, (int, float)) and 0.0 <= label_noise < 1.0):
+            raise LayoutError(f"label_noise = {label_noise!r} must lie in [0, 1)")
+        self.label_noise = float(label_noise)
+        self.default_formula = default_formula
         self.layout = layout if isinstance(layout, GridLayout) else GridLayout.parse(layout)
         self.observation_mode = observation
         self.dynamics, self.p = dynamics, p
@@ -72,10 +86,22 @@ class _GridMixin:
 
     def state_of_cell(self, row: int, col: int) -> int:
         """The state index of a non-obstacle cell."""
-        hits = np.flatnonzero((self.cells[:, 0] == row) & (self.cells[:, 1] == col))
-        if not len(hits):
-            raise ValueError(f"cell ({row}, {col}) is an obstacle or outside the grid")
-        return int(hits[0])
+        return self.grid_geometry().state_of_cell(row, col)
+
+    def grid_geometry(self) -> GridGeometry:
+        """Rows, columns and cells (deepqsq contract)."""
+        lay = self.layout
+        return GridGeometry(lay.rows, lay.cols, self.cells, lay.obstacle, lay.absorbing, lay.labels)
+
+    def batched(self, aps, unsafe, n: int):
+        """``n`` array copies for deep mode: the observation's features (one-hot row and
+        column for ``index``), and the cells for learned safety values.
+        """
+        from deepqsq.deep.batch_env import ModelBatchEnv
+
+        mode = self.observation_mode if self.observation_mode != "index" else "rowcol"
+        _, table = grid_features(self.layout, self.cells, mode)
+        return ModelBatchEnv(self.model, aps, unsafe, n, table, cells=self.cells)
 
     def render_text(self, state: int | None) -> str:
         """The layout with the agent drawn as ``@``."""
@@ -102,14 +128,22 @@ class GridWorldEnv(_GridMixin, ModelEnv):
         start_exclude: Sequence[str] = (),
         observation: str = "index",
         render_mode: str | None = None,
+        label_noise: float = 0.0,
+        default_formula: str | None = None,
     ) -> None:
-        model = self._setup_grid(layout, dynamics, p, start_exclude, observation)
+        model = self._setup_grid(layout, dynamics, p, start_exclude, observation, label_noise, default_formula)
         super().__init__(model, render_mode=render_mode)
 
     def state_info(self, state: int) -> dict[str, Any]:
         info = super().state_info(state)
         info["cell"] = tuple(int(x) for x in self.cells[state])
         return info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = super().step(action)
+        if self.label_noise > 0:  # the safety sensor's reading of this cell is wrong
+            info["sensor_flipped"] = bool(self.np_random.random() < self.label_noise)
+        return obs, reward, terminated, truncated, info
 
     def render(self) -> str | None:
         if self.render_mode == "ansi":
@@ -130,6 +164,8 @@ class GridWorldVectorEnv(_GridMixin, ModelVectorEnv):
         num_envs: int = 1,
         max_episode_steps: int | None = None,
         render_mode: str | None = None,
+        label_noise: float = 0.0,
+        default_formula: str | None = None,
     ) -> None:
-        model = self._setup_grid(layout, dynamics, p, start_exclude, observation)
+        model = self._setup_grid(layout, dynamics, p, start_exclude, observation, label_noise, default_formula)
         super().__init__(model, num_envs=num_envs, max_episode_steps=max_episode_steps, render_mode=render_mode)

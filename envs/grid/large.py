@@ -19,6 +19,9 @@ from typing import Any
 from envs.grid.env import GridWorldEnv, GridWorldVectorEnv
 from envs.grid.generate import random_layout
 
+TWO_GOALS = "GF goal1 & GF goal2 & G !unsafe"
+"""The default task of the large grids: visit both goals infinitely often, never unsafe."""
+
 
 def _kwargs(
     size, seed, layout, dynamics, p, unsafe_fraction, obstacle_fraction, random_start, kwargs
@@ -27,6 +30,8 @@ def _kwargs(
     if random_start:  # no S: episodes start in a random cell that is not unsafe
         text = "\n".join(" ".join("." if t == "S" else t for t in row.split()) for row in text.splitlines())
         kwargs = dict(kwargs, start_exclude=kwargs.get("start_exclude", ("unsafe",)))
+    kwargs = dict(kwargs)
+    kwargs.setdefault("default_formula", TWO_GOALS)
     return dict(layout=text, dynamics=dynamics, p=p, **kwargs)
 
 

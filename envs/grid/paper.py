@@ -56,14 +56,14 @@ PHI2 = "GF(goal1 & F goal2) & G !unsafe"
 def _safe_absorbing_kwargs(stochastic: bool, kwargs: dict[str, Any]) -> dict[str, Any]:
     if not isinstance(stochastic, bool):
         raise EnvError(f"stochastic must be true or false, got {stochastic!r}")
-    out = dict(layout=SAFE_ABSORBING_LAYOUT, start_exclude=("c",))
+    out = dict(layout=SAFE_ABSORBING_LAYOUT, start_exclude=("c",), default_formula=PHI1)
     out.update(dynamics="sideways", p=0.8) if stochastic else out.update(dynamics="deterministic")
     out.update(kwargs)
     return out
 
 
 def _slippery_kwargs(p: float, kwargs: dict[str, Any]) -> dict[str, Any]:
-    out = dict(layout=SLIPPERY_LAYOUT, dynamics="uniform", p=p)
+    out = dict(layout=SLIPPERY_LAYOUT, dynamics="uniform", p=p, default_formula=PHI2)
     out.update(kwargs)
     return out
 

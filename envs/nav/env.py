@@ -21,9 +21,29 @@ from envs.nav.world import DEFAULT_REGIONS, NavWorld
 
 
 class ContinuousNavEnv(gym.Env):
-    """A point robot in the unit square with labelled regions (single run)."""
+    """A point robot in the unit square with labelled regions (single run).
+
+    Implements the deepqsq environment contract (:mod:`deepqsq.contract`): no exact
+    model, no grid, array copies for deep mode (:class:`envs.nav.batch.NavBatchEnv`).
+    """
 
     metadata = {"render_modes": ["ansi"], "render_fps": 10}
+    default_formula: str | None = "GF goal1 & GF goal2 & G !unsafe"
+    label_noise: float = 0.0
+
+    def exact_model(self):
+        """None: the world is continuous (satisfaction is estimated by Monte Carlo)."""
+        return None
+
+    def grid_geometry(self):
+        """None: not a grid."""
+        return None
+
+    def batched(self, aps, unsafe, n: int):
+        """``n`` copies of the world stepped as arrays."""
+        from envs.nav.batch import NavBatchEnv
+
+        return NavBatchEnv(self.world, aps, unsafe, n)
 
     def __init__(self, headings=8, step=0.04, sigma=0.01, regions=DEFAULT_REGIONS, start=(0.1, 0.1), render_mode=None):
         self.world = NavWorld(headings=headings, step=step, sigma=sigma, regions=regions, start=start)
