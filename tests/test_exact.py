@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import tempfile
 import warnings
+from fractions import Fraction
 
 import numpy as np
 import pytest
@@ -241,3 +242,89 @@ def test_per_state_values_of_unbuilt_starts_are_nan():
     assert h.p_safe == 1.0 and h.p_safe_per_state[0] == 1.0 and np.isnan(h.p_safe_per_state[1])
     sat = policy_satisfaction(p, pol)
     assert sat.probability == 1.0 and np.isnan(sat.per_state[1])
+
+
+def _stiff_mdp(rng: np.random.Generator, n: int):
+    """States 0..n-1 undecided, n goal, n+1 sink; every choice stays put with
+    probability 1 - leak, leak drawn from 1e-10 .. 0.3 (stiff self-loops make
+    ``B(u)(x) - u(x)`` a leak-sized multiple of the error of a candidate ``u``)."""
+    rows = []
+    for s in range(n):
+        for a in range(3):
+            leak = float(rng.choice([1e-10, 1e-7, 1e-3, 0.3]))
+            weights = rng.random(n + 2) * (rng.random(n + 2) < 0.6)
+            weights[s] = 0.0
+            if weights.sum() == 0:
+                weights[n + 1] = 1.0
+            rows.append((s, a, s, 1.0 - leak))
+            for d in np.flatnonzero(weights):
+                rows.append((s, a, int(d), leak * weights[d] / weights.sum()))
+    for s in (n, n + 1):
+        for a in range(3):
+            rows.append((s, a, s, 1.0))
+    labels = [[] for _ in range(n)] + [["goal"], []]
+    return ExplicitMDP.from_transitions(["a", "b", "c"], rows, labels, 0), rows
+
+
+def _exact_pmax(rows, n: int) -> Fraction:
+    """Pmax(F goal) from state 0, in rationals: every memoryless deterministic policy
+    solved exactly (they suffice for reachability), rows normalised by their sums."""
+    import itertools
+
+    P = {}
+    for s, a, d, p in rows:
+        if s < n:
+            P.setdefault((s, a), {}).setdefault(d, Fraction(0))
+            P[(s, a)][d] += Fraction(p)
+    best = Fraction(0)
+    for policy in itertools.product(range(3), repeat=n):
+        # x = b + Q x on the undecided states, Gauss-Jordan in rationals.
+        A = [[Fraction(0)] * (n + 1) for _ in range(n)]
+        for s in range(n):
+            row = P[(s, policy[s])]
+            total = sum(row.values())
+            A[s][s] += 1
+            for d, p in row.items():
+                if d < n:
+                    A[s][d] -= p / total
+                elif d == n:
+                    A[s][n] += p / total
+        # States that cannot reach the goal under this policy make A singular; drop them.
+        reach = {s for s in range(n) if A[s][n] > 0}
+        changed = True
+        while changed:
+            changed = False
+            for s in range(n):
+                if s not in reach and any(d in reach and p > 0 for d, p in P[(s, policy[s])].items()):
+                    reach.add(s)
+                    changed = True
+        if 0 not in reach:
+            continue
+        idx = sorted(reach)
+        M = [[A[i][j] for j in idx] + [A[i][n]] for i in idx]
+        k = len(idx)
+        for c in range(k):
+            piv = next(r for r in range(c, k) if M[r][c] != 0)
+            M[c], M[piv] = M[piv], M[c]
+            for r in range(k):
+                if r != c and M[r][c] != 0:
+                    f = M[r][c] / M[c][c]
+                    M[r] = [x - f * y for x, y in zip(M[r], M[c], strict=True)]
+        value = M[idx.index(0)][k] / M[idx.index(0)][idx.index(0)]
+        best = max(best, value)
+    return best
+
+
+@pytest.mark.parametrize("seed", range(12))
+def test_stiff_self_loops_against_rational_arithmetic(seed):
+    # A bound check with an absolute rounding slack accepted upper bounds 1e-5 below
+    # Pmax on models like these (review of the first sound solver).
+    rng = np.random.default_rng(seed)
+    n = 4
+    model, rows = _stiff_mdp(rng, n)
+    res = pmax(model, "F goal")
+    truth = float(_exact_pmax(rows, n))
+    assert abs(res.pmax - truth) <= res.precision + 1e-15
+    assert res.precision <= 1e-9
+    sat = policy_satisfaction(res.product, res.policy)
+    assert truth - 2 * res.precision - sat.precision - 1e-15 <= sat.probability <= truth + sat.precision + 1e-15

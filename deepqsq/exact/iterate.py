@@ -21,9 +21,6 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-ROUNDING = 8 * 2.0**-52
-"""Absolute slack for floating-point rounding in a Bellman sum of values in [0, 1]."""
-
 
 @njit(cache=True)
 def interval_sweeps(
@@ -92,50 +89,6 @@ def interval_sweeps(
 
 
 @njit(cache=True)
-def raise_sweeps(
-    states: np.ndarray,
-    choice_ptr: np.ndarray,
-    tr_ptr: np.ndarray,
-    tr_dst: np.ndarray,
-    tr_prob: np.ndarray,
-    u: np.ndarray,
-    max_sweeps: int,
-) -> tuple[int, bool]:
-    """Raise a candidate upper bound until the Bellman operator cannot raise it.
-
-    Gauss-Seidel sweeps over ``states``: ``u(x) <- max(u(x), min(1, max_c sum_y P(c, y)
-    u(y)))``. A sweep that raises nothing proves ``B(u) <= u`` on ``states`` (a
-    pre-fixed point), and every pre-fixed point lies above the least fixed point,
-    maximal reachability (Knaster-Tarski), whatever the end components. A raise
-    smaller than :data:`ROUNDING` is not counted: it is the rounding of a sum whose
-    probabilities add up to one ulp over 1, and counting it would let ``u`` creep up
-    by an ulp per sweep forever.
-
-    Returns:
-        ``(sweeps done, verified)``.
-
-    """
-    for sweep in range(max_sweeps):
-        raised = 0
-        for x in states:
-            best = 0.0
-            for c in range(choice_ptr[x], choice_ptr[x + 1]):
-                s = 0.0
-                for t in range(tr_ptr[c], tr_ptr[c + 1]):
-                    s += tr_prob[t] * u[tr_dst[t]]
-                if s > best:
-                    best = s
-            if best > 1.0:
-                best = 1.0
-            if best > u[x] + ROUNDING:
-                u[x] = best
-                raised += 1
-        if raised == 0:
-            return sweep + 1, True
-    return max_sweeps, False
-
-
-@njit(cache=True)
 def prob1_max_kernel(
     n: int,
     choice_ptr: np.ndarray,
@@ -198,6 +151,71 @@ def prob1_max_kernel(
             return u
 
 
+# ------------------------------------------------------------ exact-ish checks
+# An upper bound on Pmax is certified as a pre-fixed point of the Bellman operator,
+# B(u) <= u. That check must not carry an absolute slack: where a choice stays put with
+# probability 1 - 1e-10, B(u)(x) - u(x) is 1e-10 times the gap to the true value, and
+# any slack larger than that would accept a bound below Pmax. So the check is written
+# per choice ``c`` of a state of unit ``U`` (``u`` constant on units) as
+#
+#     excess(c) = sum_{y outside U} P(c, y) (u(y) - u(U)) <= 0
+#
+# (moves inside the unit drop out exactly, and a constant u passes exactly, whatever
+# the rounding of sum_y P(c, y)), summed in double-double arithmetic (Dekker's
+# two-product, Knuth's two-sum: about 1e-32 relative error). It then holds exactly for
+# the model whose rows are the given probabilities divided by their sum.
+#
+# Where near-optimal choices let a policy drift for 10^12 steps among states of slightly
+# different values, no float64 candidate passes: its rounding noise (1e-16 per state)
+# accumulates along the drift. Then the caller falls back to interval iteration, whose
+# bounds are sound but may stay wide (the reported precision says so).
+
+
+@njit(cache=True, inline="always")
+def _two_sum(a: float, b: float) -> tuple[float, float]:
+    s = a + b
+    bb = s - a
+    return s, (a - (s - bb)) + (b - bb)
+
+
+@njit(cache=True, inline="always")
+def _two_prod(a: float, b: float) -> tuple[float, float]:
+    p = a * b
+    c = 134217729.0 * a
+    ah = c - (c - a)
+    al = a - ah
+    c = 134217729.0 * b
+    bh = c - (c - b)
+    bl = b - bh
+    return p, ((ah * bh - p) + ah * bl + al * bh) + al * bl
+
+
+@njit(cache=True, inline="always")
+def _excess(c: int, tr_ptr, tr_dst, tr_prob, u, w: float, unit_of, unit: int) -> tuple[float, float, float, float]:
+    """``(excess, mass, value, scale)`` of choice ``c`` against the unit value ``w``:
+    ``sum P(c, y) (u(y) - w)`` over the successors ``y`` outside ``unit`` in
+    double-double, their probability mass and ``sum P(c, y) u(y)`` (for the
+    conditional exit value), and ``sum P(c, y) |u(y) - w|`` (for the error bound).
+    """
+    hi = 0.0
+    lo = 0.0
+    mass = 0.0
+    value = 0.0
+    scale = 0.0
+    for t in range(tr_ptr[c], tr_ptr[c + 1]):
+        y = tr_dst[t]
+        if unit_of[y] == unit:
+            continue
+        d, d_err = _two_sum(u[y], -w)
+        p, p_err = _two_prod(tr_prob[t], d)
+        hi, e = _two_sum(hi, p)
+        lo += e + p_err + tr_prob[t] * d_err
+        mass += tr_prob[t]
+        value += tr_prob[t] * u[y]
+        scale += abs(p)
+    return hi + lo, mass, value, scale
+
+
 @njit(cache=True)
 def raise_unit_sweeps(
     unit_ptr: np.ndarray,
@@ -210,46 +228,46 @@ def raise_unit_sweeps(
     u: np.ndarray,
     max_sweeps: int,
 ) -> tuple[int, bool]:
-    """:func:`raise_sweeps` with ``u`` constant on units: a unit's value is raised to
-    the largest *conditional exit value* of its choices, ``sum_{y outside} P(c, y) u(y) /
-    P(c, outside)``. For ``u`` constant on a unit ``U`` the inequality ``P(c) u <= u(U)``
-    is equivalent to that value being at most ``u(U)`` (choices that stay inside hold it
-    with equality), so a sweep that raises nothing proves ``B(u) <= u`` everywhere: a
-    pre-fixed point, an upper bound on maximal reachability. Collapsing a set of states
-    that a policy can circulate in for 10^6 steps turns that many raising sweeps into
-    one.
+    """Raise a candidate upper bound, constant on units, towards a pre-fixed point.
+
+    Gauss-Seidel sweeps over the units: where a choice of a unit's states has
+    ``excess(c) > 0`` (the check above), the unit's value rises to that choice's
+    conditional exit value ``sum_{y outside} P(c, y) u(y) / mass(c)``, rounded up (at
+    least one ulp), capped at 1. A sweep that raises nothing proves ``B(u) <= u``: a
+    pre-fixed point, an upper bound on maximal reachability (Knaster-Tarski),
+    whatever the end components. Near a fixed point whose chain drifts, raising
+    creeps by ulps for as many sweeps as the chain's absorption time; the caller
+    gives up after a budget of sweeps (see above).
 
     Args:
+        unit_ptr, unit_states: CSR of the units.
         unit_of: int64 per state: its unit, -1 for states outside every unit (fixed).
+
+    Returns:
+        ``(sweeps done, verified)``.
 
     """
     n_units = unit_ptr.shape[0] - 1
     for sweep in range(max_sweeps):
         raised = 0
         for v in range(n_units):
-            x0 = unit_states[unit_ptr[v]]
-            best = u[x0]
+            w = u[unit_states[unit_ptr[v]]]
+            target = w
             for k in range(unit_ptr[v], unit_ptr[v + 1]):
                 x = unit_states[k]
                 for c in range(choice_ptr[x], choice_ptr[x + 1]):
-                    out_mass = 0.0
-                    out_value = 0.0
-                    for t in range(tr_ptr[c], tr_ptr[c + 1]):
-                        y = tr_dst[t]
-                        if unit_of[y] != v:
-                            out_mass += tr_prob[t]
-                            out_value += tr_prob[t] * u[y]
-                    if out_mass > 0.0:
-                        cand = out_value / out_mass
-                        if cand > best:
-                            best = cand
-            if best > 1.0:
-                best = 1.0
-            if best > u[x0] + ROUNDING:
-                raised += 1
-            if best > u[x0]:
+                    excess, mass, value, _ = _excess(c, tr_ptr, tr_dst, tr_prob, u, w, unit_of, v)
+                    if excess > 0.0 and mass > 0.0:
+                        cond = np.nextafter(value / mass, np.inf)
+                        if cond <= w:
+                            cond = np.nextafter(w, np.inf)
+                        if cond > target:
+                            target = cond
+            if target > w:
+                target = min(target, 1.0)
                 for k in range(unit_ptr[v], unit_ptr[v + 1]):
-                    u[unit_states[k]] = best
+                    u[unit_states[k]] = target
+                raised += 1
         if raised == 0:
             return sweep + 1, True
     return max_sweeps, False

@@ -29,7 +29,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from deepqsq.exact.attractor import ChoiceModel, attractor
-from deepqsq.exact.iterate import interval_sweeps, prob1_max_kernel, raise_sweeps, raise_unit_sweeps
+from deepqsq.exact.iterate import (
+    interval_sweeps,
+    prob1_max_kernel,
+    raise_unit_sweeps,
+)
 from deepqsq.exact.mec import EndComponents, end_components
 from deepqsq.graphs import backward_reachable, strongly_connected
 
@@ -259,7 +263,7 @@ def max_reach(
     policy = _justified_policy(p, lo, target, one, maybe, units)
     own = _policy_bounds(p, policy, target, precision, max_seconds, _QUICK_SWEEPS)
     if maybe.any() and float(np.max(hi - np.maximum(lo, own.lower))) > 2.0 * precision:
-        policy, own, upper = _policy_iteration(p, policy, own, target, one, maybe, precision, deadline)
+        policy, own, upper = _policy_iteration(p, policy, own, target, one, maybe, units, precision, deadline)
         if upper is not None:
             hi = np.minimum(hi, upper)
             method = "policy iteration, certified"
@@ -318,7 +322,9 @@ RAISE_SWEEPS = 20_000
 """Gauss-Seidel sweeps allowed to raise a candidate upper bound to a pre-fixed point."""
 
 
-def _policy_iteration(p: ChoiceModel, policy, own: Bounds, target, one, maybe, precision: float, deadline: float):
+def _policy_iteration(
+    p: ChoiceModel, policy, own: Bounds, target, one, maybe, units: _Units, precision: float, deadline: float
+):
     """Improve ``policy`` where a choice is better by more than the evaluation error,
     then certify an upper bound on Pmax from its values. Returns ``(policy, its
     bounds, upper bound or None)``.
@@ -355,57 +361,65 @@ def _policy_iteration(p: ChoiceModel, policy, own: Bounds, target, one, maybe, p
         if not strict and np.any(evaluated.value[maybe] < own.value[maybe] - _NOISE):
             break  # a switch on rounding noise: keep the policy
         policy, own = candidate, evaluated
-    upper = _certify_upper(p, own, one, maybe, precision, deadline)
+    upper = _certify_upper(p, own, one, maybe, units, precision, deadline)
     return policy, own, upper
 
 
-def _certify_upper(p: ChoiceModel, own: Bounds, one, maybe, precision: float, deadline: float):
+def _certify_upper(p: ChoiceModel, own: Bounds, one, maybe, units: _Units, precision: float, deadline: float):
     """An upper bound on Pmax just above the policy's values, proved to be a pre-fixed
     point of the Bellman operator, or None.
 
-    First the candidate ``own.upper + precision / 2`` is raised state by state
-    (:func:`~deepqsq.exact.iterate.raise_sweeps`). Where a policy can circulate for
-    millions of steps among states of nearly equal value, that raising converges as
-    slowly as value iteration; then the candidate is raised on *units* instead, the
-    strongly connected sets of such states (near-tie choices, values within
-    ``precision / 10``), each raised at once to its best conditional exit value
-    (:func:`~deepqsq.exact.iterate.raise_unit_sweeps`), which is sound for any
-    grouping but looser.
+    The candidate ``own.upper + precision / 4`` is made constant on *groups* and raised
+    by Gauss-Seidel sweeps (:func:`~deepqsq.exact.iterate.raise_unit_sweeps`); None
+    where the raising does not end within :data:`RAISE_SWEEPS` sweeps. Groups are
+    first the collapsed end components of the undecided states (single states
+    otherwise); if that fails, the strongly connected sets of
+    near-tie choices between states of nearly equal value are merged in, which is
+    sound for any grouping but looser.
     """
-    states = np.flatnonzero(maybe).astype(np.int64)
     model = (p.choice_ptr, p.tr_ptr, p.tr_dst, p.tr_prob.astype(np.float64))
-    u = np.where(one, 1.0, 0.0)
-    u[maybe] = np.minimum(own.upper[maybe] + precision / 2, 1.0)
-    for _ in range(RAISE_SWEEPS // _SWEEPS_PER_CALL):
-        _, verified = raise_sweeps(states, *model, u, _SWEEPS_PER_CALL)
-        if verified:
-            return u
-        if float(np.max(u[maybe] - own.lower[maybe])) > 2.0 * precision or time.monotonic() > deadline:
-            break
-    # Units: SCCs of the transitions of near-tie choices between states of near-equal value.
-    cs, tc = p.choice_state, p.tr_choice
-    x = own.value
-    gain = _matrix(p) @ x - x[cs]
-    tie = ((gain >= -precision / 10) & maybe[cs])[tc] & maybe[p.tr_dst]
-    tie &= np.abs(x[p.tr_dst] - x[cs[tc]]) <= precision / 10
-    _, label = strongly_connected(p.n_states, cs[tc][tie], p.tr_dst[tie])
+    for loose in (False, True):
+        groups = _groups(p, own, maybe, units, precision, loose)
+        ptr, members, _ = groups
+        u = np.where(one, 1.0, 0.0)
+        u[maybe] = own.upper[maybe] + precision / 4
+        u[members] = np.repeat(np.maximum.reduceat(u[members], ptr[:-1]), np.diff(ptr))
+        u = np.minimum(u, 1.0)
+        for _ in range(RAISE_SWEEPS // _SWEEPS_PER_CALL):
+            _, verified = raise_unit_sweeps(*groups, *model, u, _SWEEPS_PER_CALL)
+            if verified:
+                return u
+            if float(np.max(u[maybe] - own.lower[maybe])) > 2.0 * precision or time.monotonic() > deadline:
+                break
+    return None
+
+
+def _groups(p: ChoiceModel, own: Bounds, maybe, units: _Units, precision: float, loose: bool):
+    """CSR ``(ptr, members, unit_of)`` of the groups on which a candidate upper bound is
+    constant: the collapsed end components of ``units`` (single states otherwise) and,
+    if ``loose``, the near-tie sets described in :func:`_certify_upper` merged in.
+    """
+    states = units.states
+    label = np.full(p.n_states, -1, dtype=np.int64)
+    label[states] = np.repeat(np.arange(len(units.ptr) - 1), np.diff(units.ptr))
+    if loose:
+        cs, tc = p.choice_state, p.tr_choice
+        x = own.value
+        gain = _matrix(p) @ x - x[cs]
+        tie = ((gain >= -precision / 10) & maybe[cs])[tc] & maybe[p.tr_dst]
+        tie &= np.abs(x[p.tr_dst] - x[cs[tc]]) <= precision / 10
+        # Every end component stays inside one group: the units' own links count.
+        same = maybe[p.tr_dst] & maybe[cs[tc]] & (label[p.tr_dst] == label[cs[tc]])
+        link = tie | same
+        _, scc = strongly_connected(p.n_states, cs[tc][link], p.tr_dst[link])
+        label = np.where(maybe, scc, -1)
     order = np.argsort(label[states], kind="stable")
     members = states[order]
     lab = label[members]
     ptr = np.r_[np.flatnonzero(np.r_[True, lab[1:] != lab[:-1]]), len(members)].astype(np.int64)
     unit_of = np.full(p.n_states, -1, dtype=np.int64)
     unit_of[members] = np.repeat(np.arange(len(ptr) - 1), np.diff(ptr))
-    u = np.where(one, 1.0, 0.0)
-    u[maybe] = own.upper[maybe] + precision / 2
-    u[members] = np.repeat(np.maximum.reduceat(u[members], ptr[:-1]), np.diff(ptr))
-    u = np.minimum(u, 1.0)
-    for _ in range(RAISE_SWEEPS // _SWEEPS_PER_CALL):
-        _, verified = raise_unit_sweeps(ptr, members, unit_of, *model, u, _SWEEPS_PER_CALL)
-        if verified:
-            return u
-        if time.monotonic() > deadline:
-            break
-    return None
+    return ptr, members.astype(np.int64), unit_of
 
 
 def mec_policy(p, mecs: EndComponents) -> np.ndarray:
@@ -543,6 +557,16 @@ def chain_reach(
     hi = (one | maybe).astype(np.float64)
     if not maybe.any():
         return Bounds(lower=lo, upper=hi, method="graph")
+    # Self-loops of the transient states removed, their rows divided by the other
+    # probabilities' sum (not 1 - P(x, x)): the same solution (for the chain whose rows
+    # are divided by their sums), with absorption times counted in moves, so that a
+    # state that stays put with probability 1 - 1e-10 does not widen the bounds 1e10-fold.
+    loop = (rows == P.indices) & maybe[rows]
+    off = np.bincount(rows[~loop], weights=P.data[~loop], minlength=n)
+    data = np.where(maybe[rows], P.data / np.where(off > 0, off, 1.0)[rows], P.data)
+    data[loop] = 0.0
+    P = sp.csr_matrix((data, P.indices, P.indptr), shape=P.shape)
+    P.eliminate_zeros()
     idx = np.flatnonzero(maybe)
     sub = P[idx]
     Q = sub[:, idx].tocsr()
