@@ -9,7 +9,9 @@ re-exported lazily:
   the product MDP (:mod:`deepqsq.product`);
 * :func:`deepqsq.pmax`, :func:`deepqsq.policy_satisfaction`,
   :func:`deepqsq.horizon_metrics`: exact evaluation (:mod:`deepqsq.exact`);
-* :class:`deepqsq.ExplicitMDP`: exact models (:mod:`deepqsq.models`).
+* :class:`deepqsq.ExplicitMDP`: exact models (:mod:`deepqsq.models`);
+* :func:`deepqsq.fit`: a training run from Python, as ``deepqsq train`` runs it
+  (:mod:`deepqsq.api`).
 """
 
 from __future__ import annotations
@@ -32,6 +34,8 @@ _LAZY = {
     "build_product": "deepqsq.exact",
     "ExplicitMDP": "deepqsq.models",
     "make_env": "deepqsq.envspec",
+    "fit": "deepqsq.api",
+    "TrainingResult": "deepqsq.api",
 }
 
 __all__ = ["__version__", *_LAZY]

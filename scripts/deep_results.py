@@ -76,7 +76,6 @@ def tabular_overrides(steps: int, horizon: int) -> list[str]:
         "agent.kind=tabular",
         "agent.learning_rate=constant",
         "agent.alpha=0.1",
-        "safety.model=counts",
         f"train.steps_per_episode={horizon}",
         f"train.episodes={episodes}",
         f"explore.decay_episodes={max(1, int(0.4 * episodes))}",

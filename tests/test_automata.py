@@ -214,3 +214,25 @@ def test_exports():
     assert spot.are_equivalent(back, spot.formula("(FG a | FG b) & G !c"))
     dot = to_dot(A)
     assert dot.startswith("digraph") and "style=dashed" in dot and "ε0" in dot
+
+
+@pytest.mark.parametrize("limit, what", [(7, "deterministic automaton"), (9, "LDGBA")])
+def test_automaton_size_limit_is_one_line(limit, what):
+    from deepqsq.errors import FormulaError
+    from deepqsq.product import Task
+
+    formula = "(F a & F b & F c) & GF d & G !u"  # 8 deterministic states, 10 LDGBA states
+    Task(formula, max_automaton_states=10)
+    with pytest.raises(FormulaError, match=f"formula's {what} has more than {limit} states") as info:
+        Task(formula, max_automaton_states=limit)
+    assert "\n" not in str(info.value) and "task.max_automaton_states" in str(info.value)
+
+
+def test_eldgba_size_limit():
+    from deepqsq.automata.eldgba import ELDGBA
+    from deepqsq.errors import FormulaError
+
+    ldgba = translate("GF a & GF b & GF c & G !u")  # 8 (state, frontier) pairs
+    assert ELDGBA.from_ldgba(ldgba, max_states=8).n_states == 8
+    with pytest.raises(FormulaError, match="E-LDGBA has more than 7 states"):
+        ELDGBA.from_ldgba(ldgba, max_states=7)

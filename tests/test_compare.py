@@ -29,7 +29,6 @@ TINY = [
     "dqn.learning_starts=10",
     "dqn.batch_size=8",
     "dqn.buffer_size=1000",
-    "train.eval_episodes=5",
 ]
 
 
@@ -255,6 +254,8 @@ def test_every_shipped_spec_runs_end_to_end_with_a_tiny_budget(path, tmp_path, c
     argv = ["compare", str(path), "--out", str(out), "--runs", "1", "--quiet", "--workers", "2"]
     for item in TINY:
         argv += ["--set", item]
+    if "nav" in path.stem:  # Monte Carlo evaluation
+        argv += ["--set", "train.eval_episodes=5"]
     assert main(argv) == 0, capsys.readouterr().err
     spec = load_spec(path)
     rows = (out / "comparison.csv").read_text().splitlines()

@@ -272,10 +272,13 @@ def test_dqn_resume_equals_uninterrupted(tmp_path, monkeypatch):
                 "--set",
                 "task.formula=F a",
                 "--set",
-                "safety.model=counts",
+                "safety.mode=eq20",
             ],
-            "safety.model",
+            "safety.mode = eq20 is not used by agent.kind: dqn",
         ),
+        (["--set", "agent.learning_rate=power"], "agent.learning_rate"),
+        (["--set", "safety.update=local"], "safety.update"),
+        (["--set", "safety.model=counts"], "safety.model"),
     ],
 )
 def test_deep_bad_input(tmp_path, capsys, argv, fragment):

@@ -286,3 +286,68 @@ def test_periodic_evaluation_does_not_change_training(tmp_path, overrides):
     train(load_config(None, [*base, "train.eval_every=1"]), tmp_path / "evaluated", progress=False)
     plain = (tmp_path / "plain" / "metrics.csv").read_text()
     assert (tmp_path / "evaluated" / "metrics.csv").read_text() == plain
+
+
+@pytest.mark.parametrize(
+    "overrides, fragment",
+    [
+        (["safety.network_lr=0.01"], "safety.network_lr = 0.01 is not used by agent.kind: tabular"),
+        (["safety.samples=4"], "safety.samples = 4 is not used by agent.kind: tabular"),
+        (["agent.kind=dqn", "agent.alpha=0.5"], "agent.alpha = 0.5 is not used by agent.kind: dqn"),
+        (["agent.kind=dqn", "safety.noisy_labels=true"], "safety.noisy_labels = True is not used"),
+        (["agent.kind=dqn", "agent.epsilon_actions=paper"], "agent.epsilon_actions = paper is not used"),
+        (["safety.model=counts"], "safety.model"),
+        (["task.max_automaton_states=0"], "task.max_automaton_states"),
+    ],
+)
+def test_keys_the_learner_does_not_read_are_refused(overrides, fragment):
+    with pytest.raises(ConfigError) as info:
+        load_config(None, overrides)
+    assert fragment in str(info.value) and "\n" not in str(info.value)
+
+
+def test_kind_scoped_sections_are_not_refused():
+    # A comparison switches learners on one base file: dqn.* and quantum.* are simply not read.
+    load_config(None, ["dqn.lr=0.01", "quantum.resolution=0.01"])
+    load_config(None, ["agent.kind=dqn", "safety.network_lr=0.01"])
+
+
+def test_monte_carlo_episodes_refused_for_an_exact_model(tmp_path):
+    with pytest.raises(ConfigError, match="train.eval_episodes = 5 is not used"):
+        prepare(load_config(None, ["train.eval_episodes=5"]))
+
+
+def test_readme_python_examples_run(tmp_path, monkeypatch):
+    """Every ```python block of the README runs as written (from the repository root)."""
+    import re
+
+    root = Path(__file__).resolve().parents[1]
+    blocks = re.findall(r"```python\n(.*?)```", (root / "README.md").read_text(), flags=re.S)
+    assert len(blocks) >= 2
+    monkeypatch.chdir(root)
+    monkeypatch.setenv("TMPDIR", str(tmp_path))
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    for block in blocks:
+        exec(compile(block, "README.md", "exec"), {})
+
+
+def test_fit_matches_the_command_line(tmp_path):
+    import deepqsq
+
+    over = ["train.runs=2", "train.episodes=30", "train.steps_per_episode=50", "train.plots=false"]
+    result = deepqsq.fit(None, tmp_path / "api", overrides=over)
+    assert main(["train", "--out", str(tmp_path / "cli"), "--quiet", *sum((["--set", o] for o in over), [])]) == 0
+    cli = json.loads((tmp_path / "cli" / "summary.json").read_text())
+    assert result.summary["unsafe_visits"] == cli["unsafe_visits"]
+    assert result.summary["policy_satisfaction"] == cli["policy_satisfaction"]
+    assert result.metrics["unsafe_visits"].shape == (2, 30)
+    assert result.metrics["unsafe_visits"].sum(axis=1).tolist() == cli["unsafe_visits"]
+    from deepqsq import policy_satisfaction
+
+    sats = [policy_satisfaction(result.product, p).probability for p in result.greedy_policy()]
+    assert sats == pytest.approx(cli["policy_satisfaction"], abs=1e-9)
+    # A Config object and a mapping give the same run.
+    again = deepqsq.fit(result.config, tmp_path / "again")
+    assert again.summary["unsafe_visits"] == cli["unsafe_visits"]

@@ -8,7 +8,7 @@ runs: 3
 set: [train.eval_every=5]
 variants:
   - name: tabular
-    set: [agent.kind=tabular, agent.learning_rate=constant, agent.alpha=0.1, safety.model=counts,
+    set: [agent.kind=tabular, agent.learning_rate=constant, agent.alpha=0.1,
           train.episodes=752, explore.decay_episodes=320, train.eval_every=80]
   - name: DQN
     set: []

@@ -9,4 +9,4 @@ variants:
   - name: without safety values
     set: [safety.enabled=false]
   - name: learned safety values
-    set: [safety.enabled=true, safety.model=network, safety.samples=16]
+    set: [safety.enabled=true, safety.samples=16]

@@ -8,5 +8,5 @@ agent:
   kind: dqn
 explore: {kind: egreedy, schedule: linear, start: 1.0, end: 0.05, decay_episodes: 40}
 dqn: {hidden: [128, 128], n_envs: 8, learning_starts: 1000, train_freq: 1, target_update_interval: 500}
-safety: {enabled: true, beta: 1.0, model: network}
+safety: {enabled: true, beta: 1.0}
 train: {runs: 1, episodes: 100, steps_per_episode: 200, seed: 0}

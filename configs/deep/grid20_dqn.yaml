@@ -37,7 +37,6 @@ dqn:
 safety:
   enabled: true
   beta: 1.0
-  model: network
 train:
   runs: 1
   episodes: 47

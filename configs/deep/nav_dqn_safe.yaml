@@ -13,5 +13,5 @@ agent:
 explore: {kind: egreedy, schedule: linear, start: 1.0, end: 0.05, decay_episodes: 75}
 dqn: {hidden: [256, 256], lr: 0.00025, n_envs: 16, learning_starts: 2000, train_freq: 1, target_update: soft, tau: 0.005,
       counterfactual: true}
-safety: {enabled: true, beta: 1.0, model: network, samples: 16}
+safety: {enabled: true, beta: 1.0, samples: 16}
 train: {runs: 1, episodes: 150, steps_per_episode: 200, seed: 0}

@@ -51,7 +51,21 @@ from deepqsq.graphs import backward_reachable, nontrivial_components, strongly_c
 MAX_APS = 16
 """Largest number of atomic propositions: the tables have ``2**|AP|`` columns."""
 
+MAX_AUTOMATON_STATES = 20_000
+"""Default limit on the states of the deterministic automaton, the LDGBA and the
+E-LDGBA (``task.max_automaton_states``): past it the tables (states x ``2**|AP|``
+letters) and the product grow beyond what training can use, and a formula such as a
+long chain of nested ``F``/``U`` would otherwise spend minutes and gigabytes first."""
+
 _VIOL = ("violation",)
+
+
+def too_large(what: str, n: int, limit: int) -> FormulaError:
+    """The one-line error for an automaton past ``limit`` states."""
+    return FormulaError(
+        f"the formula's {what} has more than {limit} states ({n} so far); simplify the formula or raise "
+        "task.max_automaton_states"
+    )
 
 
 def _reject(ms: int) -> tuple:
@@ -59,11 +73,13 @@ def _reject(ms: int) -> tuple:
     return ("reject", ms)
 
 
-def translate(formula: Any) -> LDGBA:
+def translate(formula: Any, max_states: int = MAX_AUTOMATON_STATES) -> LDGBA:
     """Translate an LTL formula into an LDGBA that is good for MDPs.
 
     Args:
         formula: An LTL formula in Spot's syntax, e.g. ``"(FG a | FG b) & G !c"``.
+        max_states: Largest number of states of Spot's deterministic automaton and of
+            the LDGBA.
 
     Returns:
         The :class:`LDGBA`, with a total transition table over ``2**|AP|`` letters,
@@ -71,8 +87,8 @@ def translate(formula: Any) -> LDGBA:
         rejecting sinks, and the violation sink of the safety part.
 
     Raises:
-        FormulaError: When the formula does not parse, is not LTL or has more than
-            :data:`MAX_APS` atomic propositions.
+        FormulaError: When the formula does not parse, is not LTL, has more than
+            :data:`MAX_APS` atomic propositions or an automaton past ``max_states``.
 
     """
     import spot
@@ -82,10 +98,13 @@ def translate(formula: Any) -> LDGBA:
     if len(aps) > MAX_APS:
         raise FormulaError(f"formula has {len(aps)} atomic propositions; at most {MAX_APS} are supported")
     det = read_deterministic(translate_deterministic(f), aps)
+    if det.succ.shape[0] > max_states:
+        raise too_large("deterministic automaton", det.succ.shape[0], max_states)
     safety = safety_conjuncts(f)
     safety_formula = spot.formula.And(safety) if safety else None
     monitor = read_deterministic(translate_monitor(safety_formula), aps) if safety else None
-    return _Builder(str(f), aps, det, monitor, None if safety_formula is None else str(safety_formula)).build()
+    builder = _Builder(str(f), aps, det, monitor, None if safety_formula is None else str(safety_formula))
+    return builder.build(max_states)
 
 
 def _accepting_cycle_states(det: DetTables, fin: int, inf: tuple[int, ...]) -> np.ndarray:
@@ -200,7 +219,7 @@ class _Builder:
         marks = "{" + ",".join(str(j) for j in range(self.n_sets) if (m >> j) & 1) + "}" if m else ""
         return f"{prefix}:{q}{marks}{mon}"
 
-    def build(self) -> LDGBA:
+    def build(self, max_states: int = MAX_AUTOMATON_STATES) -> LDGBA:
         if self.has_qn:
             init = ("N", self.det.initial, self.monitor.initial)
         else:
@@ -211,6 +230,8 @@ class _Builder:
         eps_rows: list[list[tuple | None]] = []
         i = 0
         while i < len(keys):
+            if len(keys) > max_states:
+                raise too_large("LDGBA", len(keys), max_states)
             key = keys[i]
             succ = self._successors(key)
             eps = self._eps(key)

@@ -79,7 +79,7 @@ class ELDGBA:
     initial: int
 
     @classmethod
-    def from_ldgba(cls, ldgba: LDGBA, minimize: bool = True) -> ELDGBA:
+    def from_ldgba(cls, ldgba: LDGBA, minimize: bool = True, max_states: int | None = None) -> ELDGBA:
         """Enumerate the reachable ``(q, T)`` pairs from ``(q0, F)``.
 
         Args:
@@ -88,8 +88,16 @@ class ELDGBA:
                 (same rewards, rounds, sinks and ε-moves on every future), such as
                 the copies ``(q, m)`` of one state that differ only in the marks they
                 were entered with. The product keeps its values and shrinks.
+            max_states: Largest number of pairs enumerated (default
+                :data:`~deepqsq.automata.construct.MAX_AUTOMATON_STATES`).
+
+        Raises:
+            FormulaError: Past ``max_states`` pairs.
 
         """
+        from deepqsq.automata.construct import MAX_AUTOMATON_STATES
+
+        limit = MAX_AUTOMATON_STATES if max_states is None else max_states
         f = ldgba.n_sets
         full = (1 << f) - 1
         width = 1 << f
@@ -129,6 +137,10 @@ class ELDGBA:
             eps_codes = np.where(eps_q >= 0, codes(np.maximum(eps_q, 0), np.broadcast_to(t[:, None], eps_q.shape)), -1)
             batches.append((frontier, nxt, acc, done, eps_codes))
             frontier = register(np.concatenate([nxt.ravel(), eps_codes[eps_codes >= 0]]))
+            if len(order) > limit:
+                from deepqsq.automata.construct import too_large
+
+                raise too_large("E-LDGBA", len(order), limit)
         n = len(order)
         order_arr = np.array(order, dtype=np.int64)
         sorter = np.argsort(order_arr)

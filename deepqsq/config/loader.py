@@ -128,6 +128,7 @@ def _check_ranges(c: Config) -> None:
     need(t.checkpoint_every >= 0, "train.checkpoint_every", f"= {t.checkpoint_every} must be 0 or more")
     need(t.eval_every >= 0, "train.eval_every", f"= {t.eval_every} must be 0 or more")
     need(t.eval_episodes >= 1, "train.eval_episodes", f"= {t.eval_episodes} must be at least 1")
+    need(c.task.max_automaton_states >= 1, "task.max_automaton_states", "must be at least 1")
     need(0 < c.task.r_F < 1, "task.r_F", f"= {c.task.r_F} must lie in (0, 1)")
     need(0 < c.task.gamma_F <= 1, "task.gamma_F", f"= {c.task.gamma_F} must lie in (0, 1]")
     need(0 < c.agent.alpha <= 1, "agent.alpha", f"= {c.agent.alpha} must lie in (0, 1]")
@@ -156,10 +157,7 @@ def _check_ranges(c: Config) -> None:
     need(s.refresh_interval >= 1, "safety.refresh_interval", "must be at least 1")
     for h in s.network_hidden:
         need(1 <= h <= 4096, "safety.network_hidden", f"= {list(s.network_hidden)}: sizes must lie in [1, 4096]")
-    if c.agent.kind == "tabular":
-        need(s.model in ("auto", "counts"), "safety.model", "= network needs agent.kind: dqn")
-    else:
-        need(s.model in ("auto", "network"), "safety.model", "= counts is for the tabular agent; dqn learns them")
+    _check_kind_keys(c)
     d = c.dqn
     need(len(d.hidden) >= 1, "dqn.hidden", "needs at least one layer")
     for h in d.hidden:
@@ -175,6 +173,49 @@ def _check_ranges(c: Config) -> None:
     need(d.huber_delta > 0, "dqn.huber_delta", "must be positive")
     need(d.grad_clip >= 0, "dqn.grad_clip", "must be 0 or more")
     need(d.n_envs >= 1, "dqn.n_envs", f"= {d.n_envs} must be at least 1")
+
+
+ONLY_FOR_KIND: dict[str, tuple[tuple[str, str, str], ...]] = {
+    "tabular": (
+        ("agent", "learning_rate", "the network learns with dqn.lr"),
+        ("agent", "alpha", "the network learns with dqn.lr"),
+        ("agent", "epsilon_actions", "the network learns ε-actions like the others"),
+        ("safety", "mode", "learned safety values are one-step (Eq. 22-23)"),
+        ("safety", "horizon", "learned safety values are one-step (Eq. 22-23)"),
+        ("safety", "update", "learned safety values are updated with every minibatch"),
+        ("safety", "noisy_labels", "learned safety values read the labels the environment reports"),
+    ),
+    "dqn": (
+        ("safety", "network_hidden", "tabular safety values come from transition counts"),
+        ("safety", "network_lr", "tabular safety values come from transition counts"),
+        ("safety", "mixture_components", "tabular safety values come from transition counts"),
+        ("safety", "samples", "tabular safety values come from transition counts"),
+        ("safety", "refresh_interval", "tabular safety values come from transition counts"),
+    ),
+}
+"""Keys of shared sections that only one ``agent.kind`` reads, with the reason the other
+one does not: set to anything but the default for the other kind, they are refused.
+Whole sections of a component that is not selected (``dqn`` with the tabular agent,
+``quantum`` without ``explore.kind: quantum``) are not read and not refused, so that a
+comparison can switch components on one base file."""
+
+
+def _check_kind_keys(c: Config) -> None:
+    defaults = Config()
+    for kind, keys in ONLY_FOR_KIND.items():
+        if c.agent.kind == kind:
+            continue
+        for section, key, why in keys:
+            value = getattr(getattr(c, section), key)
+            if value != getattr(getattr(defaults, section), key):
+                raise ConfigError(
+                    f"{section}.{key} = {_show(value)} is not used by agent.kind: {c.agent.kind} ({why}); "
+                    f"it applies to agent.kind: {kind}"
+                )
+
+
+def _show(value: Any) -> str:
+    return str(list(value)) if isinstance(value, tuple) else str(value)
 
 
 def from_dict(data: Any) -> Config:

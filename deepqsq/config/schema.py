@@ -37,6 +37,8 @@ class TaskConfig:
     """Add the shaping reward of Eq. 13-15."""
     on_violation: Literal["continue", "terminate"] = "continue"
     """After the automaton enters a rejecting sink: keep going (the paper) or end the episode."""
+    max_automaton_states: int = 20_000
+    """Refuse formulas whose automata (deterministic, LDGBA, E-LDGBA) pass this many states."""
 
 
 @dataclass(frozen=True)
@@ -46,11 +48,11 @@ class AgentConfig:
     kind: Literal["tabular", "dqn"] = "tabular"
     """Learner: tabular Q-learning over product states (Algorithm 1), or Double DQN (section dqn)."""
     learning_rate: Literal["count", "power", "constant"] = "count"
-    """Learning rate: 1/Count(x, u) (Algorithm 1), Count(x, u)^-alpha (power) or alpha (constant)."""
+    """Tabular: learning rate 1/Count(x, u) (Algorithm 1), Count(x, u)^-alpha (power) or alpha (constant)."""
     alpha: float = 0.1
-    """The constant learning rate, or the exponent of learning_rate: power (in (0.5, 1])."""
+    """Tabular: the constant learning rate, or the exponent of learning_rate: power (in (0.5, 1])."""
     epsilon_actions: Literal["learned", "paper"] = "learned"
-    """ε-actions: learned like the others (docs/paper.md R11) or taken whenever available (Alg. 1 line 18)."""
+    """Tabular: ε-actions: learned like the others (docs/paper.md R11) or taken whenever available (Alg. 1 line 18)."""
 
 
 @dataclass(frozen=True)
@@ -126,25 +128,23 @@ class SafetyConfig:
     beta: float = 1.0
     """Weight of the action safety value in argmax Q + beta Q_s (Eq. 25)."""
     mode: Literal["one_step", "eq20", "horizon"] = "one_step"
-    """Q_s: probability that the next state is safe (docs/paper.md R2), Eq. 20 literally, or H-step."""
+    """Tabular: Q_s is the probability that the next state is safe (docs/paper.md R2), Eq. 20 literally, or H-step."""
     horizon: int = 3
-    """H for mode horizon: probability of staying safe for H steps under the safest actions."""
+    """Tabular: H for mode horizon: probability of staying safe for H steps under the safest actions."""
     update: Literal["global", "local"] = "global"
-    """Recompute all Q_s at each episode start (Algorithm 1) or the visited pair at each step."""
+    """Tabular: recompute all Q_s at each episode start (Algorithm 1) or the visited pair at each step."""
     noisy_labels: bool = False
-    """Estimate the safety status by the running average of Eq. 21 instead of Eq. 17."""
-    model: Literal["auto", "counts", "network"] = "auto"
-    """Safety values from MLE counts (tabular) or learned networks (Eq. 22-23, dqn); auto picks by agent."""
+    """Tabular: estimate the safety status by the running average of Eq. 21 instead of Eq. 17."""
     network_hidden: tuple[int, ...] = (64, 64)
-    """Hidden sizes of the safety and transition networks."""
+    """Deep (dqn): hidden sizes of the safety and transition networks."""
     network_lr: float = 1e-3
-    """Adam learning rate of the safety networks."""
+    """Deep (dqn): Adam learning rate of the safety networks."""
     mixture_components: int = 3
-    """Gaussian mixture components of the transition network on continuous states."""
+    """Deep (dqn): Gaussian mixture components of the transition network on continuous states."""
     samples: int = 16
-    """Samples per Q_s estimate on continuous states."""
+    """Deep (dqn): samples per Q_s estimate on continuous states."""
     refresh_interval: int = 200
-    """Updates between recomputations of the grid safety tables."""
+    """Deep (dqn): updates between recomputations of the grid safety tables."""
 
 
 @dataclass(frozen=True)

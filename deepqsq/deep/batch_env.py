@@ -202,7 +202,7 @@ class GymBatchEnv:
 
     """
 
-    kind = "model"
+    kind = "generic"
 
     def __init__(self, envs: Sequence, aps: Sequence[str], unsafe: Sequence[str], letter, factory=None) -> None:
         import gymnasium as gym

@@ -142,10 +142,10 @@ class DQNRunner:
 
     def end_episode(self) -> dict[str, np.ndarray]:
         acc = np.stack([r.acc for r in self.state])
-        n = self.config.dqn.n_envs
         return {
-            "return": acc[:, RETURN] / n,
-            "discounted_return": acc[:, DISC_RETURN] / n,
+            "copies": np.full(self.runs, self.config.dqn.n_envs, dtype=np.int64),
+            "return": acc[:, RETURN],
+            "discounted_return": acc[:, DISC_RETURN],
             "steps": acc[:, STEPS].astype(np.int64),
             "env_steps": acc[:, ENV_STEPS].astype(np.int64),
             "unsafe_visits": acc[:, UNSAFE].astype(np.int64),
@@ -202,7 +202,10 @@ class DQNRunner:
         run.active &= ~(out.terminated | out.truncated)
         run.env_steps += int(move.sum())
         run.vector_steps += 1
-        if run.buffer.size >= max(cfg.learning_starts, cfg.batch_size) and run.vector_steps % cfg.train_freq == 0:
+        # learning_starts counts environment steps (all copies), not stored transitions:
+        # with counterfactual replay the buffer fills several times faster.
+        ready = run.env_steps >= cfg.learning_starts and run.buffer.size >= cfg.batch_size
+        if ready and run.vector_steps % cfg.train_freq == 0:
             for _ in range(cfg.gradient_steps):
                 batch = run.buffer.sample(cfg.batch_size, run.rng, self.device)
                 run.dqn.update(batch)

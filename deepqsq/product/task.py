@@ -39,7 +39,7 @@ from typing import Any
 
 import numpy as np
 
-from deepqsq.automata.construct import translate
+from deepqsq.automata.construct import MAX_AUTOMATON_STATES, translate
 from deepqsq.automata.eldgba import ELDGBA
 from deepqsq.automata.ldgba import LDGBA
 from deepqsq.errors import ConfigError
@@ -63,6 +63,8 @@ class Task:
             ``L(s) ∩ L_us ≠ ∅``). Default: the propositions that alone violate the
             safety part of the formula (``c`` for ``G !c``).
         ldgba: The LDGBA (built from ``formula`` when not given).
+        max_automaton_states: Limit on the states of each automaton built
+            (``FormulaError`` past it).
         automaton: The E-LDGBA.
 
     """
@@ -74,6 +76,7 @@ class Task:
     on_violation: str = "continue"
     unsafe: tuple[str, ...] | None = None
     ldgba: LDGBA | None = None
+    max_automaton_states: int = MAX_AUTOMATON_STATES
     automaton: ELDGBA = field(init=False)
 
     def __post_init__(self) -> None:
@@ -83,9 +86,12 @@ class Task:
             raise ConfigError(f"task.gamma_F = {self.gamma_F!r} must lie in (0, 1]")
         if self.on_violation not in ON_VIOLATION:
             raise ConfigError(f"task.on_violation = {self.on_violation!r}; choose one of {', '.join(ON_VIOLATION)}")
-        ldgba = self.ldgba if self.ldgba is not None else translate(self.formula)
+        limit = self.max_automaton_states
+        if not (isinstance(limit, int) and limit >= 1):
+            raise ConfigError(f"task.max_automaton_states = {limit!r} must be a positive integer")
+        ldgba = self.ldgba if self.ldgba is not None else translate(self.formula, limit)
         object.__setattr__(self, "ldgba", ldgba)
-        object.__setattr__(self, "automaton", ELDGBA.from_ldgba(ldgba))
+        object.__setattr__(self, "automaton", ELDGBA.from_ldgba(ldgba, max_states=limit))
         if isinstance(self.unsafe, str):
             unsafe = (self.unsafe,)
         else:

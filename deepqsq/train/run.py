@@ -60,6 +60,11 @@ def prepare(config: Config) -> Prepared:
             f"environment {config.env.id!r} has label_noise {view.label_noise}: noisy safety labels are "
             "simulated by the tabular learner only (agent.kind: dqn does not honour them)"
         )
+    if model is not None and config.train.eval_episodes != type(config.train)().eval_episodes:
+        raise ConfigError(
+            f"train.eval_episodes = {config.train.eval_episodes} is not used: environment {config.env.id!r} has an "
+            "exact model and is evaluated exactly (Monte Carlo rollouts are for environments without one)"
+        )
     t = config.task
     task = Task(
         _formula(config, view),
@@ -68,6 +73,7 @@ def prepare(config: Config) -> Prepared:
         shaping=t.shaping,
         on_violation=t.on_violation,
         unsafe=t.unsafe,
+        max_automaton_states=t.max_automaton_states,
     )
     produced = model.propositions if model is not None else view.label_names
     produced = None if produced is None else frozenset(produced)

@@ -338,6 +338,7 @@ class TabularRunner:
         """Per-run statistics of the episode just finished."""
         acc = self.state.acc
         return {
+            "copies": np.ones(self.runs, dtype=np.int64),
             "return": acc[:, RETURN].copy(),
             "discounted_return": acc[:, DISC_RETURN].copy(),
             "steps": acc[:, STEPS].astype(np.int64),
@@ -345,7 +346,7 @@ class TabularRunner:
             "unsafe_visits": acc[:, UNSAFE].astype(np.int64),
             "rounds": acc[:, ROUNDS].astype(np.int64),
             "accepting": acc[:, ACCEPTING].astype(np.int64),
-            "violated": self.task.automaton.violation[self.state.e].copy(),
+            "violated": self.task.automaton.violation[self.state.e].astype(np.int64),
             "violation_steps": acc[:, VIOLATION_STEPS].astype(np.int64),
             "value_start": self._value_start.copy(),
             "explore": np.full(self.runs, self._param),

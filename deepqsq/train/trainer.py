@@ -36,10 +36,12 @@ from deepqsq.io import write_bytes_atomic, write_text_atomic
 CHUNK = 2048
 """Steps per call into the runner (bounds the reaction time to Ctrl-C)."""
 
-CHECKPOINT_VERSION = 1
+CHECKPOINT_VERSION = 2
+"""2: metrics rows gained the ``copies`` column."""
 METRIC_COLUMNS = (
     "run",
     "episode",
+    "copies",
     "return",
     "discounted_return",
     "steps",
