@@ -276,7 +276,7 @@ def test_dqn_resume_equals_uninterrupted(tmp_path, monkeypatch):
             ],
             "safety.mode = eq20 is not used by agent.kind: dqn",
         ),
-        (["--set", "agent.learning_rate=power"], "agent.learning_rate"),
+        (["--set", "agent.learning_rate=constant"], "agent.learning_rate = constant is not used"),
         (["--set", "safety.update=local"], "safety.update"),
         (["--set", "safety.model=counts"], "safety.model"),
     ],
