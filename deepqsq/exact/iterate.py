@@ -191,17 +191,16 @@ def _two_prod(a: float, b: float) -> tuple[float, float]:
 
 
 @njit(cache=True, inline="always")
-def _excess(c: int, tr_ptr, tr_dst, tr_prob, u, w: float, unit_of, unit: int) -> tuple[float, float, float, float]:
-    """``(excess, mass, value, scale)`` of choice ``c`` against the unit value ``w``:
+def _excess(c: int, tr_ptr, tr_dst, tr_prob, u, w: float, unit_of, unit: int) -> tuple[float, float, float]:
+    """``(excess, mass, value)`` of choice ``c`` against the unit value ``w``:
     ``sum P(c, y) (u(y) - w)`` over the successors ``y`` outside ``unit`` in
-    double-double, their probability mass and ``sum P(c, y) u(y)`` (for the
-    conditional exit value), and ``sum P(c, y) |u(y) - w|`` (for the error bound).
+    double-double (exact to about 1e-32 of ``sum P(c, y) |u(y) - w|``), their
+    probability mass and ``sum P(c, y) u(y)`` (for the conditional exit value).
     """
     hi = 0.0
     lo = 0.0
     mass = 0.0
     value = 0.0
-    scale = 0.0
     for t in range(tr_ptr[c], tr_ptr[c + 1]):
         y = tr_dst[t]
         if unit_of[y] == unit:
@@ -212,8 +211,7 @@ def _excess(c: int, tr_ptr, tr_dst, tr_prob, u, w: float, unit_of, unit: int) ->
         lo += e + p_err + tr_prob[t] * d_err
         mass += tr_prob[t]
         value += tr_prob[t] * u[y]
-        scale += abs(p)
-    return hi + lo, mass, value, scale
+    return hi + lo, mass, value
 
 
 @njit(cache=True)
@@ -256,7 +254,7 @@ def raise_unit_sweeps(
             for k in range(unit_ptr[v], unit_ptr[v + 1]):
                 x = unit_states[k]
                 for c in range(choice_ptr[x], choice_ptr[x + 1]):
-                    excess, mass, value, _ = _excess(c, tr_ptr, tr_dst, tr_prob, u, w, unit_of, v)
+                    excess, mass, value = _excess(c, tr_ptr, tr_dst, tr_prob, u, w, unit_of, v)
                     if excess > 0.0 and mass > 0.0:
                         cond = np.nextafter(value / mass, np.inf)
                         if cond <= w:
