@@ -10,7 +10,7 @@ re-exported lazily:
 * :func:`deepqsq.pmax`, :func:`deepqsq.policy_satisfaction`,
   :func:`deepqsq.horizon_metrics`: exact evaluation (:mod:`deepqsq.exact`);
 * :class:`deepqsq.ExplicitMDP`: exact models (:mod:`deepqsq.models`);
-* :func:`deepqsq.fit`: a training run from Python, as ``deepqsq train`` runs it
+* :func:`deepqsq.train`: a training run from Python, as ``deepqsq train`` runs it
   (:mod:`deepqsq.api`).
 """
 
@@ -34,7 +34,7 @@ _LAZY = {
     "build_product": "deepqsq.exact",
     "ExplicitMDP": "deepqsq.models",
     "make_env": "deepqsq.envspec",
-    "fit": "deepqsq.api",
+    "train": "deepqsq.api",
     "TrainingResult": "deepqsq.api",
 }
 

@@ -1,7 +1,7 @@
-"""Training from Python: :func:`fit` runs what ``deepqsq train`` runs and returns it.
+"""Training from Python: :func:`train` runs what ``deepqsq train`` runs and returns it.
 
 >>> import deepqsq
->>> result = deepqsq.fit("configs/quickstart.yaml", overrides=["train.runs=2"])  # doctest: +SKIP
+>>> result = deepqsq.train("configs/quickstart.yaml", overrides=["train.runs=2"])  # doctest: +SKIP
 >>> result.summary["pmax"], result.metrics["unsafe_visits"].shape               # doctest: +SKIP
 (1.0, (2, 300))
 
@@ -75,7 +75,7 @@ class TrainingResult:
         return cached
 
 
-def fit(
+def train(
     config: Config | str | os.PathLike | Mapping[str, Any] | None = None,
     out: str | os.PathLike | None = None,
     overrides: Iterable[str] = (),
@@ -98,8 +98,9 @@ def fit(
 
     from deepqsq.config import from_dict, load_config, to_dict
     from deepqsq.config.loader import apply_overrides
-    from deepqsq.train.run import prepare, train
-    from deepqsq.train.trainer import METRIC_COLUMNS
+    from deepqsq.training.run import prepare
+    from deepqsq.training.run import train as run_training
+    from deepqsq.training.trainer import METRIC_COLUMNS
 
     overrides = list(overrides)
     if isinstance(config, Config):
@@ -110,7 +111,7 @@ def fit(
         resolved = load_config(config, overrides)
     out_dir = Path(tempfile.mkdtemp(prefix="deepqsq-")) if out is None else Path(out)
     prep = prepare(resolved)
-    summary = train(prep, out_dir, progress=progress)
+    summary = run_training(prep, out_dir, progress=progress)
     return TrainingResult(
         config=resolved,
         out_dir=out_dir,

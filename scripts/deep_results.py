@@ -30,8 +30,8 @@ from pathlib import Path
 import numpy as np
 
 from deepqsq.config import load_config
-from deepqsq.train.run import prepare, train
-from deepqsq.train.trainer import column
+from deepqsq.training.run import prepare, train
+from deepqsq.training.trainer import column
 
 ROOT = Path(__file__).resolve().parents[1]
 DEEP = ROOT / "configs" / "deep"
@@ -112,7 +112,7 @@ def grid20(out: Path, figures: Path, seeds: int):
 
 
 def plot_curves(curves: dict[str, list[dict]], path: Path) -> None:
-    from deepqsq.train.plots import _plt, _save
+    from deepqsq.training.plots import _plt, _save
 
     plt = _plt()
     fig, (a, b) = plt.subplots(1, 2, figsize=(11, 3.8))
@@ -217,7 +217,7 @@ def nav(out: Path, figures: Path, seeds: int) -> None:
 
 def plot_nav(targets: dict[str, Path], path: Path) -> None:
     """Unsafe visits during training, running total per run: mean and min-max band."""
-    from deepqsq.train.plots import _plt, _save
+    from deepqsq.training.plots import _plt, _save
 
     plt = _plt()
     fig, ax = plt.subplots(figsize=(6, 3.6))
@@ -284,7 +284,7 @@ def safety(out: Path, figures: Path, deep_prep=None) -> None:
         f"{int(near.sum())} with exact one-step safety < 1)"
     )
     from deepqsq.contract import describe
-    from deepqsq.train.plots import _grid_of, _plt, _save
+    from deepqsq.training.plots import _grid_of, _plt, _save
 
     geo = describe(deep_prep.env).grid
     plt = _plt()

@@ -18,8 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from deepqsq.config import load_config
-from deepqsq.train.run import prepare, train
-from deepqsq.train.trainer import column
+from deepqsq.training.run import prepare, train
+from deepqsq.training.trainer import column
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIGS = [
@@ -87,7 +87,7 @@ def fmt_prob(values) -> str:
 
 def window_reduction(q_dir: Path, safe_dir: Path, window: int) -> list[float]:
     """Per window of episodes: 1 - (unsafe visits with safety) / (without)."""
-    from deepqsq.train.trainer import METRIC_COLUMNS
+    from deepqsq.training.trainer import METRIC_COLUMNS
 
     def per_episode(d: Path) -> np.ndarray:
         rows = [line.split(",") for line in (d / "metrics.csv").read_text().splitlines()[1:]]

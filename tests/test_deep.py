@@ -14,7 +14,7 @@ from deepqsq.config import load_config
 from deepqsq.deep.dqn import double_dqn_targets
 from deepqsq.deep.networks import CategoricalTransition, MixtureTransition
 from deepqsq.exact import build_product, policy_satisfaction
-from deepqsq.train.run import prepare, train
+from deepqsq.training.run import prepare, train
 
 ROOT = Path(__file__).resolve().parents[1]
 DEEP_CONFIGS = sorted((ROOT / "configs" / "deep").glob("*.yaml"))
@@ -227,8 +227,8 @@ def test_every_deep_config_runs_with_a_tiny_budget(path, tmp_path):
 
 
 def test_dqn_resume_equals_uninterrupted(tmp_path, monkeypatch):
-    from deepqsq.train import trainer as trainer_mod
-    from deepqsq.train.trainer import Interrupted, Trainer
+    from deepqsq.training import trainer as trainer_mod
+    from deepqsq.training.trainer import Interrupted, Trainer
 
     config = load_config(None, ["agent.kind=dqn", *TINY[:-1], "train.episodes=4", "train.plots=false"])
     full = train(config, tmp_path / "full", progress=False)

@@ -279,7 +279,7 @@ def test_tabular_learner_draws_the_environments_label_noise():
     noise has u_s close to 0.7 (1.0 without noise)."""
     from deepqsq.config import load_config
     from deepqsq.errors import ConfigError
-    from deepqsq.train.run import prepare
+    from deepqsq.training.run import prepare
 
     def trained(noise):
         sets = [

@@ -135,7 +135,7 @@ def test_selector_tables_and_batched_sampling():
 
 def test_qsq_training_runs(tmp_path):
     from deepqsq.config import load_config
-    from deepqsq.train.run import train
+    from deepqsq.training.run import train
 
     config = load_config(
         None,

@@ -41,8 +41,8 @@ def _out_dir(args: argparse.Namespace) -> Path:
 def run(args: argparse.Namespace) -> int:
     """Execute the subcommand."""
     from deepqsq.config import dump_yaml, load_config
-    from deepqsq.train.run import config_from_checkpoint, dumps, format_summary, prepare, train
-    from deepqsq.train.trainer import Interrupted, Trainer
+    from deepqsq.training.run import config_from_checkpoint, dumps, format_summary, prepare, train
+    from deepqsq.training.trainer import Interrupted, Trainer
 
     resume = None
     if args.resume:

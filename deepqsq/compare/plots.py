@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from deepqsq.train.plots import _plt, _save, finish_satisfaction
+from deepqsq.training.plots import _plt, _save, finish_satisfaction
 
 
 def _read_csv(path: Path) -> list[dict[str, str]]:

@@ -118,7 +118,7 @@ def validate(spec: CompareSpec, tasks: list[Task]) -> None:
     import yaml
 
     from deepqsq.config.loader import from_dict
-    from deepqsq.train.run import prepare
+    from deepqsq.training.run import prepare
 
     for t in tasks:
         if t.run != 0:

@@ -17,7 +17,7 @@ def execute(config_yaml: str, out_dir: str | Path) -> dict:
     import yaml
 
     from deepqsq.config.loader import from_dict
-    from deepqsq.train.run import prepare, train
+    from deepqsq.training.run import prepare, train
 
     config = from_dict(yaml.safe_load(config_yaml))
     return train(prepare(config), Path(out_dir), progress=False)

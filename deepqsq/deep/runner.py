@@ -1,4 +1,4 @@
-"""The deep learner as a :class:`~deepqsq.train.trainer.Runner`: DQN over the product.
+"""The deep learner as a :class:`~deepqsq.training.trainer.Runner`: DQN over the product.
 
 Each run owns ``n_envs`` copies of the environment (a :class:`BatchEnv` inside a
 :class:`VectorProduct`), a :class:`~deepqsq.deep.dqn.DQN`, a replay buffer, optional

@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from deepqsq.quantum.distribution import CircuitSampler, outcome_table
-from deepqsq.train.plots import _plt, _save
+from deepqsq.training.plots import _plt, _save
 
 
 def _labels(n: int) -> list[str]:

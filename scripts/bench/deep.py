@@ -30,7 +30,7 @@ import torch
 
 from deepqsq.config import load_config
 from deepqsq.deep.replay import ReplayBuffer
-from deepqsq.train.run import prepare
+from deepqsq.training.run import prepare
 
 CONFIG = "configs/deep/grid20_dqn.yaml"
 

@@ -21,7 +21,7 @@ import numpy as np
 
 from deepqsq.config import load_config
 from deepqsq.product import Task
-from deepqsq.train.run import prepare
+from deepqsq.training.run import prepare
 from envs.grid.paper import PHI2, slippery_grid
 
 

@@ -145,7 +145,7 @@ def _band(ax, x, data, label):
 
 def curves(rows: list[list], runs: int, out: Path) -> None:
     """Unsafe visits (Fig. 11) and the learning curve."""
-    from deepqsq.train.trainer import column
+    from deepqsq.training.trainer import column
 
     plt = _plt()
     if not rows:

@@ -45,7 +45,7 @@ def _stats(values: np.ndarray) -> dict[str, float]:
 
 def training_totals(rows: list[list[Any]], runs: int) -> dict[str, Any]:
     """Per-run totals over all episodes from the metrics rows."""
-    from deepqsq.train.trainer import column
+    from deepqsq.training.trainer import column
 
     run = column(rows, "run")
     out: dict[str, Any] = {}

@@ -52,10 +52,10 @@ COLUMNS = (
 
 
 class PeriodicEvaluation:
-    """The ``on_episode`` hook of :class:`~deepqsq.train.trainer.Trainer`.
+    """The ``on_episode`` hook of :class:`~deepqsq.training.trainer.Trainer`.
 
     Args:
-        prep: The prepared run (:class:`deepqsq.train.run.Prepared`).
+        prep: The prepared run (:class:`deepqsq.training.run.Prepared`).
         out_dir: The run directory (``evaluations.csv`` goes there).
 
     """
@@ -76,7 +76,7 @@ class PeriodicEvaluation:
     def __call__(self, episode: int, stats: dict, progress) -> None:
         if not self.every or (episode % self.every and episode != self.last):
             return
-        from deepqsq.train.trainer import column
+        from deepqsq.training.trainer import column
 
         runs = self.prep.runner.runs
         rows = progress.rows
@@ -90,7 +90,7 @@ class PeriodicEvaluation:
         nan = math.nan
         if prep.model is not None:
             from deepqsq.exact import build_product, max_expected_rounds, pmax
-            from deepqsq.train.report import learned_horizon_metrics, learned_satisfaction
+            from deepqsq.training.report import learned_horizon_metrics, learned_satisfaction
 
             if self._product is None:
                 self._product = build_product(prep.model, prep.task)

@@ -50,7 +50,7 @@ def prepare(config: Config) -> Prepared:
     from deepqsq.envspec import make_env, require_model
     from deepqsq.explore import Schedule, make_selector
     from deepqsq.product import Task
-    from deepqsq.train.tabular import TabularRunner
+    from deepqsq.training.tabular import TabularRunner
 
     env = make_env(config.env.id, config.env.kwargs)
     view = describe(env)
@@ -109,7 +109,7 @@ def prepare(config: Config) -> Prepared:
 
 def summarize(prep: Prepared, progress, interrupted: bool = False) -> dict[str, Any]:
     """The summary of a (possibly partial) run, with exact evaluation when complete."""
-    from deepqsq.train.report import exact_evaluation, training_totals
+    from deepqsq.training.report import exact_evaluation, training_totals
 
     c = prep.config
     totals = training_totals(progress.rows, prep.runner.runs) if progress.rows else {}
@@ -162,9 +162,9 @@ def train(
         Interrupted: On Ctrl-C, after writing the checkpoint, metrics and a partial summary.
 
     """
-    from deepqsq.train.evaluations import PeriodicEvaluation
-    from deepqsq.train.plots import write_all
-    from deepqsq.train.trainer import Interrupted, Trainer
+    from deepqsq.training.evaluations import PeriodicEvaluation
+    from deepqsq.training.plots import write_all
+    from deepqsq.training.trainer import Interrupted, Trainer
 
     prep = config if isinstance(config, Prepared) else prepare(config)
     config = prep.config

@@ -9,10 +9,10 @@ Run directory (written atomically):
 
 * ``config.yaml``: the resolved configuration;
 * ``metrics.csv``: one row per run and episode;
-* ``summary.json``: totals and exact evaluation (see :mod:`deepqsq.train.report`);
+* ``summary.json``: totals and exact evaluation (see :mod:`deepqsq.training.report`);
 * ``checkpoint.pkl``: everything needed to continue (on Ctrl-C, every
   ``checkpoint_every`` episodes, and at the end);
-* ``plots/*.png``: the figures (see :mod:`deepqsq.train.plots`).
+* ``plots/*.png``: the figures (see :mod:`deepqsq.training.plots`).
 
 ``deepqsq train --resume DIR`` continues from the checkpoint and ends with the same
 results as an uninterrupted run with the same seed.
