@@ -11,7 +11,8 @@ re-exported lazily:
   :func:`deepqsq.horizon_metrics`: exact evaluation (:mod:`deepqsq.exact`);
 * :class:`deepqsq.ExplicitMDP`: exact models (:mod:`deepqsq.models`);
 * :func:`deepqsq.train`: a training run from Python, as ``deepqsq train`` runs it
-  (:mod:`deepqsq.api`).
+  (:mod:`deepqsq.api`), with :class:`deepqsq.Callback` hooks and
+  :class:`deepqsq.TensorBoardLogger`.
 """
 
 from __future__ import annotations
@@ -36,6 +37,8 @@ _LAZY = {
     "make_env": "deepqsq.envspec",
     "train": "deepqsq.api",
     "TrainingResult": "deepqsq.api",
+    "Callback": "deepqsq.training.callbacks",
+    "TensorBoardLogger": "deepqsq.training.callbacks",
 }
 
 __all__ = ["__version__", *_LAZY]

@@ -15,7 +15,7 @@ labeler). An environment can tell deepqsq more by implementing
 * ``grid_geometry()``: rows, columns and cells for value maps and learned safety
   values on grids (:class:`GridGeometry`), or None;
 * ``batched(aps, unsafe, n)``: ``n`` copies stepped as arrays for deep mode (a
-  :class:`~deepqsq.deep.batch_env.BatchEnv`), or None to copy the gymnasium env.
+  :class:`~deepqsq.product.batch_env.BatchEnv`), or None to copy the gymnasium env.
 
 :func:`describe` reads the contract, or gives the defaults of a plain gymnasium
 environment (labels from ``info``, no model, no geometry), so the library never

@@ -72,7 +72,7 @@ class _ModelMixin:
 
     def batched(self, aps, unsafe, n: int):
         """``n`` array copies for deep mode (features: one-hot states)."""
-        from deepqsq.deep.batch_env import ModelBatchEnv
+        from deepqsq.product.batch_env import ModelBatchEnv
 
         return ModelBatchEnv(self.model, aps, unsafe, n, np.eye(self.model.n_states, dtype=np.float32))
 

@@ -267,7 +267,7 @@ def safety(out: Path, figures: Path, deep_prep=None) -> None:
     learned_safety = deep_prep.runner.state[0].safety
     learned_safety.refresh()
     learned = learned_safety.qs_table
-    mle = tab_prep.runner.current_safety().qs[0]
+    mle = tab_prep.runner.safety_model(0).tables().qs
     visits = tab_prep.runner.safety.nsa[0]
     print("\n| Q_s estimate | MAE, all pairs | MAE, pairs with >= 20 visits | max error | unsafe-adjacent pairs: MAE |")
     print("|---|---|---|---|---|")

@@ -39,7 +39,7 @@ def test_train_matches_the_command_line(tmp_path):
     assert result.metrics["unsafe_visits"].sum(axis=1).tolist() == cli["unsafe_visits"]
     from deepqsq import policy_satisfaction
 
-    sats = [policy_satisfaction(result.product, p).probability for p in result.greedy_policy()]
+    sats = [policy_satisfaction(result.product, p).probability for p in result.policy()]
     assert sats == pytest.approx(cli["policy_satisfaction"], abs=1e-9)
     # A Config object and a mapping give the same run.
     again = deepqsq.train(result.config, tmp_path / "again")

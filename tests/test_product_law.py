@@ -19,8 +19,8 @@ import pytest
 import spot
 from conftest import random_mdp
 
-from deepqsq.deep.batch_env import ModelBatchEnv
-from deepqsq.deep.vector_product import VectorProduct
+from deepqsq.product.batch_env import ModelBatchEnv
+from deepqsq.product.vector import VectorProduct
 from deepqsq.exact import build_product
 from deepqsq.product import ProductEnv, Task
 from deepqsq.product.kernels import product_tables, step_batch

@@ -11,13 +11,13 @@ Student's t (``mean ± t_{0.975, n-1} · sd / sqrt(n)``; empty for one run).
 
 from __future__ import annotations
 
-import csv
-import io
 import math
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable
 from typing import Any
 
-STATS = ("n", "mean", "sd", "min", "max", "ci95_low", "ci95_high")
+from deepqsq.io import csv_text
+from deepqsq.stats import STATS, describe
+
 TIMING = ("wall_time_s", "env_steps_per_s", "evaluation_time_s")
 """Metrics that measure the machine rather than the learner."""
 _SKIP = ("plots", "env", "formula", "interrupted", "runs", "episodes_done")
@@ -46,26 +46,6 @@ def flatten_summary(summary: dict[str, Any]) -> dict[str, float]:
     return out
 
 
-def t_quantile(n: int) -> float:
-    """``t_{0.975}`` with ``n - 1`` degrees of freedom."""
-    from scipy import stats
-
-    return float(stats.t.ppf(0.975, n - 1))
-
-
-def describe(values: Sequence[float]) -> dict[str, float]:
-    """``n, mean, sd, min, max, ci95_low, ci95_high`` of the finite values."""
-    v = [float(x) for x in values if x is not None and math.isfinite(float(x))]
-    n = len(v)
-    if n == 0:
-        return {"n": 0, **dict.fromkeys(STATS[1:], math.nan)}
-    mean = sum(v) / n
-    sd = math.sqrt(sum((x - mean) ** 2 for x in v) / (n - 1)) if n > 1 else math.nan
-    half = t_quantile(n) * sd / math.sqrt(n) if n > 1 else math.nan
-    low, high = mean - half, mean + half
-    return {"n": n, "mean": mean, "sd": sd, "min": min(v), "max": max(v), "ci95_low": low, "ci95_high": high}
-
-
 def aggregate(per_variant: dict[str, list[dict[str, Any]]]) -> dict[str, dict[str, dict[str, float]]]:
     """``{variant: {metric: describe(values over runs)}}`` from each run's summary."""
     out = {}
@@ -87,22 +67,9 @@ def _metrics(agg: dict[str, dict[str, dict[str, float]]]) -> list[str]:
 def to_csv(agg: dict[str, dict[str, dict[str, float]]]) -> str:
     """``comparison.csv``: one row per variant, ``metric:stat`` columns."""
     metrics = _metrics(agg)
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(["variant", *(f"{m}:{s}" for m in metrics for s in STATS)])
-    for variant, per in agg.items():
-        row = [variant]
-        for m in metrics:
-            d = per.get(m, {"n": 0, **dict.fromkeys(STATS[1:], math.nan)})
-            row += [_cell(d[s]) for s in STATS]
-        w.writerow(row)
-    return buf.getvalue()
-
-
-def _cell(x: float) -> str:
-    if isinstance(x, int):
-        return str(x)
-    return "" if not math.isfinite(x) else repr(float(x))
+    empty = {"n": 0, **dict.fromkeys(STATS[1:], math.nan)}
+    rows = [[variant, *(per.get(m, empty)[s] for m in metrics for s in STATS)] for variant, per in agg.items()]
+    return csv_text(["variant", *(f"{m}:{s}" for m in metrics for s in STATS)], rows)
 
 
 HEADLINE = (

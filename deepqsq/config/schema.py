@@ -169,6 +169,9 @@ class TrainConfig:
     otherwise (not counted in the wall time)."""
     eval_episodes: int = 200
     """Monte Carlo episodes per periodic evaluation (environments without a model)."""
+    tensorboard: bool = False
+    """Log the metrics as TensorBoard scalars into ``<out>/tensorboard`` (needs the
+    ``tensorboard`` package: ``pip install "deepqsq[tensorboard]"``)."""
 
 
 @dataclass(frozen=True)

@@ -21,9 +21,10 @@ import numpy as np
 import torch
 from torch import nn
 
-from deepqsq.deep.batch_env import STAY_UP_DOWN_LEFT_RIGHT
 from deepqsq.deep.networks import CategoricalTransition, MixtureTransition, SafetyNet
 from deepqsq.deep.replay import Batch
+from deepqsq.product.batch_env import STAY_UP_DOWN_LEFT_RIGHT
+from deepqsq.safety.base import SafetyTables
 
 
 class LearnedSafety:
@@ -84,10 +85,24 @@ class LearnedSafety:
             self.refresh()
         return float(loss.detach())
 
+    def tables(self) -> SafetyTables:
+        """The :class:`~deepqsq.safety.base.SafetyModel` view (grids): the values of
+        every state from the networks as they are now (0 before training, as
+        Algorithm 1 initialises them); the tables the agent acts with are unchanged.
+        ``V_s`` is Eq. 19 with the learned transition probabilities,
+        ``min_a Q_s(s, a)`` over the available actions.
+        """
+        if not self.trained:
+            n_s, n_a = self.qs_table.shape
+            return SafetyTables(us=np.zeros(n_s), vs=np.zeros(n_s), qs=np.zeros((n_s, n_a)))
+        u, qs = self._grid_values()
+        vs = np.where(self.env.model.available, qs, np.inf).min(axis=1)
+        return SafetyTables(us=u, vs=np.where(np.isfinite(vs), vs, 0.0), qs=qs)
+
     @torch.no_grad()
-    def tables(self) -> tuple[np.ndarray, np.ndarray]:
+    def _grid_values(self) -> tuple[np.ndarray, np.ndarray]:
         """``(u (S,), Q_s (S, A))`` of every grid state from the networks as they are now
-        (exact sum over displacements); the tables the agent acts with are unchanged.
+        (exact sum over displacements).
         """
         table = torch.as_tensor(self.env.table, device=self.device)
         u = self.u(table).cpu().numpy()
@@ -99,7 +114,7 @@ class LearnedSafety:
 
     def refresh(self) -> None:
         """Recompute the tables the agent acts with (every ``refresh_interval`` updates)."""
-        self.u_table, self.qs_table = self.tables()
+        self.u_table, self.qs_table = self._grid_values()
 
     @torch.no_grad()
     def values(self, env=None, generator: torch.Generator | None = None) -> tuple[np.ndarray, np.ndarray]:

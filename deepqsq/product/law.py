@@ -17,7 +17,7 @@ One product step of a run in E-LDGBA state ``e`` is one of:
 * an **unavailable environment action**: a no-op (nothing moves, nothing earned).
 
 :func:`automaton_step` is this law for a batch of runs with numpy; the batched product
-of any environment (:class:`~deepqsq.deep.vector_product.VectorProduct`) and the
+of any environment (:class:`~deepqsq.product.vector.VectorProduct`) and the
 gymnasium wrapper (:class:`~deepqsq.product.env.ProductEnv`, the one-run case) use it.
 The compiled kernel (:func:`deepqsq.product.kernels.step_run`, the tabular speed path
 on exact models) and the explicit product of the exact evaluator

@@ -34,6 +34,8 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
+from deepqsq.safety.base import SafetyTables
+
 ONE_STEP, EQ20, HORIZON = 0, 1, 2
 MODES = {"one_step": ONE_STEP, "eq20": EQ20, "horizon": HORIZON}
 
@@ -207,3 +209,28 @@ def update_local(S: SafetyArrays, P: SafetyParams, r: int, s: int, a: int, avail
     else:
         values = S.w[r] if P.horizon > 1 else us[r]
     S.qs[r, s, a] = expected(succ, cnt, nsa, r, s, a, values)
+
+
+class TabularSafety:
+    """One run's view of the tables as a :class:`~deepqsq.safety.base.SafetyModel`.
+
+    Args:
+        arrays: The tables of all runs (the agent's own; read, never written).
+        params: The safety parameters.
+        available: bool ``(S, A)``: the model's available actions.
+        run: The run.
+
+    """
+
+    def __init__(self, arrays: SafetyArrays, params: SafetyParams, available: np.ndarray, run: int) -> None:
+        self.arrays, self.params, self.available, self.run = arrays, params, available, run
+
+    def tables(self) -> SafetyTables:
+        """Eq. 18-20 recomputed from the run's counts so far, in a copy: with local
+        updates the agent's own ``Q_s`` is refreshed only where it steps, and
+        evaluation must not change what it acts with.
+        """
+        r = self.run
+        own = SafetyArrays(*(a[r : r + 1].copy() for a in self.arrays))
+        recompute(own, self.params, self.available)
+        return SafetyTables(us=own.us[0], vs=own.vs[0], qs=own.qs[0])

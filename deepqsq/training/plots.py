@@ -24,6 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
+import deepqsq.learners.evaluation as learner_eval
+
 ARROWS = {0: (0, -0.35), 1: (0, 0.35), 2: (-0.35, 0), 3: (0.35, 0)}  # up, down, left, right (dx, dy)
 
 
@@ -83,8 +85,8 @@ def value_maps(geo, model, runner, task, pmax_per_state: np.ndarray | None, path
     """Fig. 7 / 9a / 10 analogue for run 0 (``geo``: the grid's :class:`~deepqsq.contract.GridGeometry`)."""
     plt = _plt()
     auto = task.automaton
-    values = runner.state_values()[0]  # (S, E)
-    greedy = runner.greedy_table()  # (S, E)
+    values = learner_eval.state_values(runner)[0]  # (S, E)
+    greedy = learner_eval.greedy_table(runner)  # (S, E)
     live = [e for e in range(auto.n_states) if not auto.sink[e]]
     panels = len(live) + (pmax_per_state is not None)
     cols = min(panels, 4)
@@ -114,7 +116,7 @@ def value_maps(geo, model, runner, task, pmax_per_state: np.ndarray | None, path
 
 def safety_maps(geo, runner, path: Path) -> bool:
     """Fig. 8 / 9b analogue for run 0 (False when the runner has no safety values)."""
-    tables = runner.safety_tables()
+    tables = learner_eval.safety_tables(runner)
     if tables is None:
         return False
     plt = _plt()
@@ -187,7 +189,7 @@ def trajectories(geo, model, runner, task, steps: int, path: Path, runs: int = 2
     start = int(model.start_states[0])
     fig, axes = plt.subplots(1, min(runs, runner.runs), figsize=(3.6 * min(runs, runner.runs), 3.4), squeeze=False)
     for i, ax in enumerate(axes.flat):
-        traj = runner.greedy_trajectory(i, start, steps, seed=i)
+        traj = learner_eval.greedy_trajectory(runner, i, start, steps, seed=i)
         cells = np.array([geo.cells[s if s >= 0 else -2 - s] for s in traj], dtype=float)
         _heat(ax, geo, np.zeros(model.n_states), f"greedy trajectory, run {i}", annotate=False)
         ax.plot(cells[:, 1], cells[:, 0], "-", color="r", lw=1.2, alpha=0.8)

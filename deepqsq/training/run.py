@@ -9,15 +9,17 @@ from __future__ import annotations
 
 import json
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
-
-import numpy as np
+from typing import TYPE_CHECKING, Any
 
 from deepqsq.config import Config, dump_yaml, from_dict
 from deepqsq.errors import ConfigError
 from deepqsq.io import write_json_atomic
+
+if TYPE_CHECKING:
+    from deepqsq.training.callbacks import Callback
 
 
 @dataclass
@@ -65,6 +67,13 @@ def prepare(config: Config) -> Prepared:
             f"train.eval_episodes = {config.train.eval_episodes} is not used: environment {config.env.id!r} has an "
             "exact model and is evaluated exactly (Monte Carlo rollouts are for environments without one)"
         )
+    if config.train.tensorboard:
+        try:
+            import tensorboard  # noqa: F401
+        except ImportError:
+            raise ConfigError(
+                'train.tensorboard: the tensorboard package is not installed (pip install "deepqsq[tensorboard]")'
+            ) from None
     t = config.task
     task = Task(
         _formula(config, view),
@@ -107,9 +116,12 @@ def prepare(config: Config) -> Prepared:
     return Prepared(config=config, env=env, model=model, task=task, runner=runner)
 
 
-def summarize(prep: Prepared, progress, interrupted: bool = False) -> dict[str, Any]:
-    """The summary of a (possibly partial) run, with exact evaluation when complete."""
-    from deepqsq.training.report import exact_evaluation, training_totals
+def summarize(prep: Prepared, progress, interrupted: bool = False, evaluation=None) -> dict[str, Any]:
+    """The summary of a (possibly partial) run, with the final evaluation when complete
+    (:meth:`deepqsq.training.evaluation.Evaluation.final`; a private ``_pmax_per_state``
+    entry carries Pmax per model state to the plots).
+    """
+    from deepqsq.training.evaluation import Evaluation, training_totals
 
     c = prep.config
     totals = training_totals(progress.rows, prep.runner.runs) if progress.rows else {}
@@ -125,30 +137,22 @@ def summarize(prep: Prepared, progress, interrupted: bool = False) -> dict[str, 
         "wall_time_s": progress.wall_time,
         "env_steps_per_s": (totals.get("env_steps", 0) / progress.wall_time) if progress.wall_time > 0 else 0.0,
     }
-    exact, res = None, None
-    if not interrupted and prep.model is not None:
+    per_state = None
+    if not interrupted:
         t0 = time.perf_counter()
-        exact, res, _ = exact_evaluation(prep.runner, prep.model, prep.task, c.train.steps_per_episode)
-        summary.update(exact)
+        entries, per_state = (evaluation or Evaluation(prep.runner, c)).final()
+        summary.update(entries)
         summary["evaluation_time_s"] = time.perf_counter() - t0
-    elif not interrupted and hasattr(prep.runner, "monte_carlo"):
-        t0 = time.perf_counter()
-        for prefix, safe in (("", False), ("safe_", True)):
-            if safe and not c.safety.enabled:
-                continue
-            mc = prep.runner.monte_carlo(episodes=1000, horizon=c.train.steps_per_episode, safe=safe)
-            summary[f"{prefix}monte_carlo"] = mc
-            summary[f"{prefix}monte_carlo_mean"] = {
-                k: float(np.mean([m[k]["estimate"] if isinstance(m[k], dict) else m[k] for m in mc]))
-                for k in ("p_no_violation", "p_round_before_violation", "mean_rounds", "mean_unsafe_visits")
-            }
-        summary["evaluation_time_s"] = time.perf_counter() - t0
-    summary["_pmax_per_state"] = None if res is None else res.per_state
+    summary["_pmax_per_state"] = per_state
     return summary
 
 
 def train(
-    config: Config | Prepared, out_dir: str | Path, progress: bool = True, resume: dict | None = None
+    config: Config | Prepared,
+    out_dir: str | Path,
+    progress: bool = True,
+    resume: dict | None = None,
+    callbacks: Sequence[Callback] = (),
 ) -> dict[str, Any]:
     """Train, evaluate, write the run directory; returns the summary.
 
@@ -157,18 +161,26 @@ def train(
         out_dir: The run directory.
         progress: Show a progress bar.
         resume: A checkpoint from :meth:`Trainer.read_checkpoint` to continue from.
+        callbacks: :class:`~deepqsq.training.callbacks.Callback` objects (with
+            ``train.tensorboard`` a :class:`~deepqsq.training.callbacks.TensorBoardLogger`
+            is added).
 
     Raises:
         Interrupted: On Ctrl-C, after writing the checkpoint, metrics and a partial summary.
 
     """
-    from deepqsq.training.evaluations import PeriodicEvaluation
+    from deepqsq.training.callbacks import RunInfo, TensorBoardLogger
+    from deepqsq.training.evaluation import COLUMNS, Evaluation
     from deepqsq.training.plots import write_all
     from deepqsq.training.trainer import Interrupted, Trainer
 
     prep = config if isinstance(config, Prepared) else prepare(config)
     config = prep.config
     out = Path(out_dir)
+    callbacks = list(callbacks)
+    if config.train.tensorboard:
+        callbacks.append(TensorBoardLogger())
+    evaluation = Evaluation(prep.runner, config)
     tr = Trainer(
         prep.runner,
         config.train.episodes,
@@ -177,10 +189,15 @@ def train(
         dump_yaml(config),
         checkpoint_every=config.train.checkpoint_every,
         progress=progress,
-        on_episode=PeriodicEvaluation(prep, out) if config.train.eval_every else None,
+        callbacks=callbacks,
+        evaluate=evaluation.periodic,
+        eval_every=config.train.eval_every,
+        evaluation_columns=COLUMNS,
+        info=None,
     )
     if resume is not None:
         tr.restore(resume)
+    tr.info = RunInfo(config=config, out_dir=out, learner=prep.runner, first_episode=tr.progress.episode)
     try:
         if not tr.progress.done:
             tr.run()
@@ -189,7 +206,7 @@ def train(
         summary.pop("_pmax_per_state")
         write_json_atomic(out / "summary.json", summary)
         raise
-    summary = summarize(prep, tr.progress)
+    summary = summarize(prep, tr.progress, evaluation=evaluation)
     pmax_per_state = summary.pop("_pmax_per_state")
     if config.train.plots:
         summary["plots"] = write_all(
@@ -203,6 +220,8 @@ def train(
             evaluations=tr.progress.evaluations,
         )
     write_json_atomic(out / "summary.json", summary)
+    for cb in callbacks:
+        cb.on_training_end(summary)
     return summary
 
 

@@ -25,10 +25,11 @@ import numpy as np
 from numba import njit, prange
 
 from deepqsq.config.schema import Config
-from deepqsq.exact.product import ExactProduct
 from deepqsq.explore.selectors import Selector, select_one, uniform_available
-from deepqsq.learners.tabular import LEARNING_RATES, QTable, greedy_policy, new_table, q_update
+from deepqsq.learners.scoring import eq25_row, eq25_scores
+from deepqsq.learners.tabular import LEARNING_RATES, QTable, new_table, q_update
 from deepqsq.models.mdp import ExplicitMDP
+from deepqsq.product.batch_env import ModelBatchEnv
 from deepqsq.product.kernels import ProductTables, product_tables, shaping_step, start_run, step_run
 from deepqsq.product.task import Task
 from deepqsq.rng import make_generator
@@ -36,6 +37,7 @@ from deepqsq.safety.tabular import (
     MODES,
     SafetyArrays,
     SafetyParams,
+    TabularSafety,
     new_arrays,
     observe_status,
     observe_transition,
@@ -150,10 +152,7 @@ def run_steps(
             fill_mask(available, eps_next, s, e, mask)
             # Eq. 25: argmax Q(x, u) + beta Q_s(s, u); an ε-action keeps s: Q_s = u_s(s).
             if safety_on:
-                for a in range(n_env):
-                    scores[a] = q[r, s, e, a] + beta * qs[r, s, a]
-                for a in range(n_env, n_act):
-                    scores[a] = q[r, s, e, a] + beta * us[r, s]
+                eq25_row(q[r, s, e], qs[r, s], us[r, s], beta, scores)
             else:
                 for a in range(n_act):
                     scores[a] = q[r, s, e, a]
@@ -200,28 +199,6 @@ def run_steps(
                 active[r] = False
 
 
-@njit(cache=True)
-def _greedy_rollout(T: ProductTables, q: np.ndarray, s: int, e: int, steps: int, u: np.ndarray, out: np.ndarray):
-    """Follow the greedy policy of one run's table (first best action) for plots."""
-    n_act = q.shape[2]
-    n_env = T.available.shape[1]
-    mask = np.empty(n_act, dtype=np.bool_)
-    out[0] = s
-    for t in range(steps):
-        fill_mask(T.available, T.eps_next, s, e, mask)
-        best = -np.inf
-        a = -1
-        for k in range(n_act):
-            if mask[k] and q[s, e, k] > best:
-                best = q[s, e, k]
-                a = k
-        s1, e1, _, _, _, _, _, _ = step_run(T, s, e, a, u[t])
-        s, e = s1, e1
-        out[t + 1] = s
-        if a >= n_env:
-            out[t + 1] = -2 - s  # an ε-move: stayed in s
-
-
 class TabularRunner:
     """Algorithm 1 for ``runs`` independent runs in lockstep.
 
@@ -237,6 +214,7 @@ class TabularRunner:
 
     def __init__(self, model: ExplicitMDP, task: Task, config: Config, selector: Selector, label_noise: float = 0.0):
         self.model, self.task, self.config, self.selector = model, task, config, selector
+        self.beta = float(config.safety.beta) if config.safety.enabled else 0.0
         runs = config.train.runs
         self.runs = runs
         self.tables = product_tables(model, task)
@@ -363,75 +341,28 @@ class TabularRunner:
         return np.concatenate([self.model.available[s], self.task.automaton.eps_available[e]], axis=-1)
 
     # ------------------------------------------------------- evaluation
-    def greedy_policy(self, product: ExactProduct, safe: bool = False) -> np.ndarray:
-        """float ``(R, n_product, U)``: each run's greedy policy on the product states,
-        ties split uniformly as the agent breaks them (docs/paper.md R8).
+    def q_values(self, run: int, s: np.ndarray, e: np.ndarray) -> np.ndarray:
+        """float ``(n, U)``: the run's ``Q((s, e), u)``."""
+        return self.q.q[run, s, e]
 
-        Args:
-            product: The exact product.
-            safe: ``False``: Algorithm 1's output ``argmax_u Q(x, u)`` (line 31);
-                ``True``: Eq. 25 without exploration, ``argmax_u Q(x, u) + beta Q_s(s, u)``
-                (the rule the agent acts by), with safety values recomputed from the
-                counts so far (:meth:`current_safety`; the agent's own tables are left
-                alone, so evaluating never changes training).
+    def safety_model(self, run: int) -> TabularSafety | None:
+        """The run's count-based safety values (None with safety values off)."""
+        if not self.safety_params.enabled:
+            return None
+        return TabularSafety(self.safety, self.safety_params, self.model.available, run)
 
-        """
-        live = product.env_state >= 0
-        s = np.where(live, product.env_state, 0)
-        e = product.eldgba
-        mask = self._mask(s, e) & live[:, None]
-        safety = self.current_safety() if safe else None
-        out = []
-        for r in range(self.runs):
-            scores = self.q.q[r, s, e]
-            if safe:
-                n_eps = scores.shape[1] - self.model.n_actions
-                qs = np.concatenate([safety.qs[r][s], np.repeat(safety.us[r][s][:, None], n_eps, axis=1)], axis=1)
-                scores = scores + self.safety_params.beta * qs
-            out.append(greedy_policy(scores, mask))
-        return np.stack(out)
+    def rollout_env(self, run: int, n: int) -> ModelBatchEnv:
+        """``n`` copies of the model (the table needs no features)."""
+        return ModelBatchEnv(self.model, self.task.ldgba.aps, self.task.unsafe, n, np.zeros((self.model.n_states, 0)))
 
-    def state_values(self) -> np.ndarray:
-        """float ``(R, S, E)``: ``max_u Q(s, e, u)`` over available actions."""
-        n_s, n_e = self.model.n_states, self.task.automaton.n_states
-        s = np.repeat(np.arange(n_s), n_e)
-        e = np.tile(np.arange(n_e), n_s)
-        mask = self._mask(s, e)
-        vals = np.where(mask[None], self.q.q.reshape(self.runs, n_s * n_e, -1), -np.inf).max(axis=-1)
-        return np.where(np.isfinite(vals), vals, 0.0).reshape(self.runs, n_s, n_e)
-
-    def greedy_trajectory(self, run: int, start: int, steps: int, seed: int = 0) -> np.ndarray:
-        """Env states visited by run ``run``'s greedy policy from ``start`` (-2 - s marks an ε-move)."""
-        out = np.empty(steps + 1, dtype=np.int64)
-        u = make_generator(seed).random(steps)
-        e0 = int(self.tables.start_e[start])
-        _greedy_rollout(self.tables, self.q.q[run], start, e0, steps, u, out)
-        return out
-
-    def greedy_table(self) -> np.ndarray:
-        """int ``(S, E)``: run 0's greedy product action per product pair (first best)."""
-        n_s, n_e = self.model.n_states, self.task.automaton.n_states
-        s = np.repeat(np.arange(n_s), n_e)
-        e = np.tile(np.arange(n_e), n_s)
-        mask = self._mask(s, e)
-        return np.argmax(np.where(mask, self.q.q[0, s, e], -np.inf), axis=1).reshape(n_s, n_e)
-
-    def safety_tables(self) -> tuple[np.ndarray, np.ndarray] | None:
-        """Run 0's ``(V_s, max_a Q_s)`` per state (Eq. 19 and the maximal action safety),
-        recomputed from the counts so far.
-        """
-        safety = self.current_safety()
-        qs = np.where(self.model.available, safety.qs[0], -np.inf).max(axis=1)
-        return safety.vs[0].copy(), qs
-
-    def current_safety(self) -> SafetyArrays:
-        """Every run's safety values recomputed from its counts so far (Eq. 18-20), in a
-        copy: with local updates the agent's own ``Q_s`` is refreshed only where it
-        steps, and evaluation must not change what it acts with.
-        """
-        safety = SafetyArrays(*(a.copy() for a in self.safety))
-        recompute(safety, self.safety_params, self.model.available)
-        return safety
+    def rollout_scores(self, run: int, product, safe: bool, generator) -> np.ndarray:
+        """``Q`` (or Eq. 25) at the rollout rows' product states."""
+        s, e = product.env.state, product.e
+        q = self.q.q[run, s, e]
+        if not (safe and self.beta > 0):
+            return q
+        tables = self.safety_model(run).tables()
+        return eq25_scores(q, tables.qs[s], tables.us[s], self.beta)
 
     # ------------------------------------------------------- checkpoints
     def state_dict(self) -> dict:

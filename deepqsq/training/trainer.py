@@ -1,6 +1,7 @@
 """The trainer: episodes, progress, checkpoints, interruption, outputs.
 
-The trainer knows nothing about tables or networks: it drives a :class:`Runner`
+The trainer knows nothing about tables or networks: it drives a
+:class:`~deepqsq.learners.base.Learner`
 (tabular Algorithm 1 now; the deep learner plugs in the same way) through episodes
 of ``steps_per_episode`` product steps, in chunks so that Ctrl-C is answered within
 a fraction of a second. Per episode it collects one metrics row per run.
@@ -23,21 +24,23 @@ from __future__ import annotations
 import pickle
 import signal
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Protocol
+from typing import Any
 
 import numpy as np
 
 from deepqsq.errors import ConfigError
-from deepqsq.io import write_bytes_atomic, write_text_atomic
+from deepqsq.io import csv_text, write_bytes_atomic, write_text_atomic
+from deepqsq.learners.base import Learner
+from deepqsq.training.callbacks import Callback, RunInfo
 
 CHUNK = 2048
 """Steps per call into the runner (bounds the reaction time to Ctrl-C)."""
 
-CHECKPOINT_VERSION = 2
-"""2: metrics rows gained the ``copies`` column."""
+CHECKPOINT_VERSION = 3
+"""2: metrics rows gained the ``copies`` column; 3: progress keeps each run's env steps."""
 METRIC_COLUMNS = (
     "run",
     "episode",
@@ -62,29 +65,6 @@ def column(rows: list[list[Any]], name: str) -> np.ndarray:
     return np.array([row[i] for row in rows], dtype=float)
 
 
-class Runner(Protocol):
-    """What the trainer drives: a batch of runs learning in lockstep."""
-
-    runs: int
-
-    def begin_episode(self, episode: int) -> None:
-        """Prepare episode ``episode`` (counted from 1) and reset every run.
-
-        A runner may also define ``warm_up()`` (compile, load, ...), called once
-        before training starts and not counted in the wall time.
-        """
-
-    def advance(self, steps: int) -> None:
-        """Advance every run by ``steps`` product steps."""
-
-    def end_episode(self) -> dict[str, np.ndarray]:
-        """Per-run statistics of the finished episode (keys of ``METRIC_COLUMNS``)."""
-
-    def state_dict(self) -> dict: ...
-
-    def load_state_dict(self, state: dict) -> None: ...
-
-
 @dataclass
 class Progress:
     """Where training stands (saved in checkpoints)."""
@@ -95,22 +75,13 @@ class Progress:
     wall_time: float = 0.0
     done: bool = False
     evaluations: list[dict[str, Any]] = field(default_factory=list)
-    """Rows written by periodic evaluation callbacks (``evaluations.csv``)."""
+    """Rows written by periodic evaluation (``evaluations.csv``)."""
+    env_steps: list[int] = field(default_factory=list)
+    """Each run's environment steps in the finished episodes."""
 
 
 class Interrupted(Exception):
     """Training stopped by Ctrl-C after writing a checkpoint."""
-
-
-def _csv(rows: list[list[Any]]) -> str:
-    def fmt(x: Any) -> str:
-        if isinstance(x, (bool, np.bool_)):
-            return str(int(x))
-        if isinstance(x, (float, np.floating)):
-            return f"{float(x):.10g}"
-        return str(x)
-
-    return ",".join(METRIC_COLUMNS) + "\n" + "".join(",".join(fmt(v) for v in row) + "\n" for row in rows)
 
 
 class Trainer:
@@ -124,21 +95,33 @@ class Trainer:
         config_text: The resolved configuration (written as ``config.yaml``).
         checkpoint_every: Episodes between checkpoints (0: only on Ctrl-C and at the end).
         progress: Show a progress bar.
-        on_episode: Called after each episode with ``(episode, stats, progress)``; its
-            time is not counted in the wall time (periodic evaluation hooks here).
+        callbacks: Called at the start, after each episode, after each periodic
+            evaluation and (by :func:`deepqsq.training.run.train`) at the end
+            (:mod:`deepqsq.training.callbacks`); their time is not counted in the wall time.
+        evaluate: Periodic evaluation: called with the episode number after every
+            ``eval_every``-th episode and the last, returns one row per run; the rows,
+            with the run's env steps so far, go to ``evaluations.csv`` (columns
+            ``evaluation_columns``) and travel in the checkpoint.
+        eval_every: Episodes between periodic evaluations (0: none).
+        evaluation_columns: The columns of ``evaluations.csv``.
+        info: What :meth:`Callback.on_training_start` receives (config, learner, ...).
 
     """
 
     def __init__(
         self,
-        runner: Runner,
+        runner: Learner,
         episodes: int,
         steps_per_episode: int,
         out_dir: str | Path,
         config_text: str,
         checkpoint_every: int = 0,
         progress: bool = True,
-        on_episode: Callable[[int, dict[str, np.ndarray], Progress], None] | None = None,
+        callbacks: Sequence[Callback] = (),
+        evaluate: Callable[[int], list[dict[str, Any]]] | None = None,
+        eval_every: int = 0,
+        evaluation_columns: Sequence[str] = (),
+        info: RunInfo | None = None,
     ) -> None:
         self.runner = runner
         self.episodes = episodes
@@ -147,7 +130,11 @@ class Trainer:
         self.config_text = config_text
         self.checkpoint_every = checkpoint_every
         self.show_progress = progress
-        self.on_episode = on_episode
+        self.callbacks = list(callbacks)
+        self.evaluate = evaluate
+        self.eval_every = eval_every
+        self.evaluation_columns = tuple(evaluation_columns)
+        self.info = info
         self.progress = Progress()
         self._stop = False
 
@@ -168,7 +155,7 @@ class Trainer:
 
     def write_metrics(self) -> None:
         """Atomically write ``metrics.csv`` with the rows so far."""
-        write_text_atomic(self.out / "metrics.csv", _csv(self.progress.rows))
+        write_text_atomic(self.out / "metrics.csv", csv_text(METRIC_COLUMNS, self.progress.rows))
 
     @staticmethod
     def read_checkpoint(out_dir: str | Path) -> dict:
@@ -210,9 +197,10 @@ class Trainer:
             previous = None
         self.out.mkdir(parents=True, exist_ok=True)
         write_text_atomic(self.out / "config.yaml", self.config_text)
-        warm_up = getattr(self.runner, "warm_up", None)
-        if warm_up is not None:
-            warm_up()  # compile before the clock starts
+        self.runner.warm_up()  # compile before the clock starts
+        if self.info is not None:
+            for cb in self.callbacks:
+                cb.on_training_start(self.info)
         bar = self._bar()
         try:
             self._loop(bar)
@@ -230,6 +218,25 @@ class Trainer:
 
         done = self.progress.episode - 1
         return tqdm(total=self.episodes, initial=done, unit="ep", desc="train", dynamic_ncols=True, leave=False)
+
+    def _after_episode(self, episode: int, stats: dict[str, np.ndarray]) -> None:
+        p = self.progress
+        env_steps = np.array(p.env_steps)
+        for cb in self.callbacks:
+            cb.on_episode_end(episode, stats, env_steps)
+        if self.evaluate is None or not self.eval_every or (episode % self.eval_every and episode != self.episodes):
+            return
+        rows = [
+            {"run": r, "episode": episode, "env_steps": p.env_steps[r], **values}
+            for r, values in enumerate(self.evaluate(episode))
+        ]
+        p.evaluations.extend(rows)
+        write_text_atomic(
+            self.out / "evaluations.csv",
+            csv_text(self.evaluation_columns, ([row[c] for c in self.evaluation_columns] for row in p.evaluations)),
+        )
+        for cb in self.callbacks:
+            cb.on_evaluation(episode, rows)
 
     def _loop(self, bar) -> None:
         p = self.progress
@@ -250,10 +257,12 @@ class Trainer:
             stats = self.runner.end_episode()
             for r in range(self.runner.runs):
                 p.rows.append([r, p.episode, *(stats[c][r] for c in METRIC_COLUMNS[2:])])
-            if self.on_episode is not None:
-                t_hook = time.perf_counter()
-                self.on_episode(p.episode, stats, p)
-                started += time.perf_counter() - t_hook  # evaluation is not training time
+            if not p.env_steps:
+                p.env_steps = [0] * self.runner.runs
+            p.env_steps = [int(a + b) for a, b in zip(p.env_steps, stats["env_steps"], strict=True)]
+            t_hook = time.perf_counter()
+            self._after_episode(p.episode, stats)
+            started += time.perf_counter() - t_hook  # evaluation and callbacks are not training time
             if bar is not None:
                 bar.update(1)
                 bar.set_postfix(

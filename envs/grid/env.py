@@ -97,7 +97,7 @@ class _GridMixin:
         """``n`` array copies for deep mode: the observation's features (one-hot row and
         column for ``index``), and the cells for learned safety values.
         """
-        from deepqsq.deep.batch_env import ModelBatchEnv
+        from deepqsq.product.batch_env import ModelBatchEnv
 
         mode = self.observation_mode if self.observation_mode != "index" else "rowcol"
         _, table = grid_features(self.layout, self.cells, mode)

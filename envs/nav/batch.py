@@ -1,5 +1,5 @@
 """The navigation world stepped as arrays: deep mode's batched copies of
-:class:`envs.nav.env.ContinuousNavEnv` (a :class:`deepqsq.deep.batch_env.BatchEnv`).
+:class:`envs.nav.env.ContinuousNavEnv` (a :class:`deepqsq.product.batch_env.BatchEnv`).
 """
 
 from __future__ import annotations
@@ -58,6 +58,9 @@ class NavBatchEnv:
 
     def unsafe(self) -> np.ndarray:
         return self.unsafe_of[self._mask]
+
+    def truncated(self) -> np.ndarray:
+        return np.zeros(self.n, dtype=bool)
 
     def unsafe_at(self, pos: np.ndarray) -> np.ndarray:
         """bool: positions that are unsafe (for Monte Carlo checks)."""

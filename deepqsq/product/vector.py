@@ -13,21 +13,23 @@ from dataclasses import dataclass
 import numpy as np
 
 import deepqsq.product.law as law
-from deepqsq.deep.batch_env import BatchEnv
+from deepqsq.product.batch_env import BatchEnv
 from deepqsq.product.task import Task
 
 
 @dataclass
-class VectorStep:
-    """One step of every row (arrays of shape ``(n,)``)."""
+class VectorStep(law.LawStep):
+    """:class:`~deepqsq.product.law.LawStep` of every row plus what the environment side
+    adds (arrays of shape ``(n,)``).
 
-    reward: np.ndarray
-    discount: np.ndarray
-    accepting: np.ndarray
-    round_completed: np.ndarray
-    epsilon: np.ndarray
-    valid: np.ndarray
-    terminated: np.ndarray
+    Attributes:
+        truncated: The environment cut the episode off (a time limit; not a terminal
+            state, so learners bootstrap through it).
+        unsafe: The state entered carries an unsafe label (environment moves only).
+        violated: The E-LDGBA state after the step is a rejecting sink.
+
+    """
+
     truncated: np.ndarray
     unsafe: np.ndarray
     violated: np.ndarray
@@ -82,18 +84,9 @@ class VectorProduct:
         eps_action = np.where(active & is_eps, actions - self.n_env_actions, -1)
         out = law.automaton_step(self.task, self.e, self.env.letters(), env_ok, eps_action, self.tphi)
         self.e = out.eldgba
-        terminated = out.terminated
-        cut = getattr(self.env, "last_truncated", None)  # a generic env that cut its episode off
-        truncated = np.zeros(self.n, dtype=bool) if cut is None else env_ok & cut & ~terminated
         return VectorStep(
-            reward=out.reward,
-            discount=out.discount,
-            accepting=out.accepting,
-            round_completed=out.round_completed,
-            epsilon=out.epsilon,
-            valid=out.valid,
-            terminated=terminated,
-            truncated=truncated,
+            **vars(out),
+            truncated=env_ok & self.env.truncated() & ~out.terminated,
             unsafe=env_ok & self.env.unsafe(),
             violated=self.auto.violation[out.eldgba],
         )

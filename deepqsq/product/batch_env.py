@@ -54,6 +54,12 @@ class BatchEnv(Protocol):
     def unsafe(self) -> np.ndarray:
         """bool ``(n,)``: the current state carries an unsafe label."""
 
+    def truncated(self) -> np.ndarray:
+        """bool ``(n,)``: the last :meth:`step` cut the row's episode off (a time limit
+        of the wrapped environment, not a terminal state); all False for environments
+        without one.
+        """
+
 
 class ModelBatchEnv:
     """Copies of an exact model; states are model state indices.
@@ -117,6 +123,9 @@ class ModelBatchEnv:
 
     def unsafe(self) -> np.ndarray:
         return self.unsafe_of[self.state]
+
+    def truncated(self) -> np.ndarray:
+        return np.zeros(self.n, dtype=bool)
 
     def displacement_class(self, s0: np.ndarray, s1: np.ndarray) -> np.ndarray:
         """int ``(m,)``: which of stay/up/down/left/right led from ``s0`` to ``s1`` (grids)."""
@@ -275,6 +284,9 @@ class GymBatchEnv:
 
     def unsafe(self) -> np.ndarray:
         return self._is_unsafe
+
+    def truncated(self) -> np.ndarray:
+        return self.last_truncated.copy()
 
     def resized(self, n: int) -> GymBatchEnv:
         """``n`` fresh copies from the factory."""

@@ -1,0 +1,117 @@
+"""Collection: one vector step of a deep run (act, step the product, store, count).
+
+Per step of a run: the network input of every copy; ``Q`` from the online network;
+with learned safety values the Eq. 25 scores ``Q + beta Q_s``
+(:func:`~deepqsq.learners.scoring.eq25_scores`); the selector (ε-greedy, Boltzmann or
+quantum: the compiled ``select_batch`` the tabular kernel also uses); the product
+step; the transitions into the replay buffer (and, with ``dqn.counterfactual``, the
+relabelled ones, :mod:`deepqsq.deep.relabel`); the episode metrics.
+
+Randomness, per step and run: two uniforms per copy for the selection, then the
+product step's draws, all from the run's own generator.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from deepqsq.deep.relabel import store_counterfactual
+from deepqsq.deep.run_state import (
+    ACCEPTING,
+    DISC_RETURN,
+    ENV_STEPS,
+    RETURN,
+    ROUNDS,
+    STEPS,
+    UNSAFE,
+    VIOLATION_STEPS,
+    DeepRun,
+)
+from deepqsq.explore.selectors import select_batch
+from deepqsq.learners.scoring import eq25_scores
+from deepqsq.product.vector import VectorStep
+
+
+def collect_step(run: DeepRun, selector, param: float, table: np.ndarray, beta: float, live_e, counterfactual: bool):
+    """Advance every active copy of ``run`` by one product step and store it.
+
+    Args:
+        run: The run.
+        selector: The action selector (its ``kind``).
+        param, table: The selector's parameter and table for this episode.
+        beta: The weight of the safety values (Eq. 25).
+        live_e: int ``(k,)``: the non-sink E-LDGBA states (counterfactual relabelling).
+        counterfactual: Store the relabelled transitions too.
+
+    Returns:
+        The :class:`~deepqsq.product.vector.VectorStep` and the rows that were active.
+
+    """
+    prod, env = run.product, run.env
+    obs = prod.observe()
+    mask = prod.action_mask()
+    scores = run.q(obs)
+    if run.safety is not None and beta > 0:
+        qs, u = run.safety.values()
+        scores = eq25_scores(scores, qs, u, beta)
+    uniforms = run.rng.random((env.n, 2))
+    actions = select_batch(selector.kind, param, scores, mask, uniforms, table)
+    e0 = prod.e.copy()
+    before = env.snapshot() if env.kind in ("grid", "continuous") else None
+    feats0 = env.features().copy()
+    active = run.active.copy()
+    out = prod.step(actions, active, run.rng)
+    rows = np.flatnonzero(active)
+    move = out.valid & ~out.epsilon
+    _store(run, obs[rows], actions[rows], out, rows, prod.observe()[rows], prod.action_mask()[rows], move[rows], before)
+    if counterfactual:
+        store_counterfactual(run.buffer, prod, live_e, feats0, e0, actions, rows, move)
+    _count(run, out, rows, active, move)
+    return out, rows
+
+
+def _displacement(env, before: dict | None, rows: np.ndarray):
+    """What the safety networks learn from: the displacement class on grids, the
+    displacement vector in the navigation world.
+    """
+    m = len(rows)
+    if env.kind == "grid":
+        return np.zeros((m, 2), np.float32), env.displacement_class(before["state"][rows], env.state[rows])
+    if env.kind == "continuous":
+        return (env.pos[rows] - before["pos"][rows]).astype(np.float32), np.zeros(m, np.int64)
+    return np.zeros((m, 2), np.float32), np.zeros(m, np.int64)
+
+
+def _store(run: DeepRun, obs, actions, out: VectorStep, rows, next_obs, next_mask, move, before) -> None:
+    disp, disp_class = _displacement(run.env, before, rows)
+    run.buffer.add(
+        obs=obs,
+        action=actions,
+        reward=out.reward[rows],
+        discount=out.discount[rows],
+        next_obs=next_obs,
+        next_mask=next_mask,
+        terminal=out.terminated[rows],
+        env_move=move,
+        displacement=disp,
+        disp_class=disp_class,
+        safe_next=(~run.env.unsafe()[rows]).astype(np.float32),
+    )
+
+
+def _count(run: DeepRun, out: VectorStep, rows, active, move) -> None:
+    """The episode metrics: totals over the run's copies."""
+    acc = run.acc
+    acc[RETURN] += out.reward[rows].sum()
+    acc[DISC_RETURN] += (run.disc[rows] * out.reward[rows]).sum()
+    run.disc[rows] *= out.discount[rows]
+    acc[STEPS] += len(rows)
+    acc[ENV_STEPS] += int(move.sum())
+    acc[UNSAFE] += int(out.unsafe.sum())
+    acc[ROUNDS] += int(out.round_completed.sum())
+    acc[ACCEPTING] += int(out.accepting.sum())
+    acc[VIOLATION_STEPS] += int((out.violated & active).sum())
+    run.violated = out.violated.copy()
+    run.active &= ~(out.terminated | out.truncated)
+    run.env_steps += int(move.sum())
+    run.vector_steps += 1

@@ -1,0 +1,127 @@
+"""One deep run: its environment copies, networks, replay buffer, safety model and
+random stream, and its checkpoint form.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from deepqsq.deep.dqn import DQN
+from deepqsq.deep.replay import ReplayBuffer
+from deepqsq.deep.safety import LearnedSafety
+from deepqsq.errors import ConfigError
+from deepqsq.product.batch_env import make_batch_env
+from deepqsq.product.vector import VectorProduct
+from deepqsq.rng import make_generator
+
+N_ACC = 9
+"""Per-episode accumulators of a run (totals over its copies)."""
+RETURN, DISC_RETURN, STEPS, ENV_STEPS, UNSAFE, ROUNDS, ACCEPTING, VIOLATION_STEPS, VALUE = range(N_ACC)
+
+
+class DeepRun:
+    """The state of one run.
+
+    Args:
+        env: The made environment (copied ``dqn.n_envs`` times).
+        task: The task.
+        config: The configuration.
+        seed: The run's seed (its generator, network initialisation and safety networks).
+        device: Where the networks live.
+
+    Raises:
+        ConfigError: Learned safety values on an environment without geometry.
+
+    """
+
+    def __init__(self, env, task, config, seed: int, device: torch.device) -> None:
+        d = config.dqn
+        self.rng = make_generator(seed)
+        self.env = make_batch_env(env, task, d.n_envs)
+        self.product = VectorProduct(self.env, task)
+        self.dqn = DQN(
+            self.product.obs_dim,
+            self.product.n_actions,
+            d.hidden,
+            d.lr,
+            d.huber_delta,
+            d.grad_clip,
+            d.target_update,
+            d.target_update_interval,
+            d.tau,
+            device,
+            seed,
+        )
+        self.buffer = ReplayBuffer(d.buffer_size, self.product.obs_dim, self.product.n_actions)
+        sc = config.safety
+        self.safety = None
+        if sc.enabled and self.env.kind not in ("grid", "continuous"):
+            raise ConfigError(
+                "safety.enabled: learned safety values need a grid or the navigation world "
+                f"(this environment is {self.env.kind!r}); set safety.enabled=false"
+            )
+        if sc.enabled:
+            self.safety = LearnedSafety(
+                self.env,
+                sc.network_hidden,
+                sc.network_lr,
+                sc.mixture_components,
+                sc.samples,
+                sc.refresh_interval,
+                device,
+                seed,
+            )
+        self.active = np.zeros(d.n_envs, dtype=bool)
+        self.acc = np.zeros(N_ACC)
+        self.disc = np.ones(d.n_envs)
+        self.violated = np.zeros(d.n_envs, dtype=bool)
+        self.env_steps = 0
+        self.vector_steps = 0
+
+    def q(self, obs: np.ndarray) -> np.ndarray:
+        """``Q`` of the online network for network inputs ``obs``."""
+        return self.dqn.values(torch.as_tensor(obs, device=self.dqn.device)).cpu().numpy()
+
+    def reset(self) -> None:
+        """Start an episode: every copy anew, accumulators cleared."""
+        self.product.reset(np.arange(self.env.n), self.rng)
+        self.active[:] = True
+        self.acc[:] = 0.0
+        self.disc[:] = 1.0
+        self.violated[:] = False
+        q = self.q(self.product.observe())
+        self.acc[VALUE] = float(np.where(self.product.action_mask(), q, -np.inf).max(axis=1).mean())
+
+    def state_dict(self) -> dict:
+        """Everything needed to continue exactly."""
+        return {
+            "rng": self.rng.bit_generator.state,
+            "env": self.env.snapshot(),
+            "e": self.product.e.copy(),
+            "tphi": self.product.tphi.copy(),
+            "dqn": self.dqn.state_dict(),
+            "buffer": self.buffer.state_dict(),
+            "safety": None if self.safety is None else self.safety.state_dict(),
+            "active": self.active.copy(),
+            "acc": self.acc.copy(),
+            "disc": self.disc.copy(),
+            "violated": self.violated.copy(),
+            "counters": (self.env_steps, self.vector_steps),
+        }
+
+    def load_state_dict(self, s: dict) -> None:
+        """Restore :meth:`state_dict`."""
+        self.rng.bit_generator.state = s["rng"]
+        self.env.restore(s["env"])
+        self.product.e[...] = s["e"]
+        self.product.tphi[...] = s["tphi"]
+        self.dqn.load_state_dict(s["dqn"])
+        self.buffer.load_state_dict(s["buffer"])
+        if self.safety is not None:
+            self.safety.load_state_dict(s["safety"])
+        self.active[...] = s["active"]
+        self.acc[...] = s["acc"]
+        self.disc[...] = s["disc"]
+        self.violated[...] = s["violated"]
+        self.env_steps, self.vector_steps = s["counters"]

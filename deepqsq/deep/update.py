@@ -1,0 +1,34 @@
+"""The update schedule of a deep run: when and how often the networks learn.
+
+Every ``dqn.train_freq`` vector steps, once the run has taken
+``dqn.learning_starts`` environment steps (all copies; with counterfactual replay
+the buffer fills several times faster, so the buffer size would start learning
+early) and holds a batch: ``dqn.gradient_steps`` Double DQN updates
+(:meth:`~deepqsq.deep.dqn.DQN.update`) and, with learned safety values, as many
+updates of the safety networks (:meth:`~deepqsq.deep.safety.LearnedSafety.update`),
+each on a fresh batch drawn with the run's generator.
+"""
+
+from __future__ import annotations
+
+from deepqsq.deep.run_state import DeepRun
+
+
+def maybe_update(run: DeepRun, cfg, device) -> int:
+    """Run the updates due after the run's latest vector step; returns how many.
+
+    Args:
+        run: The run.
+        cfg: The ``dqn`` configuration section.
+        device: Where batches go.
+
+    """
+    ready = run.env_steps >= cfg.learning_starts and run.buffer.size >= cfg.batch_size
+    if not ready or run.vector_steps % cfg.train_freq:
+        return 0
+    for _ in range(cfg.gradient_steps):
+        batch = run.buffer.sample(cfg.batch_size, run.rng, device)
+        run.dqn.update(batch)
+        if run.safety is not None:
+            run.safety.update(batch)
+    return cfg.gradient_steps
