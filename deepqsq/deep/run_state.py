@@ -125,3 +125,25 @@ class DeepRun:
         self.disc[...] = s["disc"]
         self.violated[...] = s["violated"]
         self.env_steps, self.vector_steps = s["counters"]
+
+
+def episode_stats(runs: list[DeepRun], explore: float) -> dict[str, np.ndarray]:
+    """The metrics of the finished episode, one entry per run (totals over its copies;
+    ``value_start`` is the mean over copies).
+    """
+    acc = np.stack([r.acc for r in runs])
+    n = len(runs)
+    return {
+        "copies": np.array([r.env.n for r in runs], dtype=np.int64),
+        "return": acc[:, RETURN],
+        "discounted_return": acc[:, DISC_RETURN],
+        "steps": acc[:, STEPS].astype(np.int64),
+        "env_steps": acc[:, ENV_STEPS].astype(np.int64),
+        "unsafe_visits": acc[:, UNSAFE].astype(np.int64),
+        "rounds": acc[:, ROUNDS].astype(np.int64),
+        "accepting": acc[:, ACCEPTING].astype(np.int64),
+        "violated": np.array([int(r.violated.sum()) for r in runs]),
+        "violation_steps": acc[:, VIOLATION_STEPS].astype(np.int64),
+        "value_start": acc[:, VALUE],
+        "explore": np.full(n, explore),
+    }

@@ -25,18 +25,7 @@ import numpy as np
 import torch
 
 from deepqsq.deep.collect import collect_step
-from deepqsq.deep.run_state import (
-    ACCEPTING,
-    DISC_RETURN,
-    ENV_STEPS,
-    RETURN,
-    ROUNDS,
-    STEPS,
-    UNSAFE,
-    VALUE,
-    VIOLATION_STEPS,
-    DeepRun,
-)
+from deepqsq.deep.run_state import DeepRun, episode_stats
 from deepqsq.deep.update import maybe_update
 from deepqsq.explore.selectors import Selector, select_batch
 from deepqsq.learners.scoring import eq25_scores
@@ -98,21 +87,7 @@ class DQNRunner:
         maybe_update(run, cfg, self.device)
 
     def end_episode(self) -> dict[str, np.ndarray]:
-        acc = np.stack([r.acc for r in self.state])
-        return {
-            "copies": np.full(self.runs, self.config.dqn.n_envs, dtype=np.int64),
-            "return": acc[:, RETURN],
-            "discounted_return": acc[:, DISC_RETURN],
-            "steps": acc[:, STEPS].astype(np.int64),
-            "env_steps": acc[:, ENV_STEPS].astype(np.int64),
-            "unsafe_visits": acc[:, UNSAFE].astype(np.int64),
-            "rounds": acc[:, ROUNDS].astype(np.int64),
-            "accepting": acc[:, ACCEPTING].astype(np.int64),
-            "violated": np.array([int(r.violated.sum()) for r in self.state]),
-            "violation_steps": acc[:, VIOLATION_STEPS].astype(np.int64),
-            "value_start": acc[:, VALUE],
-            "explore": np.full(self.runs, self._param),
-        }
+        return episode_stats(self.state, self._param)
 
     def state_dict(self) -> dict:
         return {"param": self._param, "runs": [r.state_dict() for r in self.state]}
