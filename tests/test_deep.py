@@ -14,6 +14,7 @@ from deepqsq.config import load_config
 from deepqsq.deep.dqn import double_dqn_targets
 from deepqsq.deep.networks import CategoricalTransition, MixtureTransition
 from deepqsq.exact import build_product, policy_satisfaction
+from deepqsq.learners.evaluation import greedy_policy, monte_carlo
 from deepqsq.training.run import prepare, train
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -83,37 +84,63 @@ def test_matches_torchrl_dqn_loss():
     assert ours == pytest.approx(theirs, rel=1e-6)
 
 
+def _expected_mask(runner, run):
+    """``U(x)`` recomputed from the model and the automaton: the env actions available
+    in the env state, then the ε-actions the automaton state offers."""
+    return np.concatenate(
+        [runner.model.available[run.env.state], runner.task.automaton.eps_available[run.product.e]], axis=1
+    )
+
+
 def test_eps_actions_are_masked_when_acting():
+    # The paper's Example 1 task: ε-actions (jumps to FG a, FG b) exist in the initial
+    # automaton state only, so with uniform exploration masks change along the runs.
     config = load_config(
         None, ["agent.kind=dqn", *TINY, "explore.kind=egreedy", "explore.start=1.0", "explore.schedule=constant"]
     )
     runner = prepare(config).runner
     run = runner.state[0]
+    n_env = run.product.n_env_actions
+    assert run.product.n_actions > n_env  # the task has ε-actions
     run.product.reset(np.arange(run.env.n), run.rng)
     run.active[:] = True
+    offered = refused = 0
     for _ in range(60):
         mask = run.product.action_mask()
+        assert np.array_equal(mask, _expected_mask(runner, run))
+        offered += int(mask[:, n_env:].any(axis=1).sum())
+        refused += int((~mask[:, n_env:]).all(axis=1).sum())
         before = run.buffer.size
         runner._step(run)
         stored = run.buffer.data["action"][before : run.buffer.size].numpy()
         rows = np.arange(run.env.n)
         assert mask[rows, stored].all()
-    assert (run.buffer.data["next_mask"][: run.buffer.size].sum(1) >= 1).all()
+        next_mask = run.buffer.data["next_mask"][before : run.buffer.size].numpy()
+        assert np.array_equal(next_mask, _expected_mask(runner, run))
+    assert offered > 0 and refused > 0  # both kinds of state were met: the checks can fail
 
 
-@pytest.mark.parametrize("headings, noise", [(4, 0.1), (32, 0.001)])  # 2 and 5 qubits
-def test_quantum_selection_in_batch_follows_the_exact_table(headings, noise, monkeypatch):
-    """DQN acting through the quantum selector: chi-square of the chosen actions
-    against the exact Grover-with-noise distribution (argmax at heading 1)."""
+QUANTUM_CASES = [
+    (ROOT / "configs" / "deep" / "nav_dqn.yaml", ["env.kwargs.headings=4"], 0.1),  # 2 qubits
+    (ROOT / "configs" / "deep" / "nav_dqn.yaml", ["env.kwargs.headings=32"], 0.001),  # 5 qubits
+    (None, ["agent.kind=dqn"], 0.01),  # Example 1: 4 moves + 2 ε-actions until a jump (3, then 2 qubits)
+]
+
+
+@pytest.mark.parametrize("path, overrides, noise", QUANTUM_CASES, ids=["nav4", "nav32", "grid-eps"])
+def test_quantum_selection_in_batch_follows_the_exact_table(path, overrides, noise, monkeypatch):
+    """DQN acting through the quantum selector: per availability pattern (``M`` actions
+    available), chi-square of the chosen actions against the exact Grover-with-noise
+    distribution over those ``M`` (argmax at action 1); unavailable actions never."""
     from scipy import stats
 
     from deepqsq.quantum.distribution import action_table
 
     config = load_config(
-        ROOT / "configs" / "deep" / "nav_dqn.yaml",
+        path,
         [
             *TINY,
-            f"env.kwargs.headings={headings}",
+            *overrides,
             "dqn.n_envs=64",
             "dqn.learning_starts=1000000000",
             "dqn.counterfactual=false",  # one stored transition per selection
@@ -125,24 +152,41 @@ def test_quantum_selection_in_batch_follows_the_exact_table(headings, noise, mon
     n_act = run.product.n_actions
     scores = np.zeros((run.env.n, n_act))
     scores[:, 1] = 1.0
-    monkeypatch.setattr(runner, "_q", lambda run, obs: scores)
+    monkeypatch.setattr(run, "q", lambda obs: scores)
     runner.begin_episode(1)
+    groups: dict[tuple[bool, ...], list[int]] = {}
     for _ in range(40):
+        mask = run.product.action_mask()
+        if runner.model is not None:
+            assert np.array_equal(mask, _expected_mask(runner, run))
+        before = run.buffer.size
         runner._step(run)
-    picks = run.buffer.data["action"][: run.buffer.size].numpy()
-    mask = run.product.action_mask()[0]
-    assert mask.all()  # no ε-actions for this task: every heading is available
-    expected = action_table(n_act, noise, noise)[1]  # P(action | marked = 1)
-    counts = np.bincount(picks, minlength=n_act)
-    keep = expected * len(picks) >= 5
-    obs = np.append(counts[keep], counts[~keep].sum())
-    exp = np.append(expected[keep], expected[~keep].sum()) * len(picks)
-    assert stats.chisquare(obs[exp > 0], exp[exp > 0]).pvalue > 1e-3
-    assert np.argmax(expected) == 1 and np.argmax(counts) == 1
+        picks = run.buffer.data["action"][before : run.buffer.size].numpy()
+        assert len(picks) == run.env.n
+        for m, a in zip(mask, picks, strict=True):
+            groups.setdefault(tuple(m), []).append(int(a))
+    if path is None:  # both patterns, with enough picks each
+        sizes = {sum(k): len(v) for k, v in groups.items()}
+        assert sorted(sum(k) for k, v in groups.items() if len(v) >= 200) == [4, 6], sizes
+    else:
+        assert list(groups) == [(True,) * n_act]  # no ε-actions for this task: every heading is available
+    for pattern, chosen in groups.items():
+        if len(chosen) < 200:
+            continue
+        avail = np.flatnonzero(pattern)
+        counts = np.bincount(chosen, minlength=n_act)
+        assert counts[~np.array(pattern)].sum() == 0, pattern
+        counts = counts[avail]
+        expected = action_table(len(avail), noise, noise)[int(np.searchsorted(avail, 1))]  # P(action | marked)
+        keep = expected * len(chosen) >= 5
+        obs = np.append(counts[keep], counts[~keep].sum())
+        exp = np.append(expected[keep], expected[~keep].sum()) * len(chosen)
+        assert stats.chisquare(obs[exp > 0], exp[exp > 0]).pvalue > 1e-3, pattern
+        assert np.argmax(expected) == np.searchsorted(avail, 1) and np.argmax(counts) == np.searchsorted(avail, 1)
 
 
 def test_transition_network_recovers_the_grid_law():
-    from deepqsq.deep.batch_env import ModelBatchEnv
+    from deepqsq.product.batch_env import ModelBatchEnv
     from envs.grid.env import GridWorldEnv, grid_features
 
     env = GridWorldEnv(". . . . .\n. . . . .\n. . . . .\n. . . . .\n. . . . .", "sideways", 0.8)
@@ -177,17 +221,21 @@ def test_transition_network_recovers_the_grid_law():
 def test_mixture_network_learns_a_displacement():
     torch.manual_seed(0)
     net = MixtureTransition(2, 2, (32, 32), components=2)
-    opt = torch.optim.Adam(net.parameters(), lr=1e-2)
+    # lr 1e-2 without decay oscillated on one CPU (AMD EPYC, 2 threads) and missed the
+    # tolerance; a cosine-decayed 3e-3 converges on seeds 0-4 with 1 or 2 threads.
+    opt = torch.optim.Adam(net.parameters(), lr=3e-3)
+    schedule = torch.optim.lr_scheduler.CosineAnnealingLR(opt, 600)
     x = torch.rand(2048, 2)
     a = torch.randint(0, 2, (2048,))
     delta = torch.where(a[:, None] == 0, torch.tensor([0.04, 0.0]), torch.tensor([0.0, -0.04])) + 0.01 * torch.randn(
         2048, 2
     )
-    for _ in range(400):
+    for _ in range(600):
         loss = net.nll(x, a, delta)
         opt.zero_grad()
         loss.backward()
         opt.step()
+        schedule.step()
     with torch.no_grad():
         samples = net.sample(x[:4], torch.tensor([0, 0, 1, 1]), 4000, torch.Generator().manual_seed(1))
     mean = samples.mean(0)
@@ -206,7 +254,7 @@ def test_exact_evaluation_of_a_network_policy():
             p.zero_()
         net.net[-1].bias.copy_(torch.arange(net.net[-1].out_features, dtype=torch.float32))
     product = build_product(prep.model, prep.task)
-    policy = runner.greedy_policy(product)[0]
+    policy = greedy_policy(runner, product)[0]
     mask = product.action_mask()
     expected = np.where(mask.any(1), np.argmax(np.where(mask, np.arange(mask.shape[1]), -1), axis=1), -1)
     chosen = np.where(policy.sum(1) > 0, policy.argmax(1), -1)
@@ -294,8 +342,8 @@ def test_deep_bad_input(tmp_path, capsys, argv, fragment):
 def test_non_numeric_observations_are_rejected():
     import gymnasium as gym
 
-    from deepqsq.deep.batch_env import GymBatchEnv
     from deepqsq.errors import EnvError
+    from deepqsq.product.batch_env import GymBatchEnv
 
     class TextEnv(gym.Env):
         observation_space = gym.spaces.Text(5)
@@ -309,9 +357,9 @@ def test_dqn_on_a_plain_gymnasium_env(tmp_path):
     """FrozenLake with a labelling wrapper: numeric one-hot observations, labels in info."""
     import gymnasium as gym
 
-    from deepqsq.deep.batch_env import GymBatchEnv
-    from deepqsq.deep.vector_product import VectorProduct
     from deepqsq.product import Task
+    from deepqsq.product.batch_env import GymBatchEnv
+    from deepqsq.product.vector import VectorProduct
 
     class Labelled(gym.Wrapper):
         def _labels(self, obs):
@@ -434,7 +482,7 @@ def test_monte_carlo_acts_by_q_plus_beta_qs_when_asked(monkeypatch):
     ``Q_s``: a safety network that strongly prefers one heading makes the rollouts take
     it, while ``argmax Q`` takes the network's own best heading.
     """
-    from deepqsq.deep import runner as runner_mod
+    from deepqsq.product.vector import VectorProduct
 
     config = load_config(DEEP_CONFIGS[[p.stem for p in DEEP_CONFIGS].index("nav_dqn_safe")], TINY)
     runner = prepare(config).runner
@@ -454,15 +502,15 @@ def test_monte_carlo_acts_by_q_plus_beta_qs_when_asked(monkeypatch):
 
     monkeypatch.setattr(run.safety, "values", values)
     taken = []
-    original = runner_mod.VectorProduct.step
+    original = VectorProduct.step
 
     def record(self, actions, active, rng):
         taken.append(actions.copy())
         return original(self, actions, active, rng)
 
-    monkeypatch.setattr(runner_mod.VectorProduct, "step", record)
-    runner.monte_carlo(episodes=20, horizon=5, safe=True)
+    monkeypatch.setattr(VectorProduct, "step", record)
+    monte_carlo(runner, episodes=20, horizon=5, safe=True)
     assert (np.concatenate(taken) == preferred).all()
     taken.clear()
-    runner.monte_carlo(episodes=20, horizon=5, safe=False)
+    monte_carlo(runner, episodes=20, horizon=5, safe=False)
     assert (np.concatenate(taken) == net.net[-1].out_features - 1).all()

@@ -40,10 +40,37 @@ def test_q_update_by_hand():
     C = new_table(1, 1, 1, 1, CONSTANT, 0.1)
     q_update(C.q, C.count, C.lr_mode, C.alpha, 0, 0, 0, 0, 1.0, 0.5, 0, 0, False, np.array([True]))
     assert C.q[0, 0, 0, 0] == pytest.approx(0.1)
-    P = new_table(1, 1, 1, 1, POWER, 0.5 + 1e-9)
-    for _ in range(4):
-        q_update(P.q, P.count, P.lr_mode, P.alpha, 0, 0, 0, 0, 1.0, 0.0, 0, 0, True, np.array([True]))
-    assert P.count[0, 0, 0, 0] == 4
+
+
+def _power_run(omega, rewards, lr_mode=POWER):
+    T = new_table(1, 1, 1, 1, lr_mode, omega)
+    values = []
+    for r in rewards:
+        q_update(T.q, T.count, T.lr_mode, T.alpha, 0, 0, 0, 0, r, 0.9, 0, 0, True, np.array([True]))
+        values.append(float(T.q[0, 0, 0, 0]))
+    return T, values
+
+
+def test_power_learning_rate_closed_form():
+    """alpha_k = k^-omega (Eq. 24 with Count^-omega): after n terminal updates with
+    rewards r_1..r_n, Q_n = sum_k alpha_k r_k prod_{j>k} (1 - alpha_j)."""
+    rewards = [1.0, 0.0, 2.0, 0.5, -1.0]
+    omega = 0.7
+    T, values = _power_run(omega, rewards)
+    assert T.count[0, 0, 0, 0] == len(rewards)
+    alpha = [k**-omega for k in range(1, len(rewards) + 1)]
+    for n in range(1, len(rewards) + 1):
+        closed = sum(alpha[k] * rewards[k] * np.prod([1 - a for a in alpha[k + 1 : n]]) for k in range(n))
+        assert values[n - 1] == pytest.approx(closed, rel=1e-12, abs=1e-15), n
+    # By hand: Q_1 = r_1 (alpha_1 = 1); Q_2 = (1 - 2^-0.7) * 1 + 2^-0.7 * 0 = 0.384428...
+    assert values[0] == 1.0
+    assert values[1] == pytest.approx(1 - 2**-0.7) and values[1] == pytest.approx(0.384428, abs=1e-6)
+    # omega = 1 is 1/Count: the running mean, exactly as the count rate; omega < 1 is not.
+    _, mean_values = _power_run(1.0, rewards)
+    _, count_values = _power_run(0.0, rewards, lr_mode=COUNT)
+    assert mean_values == pytest.approx(list(np.cumsum(rewards) / np.arange(1, len(rewards) + 1)))
+    assert mean_values == pytest.approx(count_values)
+    assert abs(values[-1] - mean_values[-1]) > 0.05  # the exponent matters
 
 
 def two_step_model():
@@ -67,17 +94,143 @@ def test_safety_values_by_hand():
     assert S.qs[0, 0].tolist() == pytest.approx([0.75, 1.0])  # one step: P(next safe)
     assert S.vs[0, 0] == pytest.approx(0.75)  # Eq. 19: the minimum over actions
     assert S.vs[0, 2] == 0.0 and S.qs[0, 2, 0] == 0.0  # untried pair: 0 (Algorithm 1)
-    recompute(S, params(EQ20), avail)
-    # Eq. 20: sum p~ V_s(s'); V_s(s1) = 1, V_s(s2) = 0 (untried).
-    assert S.qs[0, 0].tolist() == pytest.approx([0.75, 1.0])
-    observe_transition(S.succ, S.cnt, S.nsa, 0, 2, 0, 2)
-    recompute(S, params(HORIZON, horizon=2), avail)
-    # W1(s1) = u(s1) * max Q1(s1) = 1, W1(s2) = 0 * ... = 0: Q2(s0, a0) = 0.75.
-    assert S.qs[0, 0].tolist() == pytest.approx([0.75, 1.0])
     # Local update refreshes the pair just tried.
     observe_transition(S.succ, S.cnt, S.nsa, 0, 0, 0, 2)
     update_local(S, params(local=True), 0, 0, 0, avail)
     assert S.qs[0, 0, 0] == pytest.approx(3 / 5)
+
+
+def chain_model():
+    """Four states, u = [1, 1, 0, 1] (s2 unsafe), counts N(s, a, s'):
+
+    s0: a0 -> s1 (x4); a1 -> s0 (x1).
+    s1: a0 -> s1 (x3), s2 (x1); a1 -> s3 (x1), s2 (x1).
+    s2: a0 -> s2 (x1) (a1 unavailable).
+    s3: a0 -> s3 (x1); a1 -> s2 (x1).
+
+    s1 is safe but every action there risks s2, so V_s(s1) < u(s1) and the modes part.
+    """
+    available = np.array([[True, True], [True, True], [True, False], [True, True]])
+    S = new_arrays(1, 4, 2, 2)
+    seen = [(0, 0, 1)] * 4 + [(0, 1, 0)] + [(1, 0, 1)] * 3 + [(1, 0, 2), (1, 1, 3), (1, 1, 2), (2, 0, 2)]
+    seen += [(3, 0, 3), (3, 1, 2)]
+    for s, a, s1 in seen:
+        observe_transition(S.succ, S.cnt, S.nsa, 0, s, a, s1)
+    for s, unsafe in enumerate([False, False, True, False]):
+        observe_status(S.us, S.ns, False, 0.0, 0, s, unsafe, 0.5)
+    return S, available
+
+
+# Hand-derived Q_s per mode on chain_model() (p~(s1, a0) = (3/4 s1, 1/4 s2), p~(s1, a1) = (1/2 s3, 1/2 s2)).
+# V_s (Eq. 19, min over actions of P(next safe)) = [1, 1/2, 0, 0].
+# Horizon: W_0 = u, Q_h = sum p~ W_{h-1}, W_h = u * max_a Q_h:
+#   W_1 = [1, 3/4, 0, 1], W_2 = [1, 9/16, 0, 1], W_3 = [1, 1/2, 0, 1]
+#   (from s1, a0 three times keeps safe w.p. 27/64 < 1/2 = a1 then s3's a0 forever).
+ONE_STEP_QS = [[1, 1], [3 / 4, 1 / 2], [0, 0], [1, 0]]
+CHAIN_CASES = {
+    "one_step": (ONE_STEP, 1, ONE_STEP_QS),
+    "eq20": (EQ20, 1, [[1 / 2, 1], [3 / 8, 0], [0, 0], [0, 0]]),  # sum p~ V_s(s')
+    "horizon1": (HORIZON, 1, ONE_STEP_QS),
+    "horizon2": (HORIZON, 2, [[3 / 4, 1], [9 / 16, 1 / 2], [0, 0], [1, 0]]),
+    "horizon3": (HORIZON, 3, [[9 / 16, 1], [27 / 64, 1 / 2], [0, 0], [1, 0]]),
+    "horizon4": (HORIZON, 4, [[1 / 2, 1], [3 / 8, 1 / 2], [0, 0], [1, 0]]),
+}
+CHAIN_W = {2: [1, 3 / 4, 0, 1], 3: [1, 9 / 16, 0, 1], 4: [1, 1 / 2, 0, 1]}  # W_{H-1}
+
+
+@pytest.mark.parametrize("case", list(CHAIN_CASES))
+def test_safety_modes_by_hand_on_a_chain(case):
+    mode, horizon, expected = CHAIN_CASES[case]
+    S, avail = chain_model()
+    recompute(S, params(mode, horizon=horizon), avail)
+    assert S.vs[0].tolist() == pytest.approx([1, 1 / 2, 0, 0])  # Eq. 19 in every mode
+    assert S.qs[0].tolist() == [pytest.approx(row, abs=1e-15) for row in expected]
+    if mode == HORIZON and horizon > 1:
+        assert S.w[0].tolist() == pytest.approx(CHAIN_W[horizon])
+
+
+def test_safety_modes_differ_on_the_chain():
+    tables = {}
+    for case, (mode, horizon, _) in CHAIN_CASES.items():
+        S, avail = chain_model()
+        recompute(S, params(mode, horizon=horizon), avail)
+        tables[case] = S.qs[0].copy()
+    assert np.array_equal(tables["horizon1"], tables["one_step"])  # H = 1 is one_step
+    distinct = ["one_step", "eq20", "horizon2", "horizon3", "horizon4"]
+    for i, a in enumerate(distinct):
+        for b in distinct[i + 1 :]:
+            assert np.abs(tables[a] - tables[b]).max() > 0.05, (a, b)
+
+
+def test_local_updates_per_mode_by_hand():
+    # eq20: the pair just tried is refreshed with V_s, V_s only at the state just left.
+    S, avail = chain_model()
+    P = params(EQ20, local=True)
+    recompute(S, P, avail)
+    observe_transition(S.succ, S.cnt, S.nsa, 0, 1, 1, 3)  # p~(s1, a1) = (2/3 s3, 1/3 s2)
+    update_local(S, P, 0, 1, 1, avail)
+    assert S.vs[0, 1] == pytest.approx(2 / 3)  # min(3/4, 2/3)
+    assert S.qs[0, 1, 1] == pytest.approx(0.0)  # 2/3 V_s(s3) + 1/3 V_s(s2), both 0
+    assert S.qs[0, 1, 0] == pytest.approx(3 / 8)  # not refreshed
+    observe_transition(S.succ, S.cnt, S.nsa, 0, 0, 0, 1)
+    update_local(S, P, 0, 0, 0, avail)
+    assert S.qs[0, 0, 0] == pytest.approx(2 / 3)  # V_s(s1) as just refreshed (one_step: 1)
+    # horizon: the pair just tried against W_{H-1} of the last global update.
+    S, avail = chain_model()
+    P = params(HORIZON, horizon=3, local=True)
+    recompute(S, P, avail)
+    observe_transition(S.succ, S.cnt, S.nsa, 0, 1, 0, 1)  # p~(s1, a0) = (4/5 s1, 1/5 s2)
+    update_local(S, P, 0, 1, 0, avail)
+    assert S.qs[0, 1, 0] == pytest.approx(4 / 5 * 9 / 16)  # one_step would give 4/5
+    assert S.qs[0, 0, 0] == pytest.approx(9 / 16)  # not refreshed
+
+
+def reference_safety(counts, u, available, mode, horizon):
+    """Eq. 18-20 and the horizon recursion from a dense count array (S, A, S), in numpy."""
+    n = counts.sum(axis=2)
+    p = np.divide(counts, n[:, :, None], out=np.zeros(counts.shape), where=n[:, :, None] > 0)
+    one = np.where(available, p @ u, 0.0)
+    v = np.where(available, one, np.inf).min(axis=1)
+    v = np.where(np.isfinite(v), v, 0.0)
+    if mode == ONE_STEP:
+        return one, v
+    if mode == EQ20:
+        return np.where(available, p @ v, 0.0), v
+    w = u.copy()
+    for _ in range(horizon):
+        q = np.where(available, p @ w, 0.0)
+        w = u * np.maximum(q.max(axis=1), 0.0)
+    return q, v
+
+
+def test_safety_modes_match_a_numpy_recomputation():
+    rng = np.random.default_rng(5)
+    n_s, n_a, k = 7, 3, 3
+    available = rng.random((n_s, n_a)) < 0.8
+    available[:, 0] = True
+    S = new_arrays(1, n_s, n_a, k)
+    counts = np.zeros((n_s, n_a, n_s), dtype=np.int64)
+    succ = {(s, a): rng.choice(n_s, size=k, replace=False) for s in range(n_s) for a in range(n_a)}
+    for _ in range(150):
+        s, a = int(rng.integers(n_s)), int(rng.integers(n_a))
+        if not available[s, a] or rng.random() < 0.1:
+            continue  # some pairs stay untried
+        s1 = int(rng.choice(succ[s, a]))
+        observe_transition(S.succ, S.cnt, S.nsa, 0, s, a, s1)
+        counts[s, a, s1] += 1
+    u = rng.random(n_s).round(2)  # noisy-label averages lie in [0, 1]
+    u[rng.random(n_s) < 0.3] = 0.0
+    S.us[0] = u
+    results = {}
+    for mode, horizon in ((ONE_STEP, 1), (EQ20, 1), (HORIZON, 1), (HORIZON, 2), (HORIZON, 5)):
+        recompute(S, params(mode, horizon=horizon), available)
+        q, v = reference_safety(counts, u, available, mode, horizon)
+        assert np.allclose(S.vs[0], v, rtol=0, atol=1e-12)
+        assert np.allclose(S.qs[0], q, rtol=0, atol=1e-12), (mode, horizon)
+        results[mode, horizon] = S.qs[0].copy()
+    assert np.array_equal(results[HORIZON, 1], results[ONE_STEP, 1])
+    for other in ((EQ20, 1), (HORIZON, 2), (HORIZON, 5)):
+        assert not np.allclose(results[other], results[ONE_STEP, 1]), other
 
 
 def test_noisy_labels_eq21_running_average():

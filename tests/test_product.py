@@ -98,25 +98,56 @@ def test_missing_proposition_warns():
         ProductEnv(GridWorldEnv("S a"), "F zz")
 
 
-def test_any_gymnasium_env_with_labeler():
+def _lake_product(formula, r_F):
     lake = gym.make("FrozenLake-v1", is_slippery=False)
-    desc = lake.unwrapped.desc.astype(str)
-    cell = desc.ravel()
+    cell = lake.unwrapped.desc.astype(str).ravel()
 
     def labeler(obs, info):
         return {"G": ("goal",), "H": ("hole",)}.get(cell[int(obs)], ())
 
-    env = ProductEnv(lake, "F goal & G !hole", labeler=labeler)
+    return ProductEnv(lake, formula, labeler=labeler, r_F=r_F, gamma_F=0.999)
+
+
+LAKE_PATH = [1, 1, 2, 2, 1, 2]
+"""FrozenLake 4x4 (0 left, 1 down, 2 right, 3 up): 0 -> 4 -> 8 -> 9 -> 10 -> 14 -> 15 (G), no hole."""
+
+
+@pytest.mark.parametrize("formula", ["F goal & G !hole", "G !hole"])
+def test_any_gymnasium_env_with_labeler(formula):
+    r_F = 0.9
+    env = _lake_product(formula, r_F)
+    task = env.task
     obs, info = env.reset(seed=0)
-    path = [DOWN, DOWN, RIGHT, RIGHT, DOWN, RIGHT]  # FrozenLake: 0 left, 1 down, 2 right, 3 up
-    actions = {DOWN: 1, RIGHT: 2}
-    total = 0.0
-    for a in path + [RIGHT]:
-        obs, r, term, trunc, info = env.step(actions[a])
-        total += r
+    # The reward law of Eq. 11-12 recomputed along the path from the automaton tables
+    # alone: reward 1 - r_F and discount r_F on accepting transitions, else 0 and gamma_F.
+    e = int(task.automaton.next[task.automaton.initial, task.ldgba.letter(())])
+    cells, rewards, discounts, expected_r, expected_d = [], [], [], [], []
+    for a in [*LAKE_PATH, 2]:
+        obs, r, term, trunc, info = env.step(a)
+        cells.append(int(obs["env"]))
+        rewards.append(r)
+        discounts.append(info["discount"])
+        letter = task.ldgba.letter(info["labels"])
+        acc = bool(task.automaton.accepting[e, letter])
+        e = int(task.automaton.next[e, letter])
+        expected_r.append(1 - r_F if acc else 0.0)
+        expected_d.append(r_F if acc else 0.999)
+        assert info["eldgba_state"] == e and info["accepting"] == acc
         if term:
             break
-    assert info["labels"] == ("goal",)
+    assert cells == [4, 8, 9, 10, 14, 15] and term  # G ends the episode, no step after it
+    assert info["labels"] == ("goal",) and not info["violated"]
+    assert rewards == pytest.approx(expected_r, abs=1e-15) and discounts == pytest.approx(expected_d)
+    total = sum(rewards)
+    if formula == "G !hole":
+        # Safety only: one state in every accepting set (f = 1), so every safe step
+        # completes a round: 6 rewards of 1 - r_F, the discounted return 1 - r_F^6.
+        assert total == pytest.approx(6 * (1 - r_F))
+        assert sum(r_F**t * rw for t, rw in enumerate(rewards)) == pytest.approx(1 - r_F**6)
+    else:
+        # Spot's acceptance of F goal lies on the loop *after* goal (the edge into it
+        # carries no mark), and FrozenLake terminates in G: no accepting step is taken.
+        assert total == 0.0
     with pytest.raises(EnvError, match="labeler"):
         bare = ProductEnv(gym.make("FrozenLake-v1"), "F goal")
         bare.reset(seed=0)

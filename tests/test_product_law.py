@@ -19,11 +19,11 @@ import pytest
 import spot
 from conftest import random_mdp
 
-from deepqsq.product.batch_env import ModelBatchEnv
-from deepqsq.product.vector import VectorProduct
 from deepqsq.exact import build_product
 from deepqsq.product import ProductEnv, Task
+from deepqsq.product.batch_env import ModelBatchEnv
 from deepqsq.product.kernels import product_tables, step_batch
+from deepqsq.product.vector import VectorProduct
 from envs.model_env import ModelEnv
 
 APS = ["a", "b", "c"]

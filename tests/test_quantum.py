@@ -133,25 +133,99 @@ def test_selector_tables_and_batched_sampling():
     assert stats.chisquare(counts[[0, 1, 3, 4, 5]], n * expected).pvalue > 1e-3
 
 
-def test_qsq_training_runs(tmp_path):
-    from deepqsq.config import load_config
-    from deepqsq.training.run import train
+QSQ_LAYOUT = ["S . c .", ". . . .", "c . . a*"]
+"""Reach the absorbing ``a*`` before any ``c`` (uniform slips): ``F a & G !c`` is a
+reach-avoid problem, evaluated below without automata."""
 
-    config = load_config(
+
+def _reach_avoid(model, policy=None, tol=1e-14):
+    """P(reach an ``a`` state before a ``c`` state) per env state: under ``policy``
+    (float ``(S, A)``) by a linear solve, or maximal over policies by value iteration."""
+    n, n_a = model.n_states, model.n_actions
+    P = np.zeros((n, n_a, n))
+    np.add.at(P, (model.src, model.act, model.dst), model.prob)
+    goal = np.array(["a" in lab for lab in model.labels])
+    bad = np.array(["c" in lab for lab in model.labels])
+    if policy is None:
+        x = goal.astype(float)
+        while True:
+            q = np.where(model.available, P @ x, -np.inf)
+            new = np.where(goal, 1.0, np.where(bad, 0.0, q.max(axis=1)))
+            if np.abs(new - x).max() <= tol:
+                return new
+            x = new
+    chain = np.einsum("sa,sat->st", policy, P)
+    # States from which the goal is reachable under the policy (others: 0).
+    can = goal.copy()
+    while True:
+        more = can | (~bad & ((chain > 0) & can[None, :]).any(axis=1))
+        if (more == can).all():
+            break
+        can = more
+    solve = can & ~goal
+    x = goal.astype(float)
+    A = np.eye(solve.sum()) - chain[np.ix_(solve, solve)]
+    x[solve] = np.linalg.solve(A, chain[np.ix_(solve, goal)].sum(axis=1))
+    return x
+
+
+def _qsq_config(kind):
+    from deepqsq.config import load_config
+
+    return load_config(
         None,
         [
-            "explore.kind=quantum",
+            "env.id=deepqsq/GridWorld-v0",
+            f"env.kwargs.layout={QSQ_LAYOUT}",
+            "env.kwargs.dynamics=uniform",
+            "env.kwargs.p=0.3",
+            "task.formula=F a & G !c",
+            f"explore.kind={kind}",
             "explore.schedule=linear",
             "explore.start=0.1",
             "explore.end=0.01",
-            "train.runs=2",
-            "train.episodes=30",
-            "train.steps_per_episode=100",
+            "train.runs=4",
+            "train.episodes=10",
+            "train.steps_per_episode=50",
             "train.plots=false",
         ],
     )
-    summary = train(config, tmp_path, progress=False)
-    assert len(summary["policy_satisfaction"]) == 2
+
+
+def test_qsq_training_runs(tmp_path):
+    """Quantum exploration trains, and the reported satisfaction of every run's greedy
+    policy is the exact value of that policy, recomputed here without automata."""
+    from deepqsq.training.run import prepare, train
+    from deepqsq.training.trainer import METRIC_COLUMNS
+
+    prep = prepare(_qsq_config("quantum"))
+    summary = train(prep, tmp_path / "quantum", progress=False)
+    model, task, runner = prep.model, prep.task, prep.runner
+    # Before the goal and without c the automaton stays in one state, without ε-moves.
+    auto = task.automaton
+    e0 = int(auto.next[auto.initial, task.ldgba.letter(())])
+    assert auto.n_eps == 0 and auto.next[e0, task.ldgba.letter(())] == e0
+    (start,) = model.start_states
+    pmax = _reach_avoid(model)[start]
+    assert 0.5 < pmax < 1 and summary["pmax"] == pytest.approx(pmax, abs=1e-9)
+    sats = summary["policy_satisfaction"]
+    assert len(sats) == 4
+    for r in range(4):
+        q = np.where(model.available, runner.q.q[r, :, e0, : model.n_actions], -np.inf)
+        ties = model.available & (q == q.max(axis=1, keepdims=True))  # exact ties, split as the agent does
+        value = _reach_avoid(model, ties / ties.sum(axis=1, keepdims=True))[start]
+        assert 0.0 <= value <= pmax + 1e-12
+        assert sats[r] == pytest.approx(value, abs=1e-9), r
+    assert len(set(np.round(sats, 9))) > 1  # the runs learned different policies: the check has teeth
+    # The noise level followed the schedule (0.1 down to 0.01 in steps of 0.01, on the 0.005 grid) ...
+    rows = np.loadtxt(tmp_path / "quantum" / "metrics.csv", delimiter=",", skiprows=1)
+    explore = rows[:, METRIC_COLUMNS.index("explore")].reshape(10, 4)  # episode-major
+    assert (explore == explore[:, :1]).all()
+    assert explore[:, 0].tolist() == pytest.approx([0.1 - 0.01 * k for k in range(10)])
+    # ... and it acted: ε-greedy with the same seeds and schedule learns other tables.
+    other = prepare(_qsq_config("egreedy"))
+    train(other, tmp_path / "egreedy", progress=False)
+    assert not np.array_equal(other.runner.q.q, runner.q.q)
 
 
 @needs_ibm

@@ -7,6 +7,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -198,47 +199,107 @@ def test_train_bad_files(tmp_path, capsys):
     assert main(["train", "--resume", str(tmp_path / "none")]) == 2
 
 
-def test_ctrl_c_then_resume_matches_uninterrupted(tmp_path):
-    """A real SIGINT to the command during training, then --resume: the same metrics
-    as a straight run."""
-    sets = [
-        "--set",
-        "train.runs=2",
-        "--set",
-        "train.episodes=3000",
-        "--set",
-        "train.steps_per_episode=1000",
-        "--set",
-        "train.plots=false",
-        "--set",
-        "train.checkpoint_every=100",
-    ]
-    env = dict(os.environ, PYTHONUNBUFFERED="1")
-    cmd = [sys.executable, "-m", "deepqsq", "train", "--quiet", *sets]
-    full = subprocess.run([*cmd, "--out", str(tmp_path / "full")], capture_output=True, text=True, timeout=600, env=env)
-    assert full.returncode == 0, full.stderr
-    proc = subprocess.Popen([*cmd, "--out", str(tmp_path / "cut")], stderr=subprocess.PIPE, text=True, env=env)
-    deadline = time.time() + 300
-    while not (tmp_path / "cut" / "checkpoint.pkl").exists() and time.time() < deadline and proc.poll() is None:
-        time.sleep(0.01)  # the first periodic checkpoint: training is under way
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=300)
-    if proc.returncode == 0:
-        pytest.skip("the run finished before the interrupt arrived")
-    assert proc.returncode == 130 and "--resume" in err and "Traceback" not in err, err
-    assert not json.loads((tmp_path / "cut" / "summary.json").read_text()).get("pmax")
-    res = subprocess.run(
-        [sys.executable, "-m", "deepqsq", "train", "--quiet", "--resume", str(tmp_path / "cut")],
-        capture_output=True,
-        text=True,
-        timeout=600,
-        env=env,
-    )
-    assert res.returncode == 0, res.stderr
-    assert (tmp_path / "cut" / "metrics.csv").read_text() == (tmp_path / "full" / "metrics.csv").read_text()
-    a = json.loads((tmp_path / "cut" / "summary.json").read_text())
+CTRL_C_SETS = [
+    "train.runs=2",
+    "train.episodes=5",
+    "train.steps_per_episode=300",
+    "train.plots=false",
+    "train.checkpoint_every=2",
+]
+
+
+def _sigint_after(monkeypatch, calls: int, signals: int = 1) -> dict:
+    """Make the tabular runner send SIGINT to this very process (its main thread) after its ``calls``-th
+    ``advance`` (``signals`` times): a real Ctrl-C at a known point of training."""
+    from deepqsq.training.tabular import TabularRunner
+
+    original = TabularRunner.advance
+    seen = {"n": 0}
+
+    def advance(self, steps):
+        original(self, steps)
+        seen["n"] += 1
+        if seen["n"] == calls:
+            for _ in range(signals):  # to this thread: handled before pthread_kill returns
+                signal.pthread_kill(threading.get_ident(), signal.SIGINT)
+
+    monkeypatch.setattr(TabularRunner, "advance", advance)
+    return seen
+
+
+def _cli(out, *sets):
+    return main(["train", "--quiet", "--out", str(out), *(x for kv in sets for x in ("--set", kv))])
+
+
+def test_ctrl_c_then_resume_matches_uninterrupted(tmp_path, monkeypatch, capsys):
+    """A real SIGINT (sent to this process by the runner after a known number of chunks)
+    to ``deepqsq train``, then ``--resume``: the same metrics, summary and final tables,
+    bit for bit, as a straight run."""
+    monkeypatch.setattr(trainer_mod, "CHUNK", 70)  # 300 steps: chunks 70, 70, 70, 70, 20
+    assert _cli(tmp_path / "full", *CTRL_C_SETS) == 0
+    capsys.readouterr()
+    handler = signal.getsignal(signal.SIGINT)
+    seen = _sigint_after(monkeypatch, calls=11)  # the first chunk of episode 3
+    cut = tmp_path / "cut"
+    assert _cli(cut, *CTRL_C_SETS) == 130
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and f"--resume {cut}" in err and "Traceback" not in err, err
+    assert seen["n"] == 11  # it stopped at once, within the chunk that saw the signal
+    assert signal.getsignal(signal.SIGINT) is handler  # the trainer put the old handler back
+    blob = Trainer.read_checkpoint(cut)
+    assert (blob["progress"].episode, blob["progress"].step) == (3, 70)
+    full_rows = (tmp_path / "full" / "metrics.csv").read_text().splitlines()
+    assert (cut / "metrics.csv").read_text().splitlines() == full_rows[: 1 + 2 * 2]
+    partial = json.loads((cut / "summary.json").read_text())
+    assert partial["interrupted"] is True and "pmax" not in partial and partial["episodes_done"] == 2
+    monkeypatch.undo()
+    monkeypatch.setattr(trainer_mod, "CHUNK", 70)
+    assert main(["train", "--quiet", "--resume", str(cut)]) == 0
+    assert (cut / "metrics.csv").read_text() == (tmp_path / "full" / "metrics.csv").read_text()
+    a = json.loads((cut / "summary.json").read_text())
     b = json.loads((tmp_path / "full" / "summary.json").read_text())
-    assert a["policy_satisfaction"] == b["policy_satisfaction"] and a["unsafe_visits"] == b["unsafe_visits"]
+    for key in ("policy_satisfaction", "safe_policy_satisfaction", "unsafe_visits", "value_error", "env_steps"):
+        assert a[key] == b[key], key
+    done, straight = Trainer.read_checkpoint(cut)["runner"], Trainer.read_checkpoint(tmp_path / "full")["runner"]
+    for key in ("q", "count", "value_start"):
+        assert np.array_equal(done[key], straight[key]), key
+    for key, value in straight["safety"].items():
+        assert np.array_equal(done["safety"][key], value), key
+    assert done["generators"] == straight["generators"]  # the random streams too
+
+
+def test_second_ctrl_c_gives_up_at_once(tmp_path, monkeypatch, capsys):
+    monkeypatch.setattr(trainer_mod, "CHUNK", 10)
+    seen = _sigint_after(monkeypatch, calls=3, signals=2)
+    sets = ["train.runs=1", "train.episodes=3", "train.steps_per_episode=50", "train.plots=false"]
+    assert _cli(tmp_path / "run", *sets) == 130
+    err = capsys.readouterr().err
+    assert err == "deepqsq: interrupted\n" and seen["n"] == 3  # no checkpoint, no resume hint
+    assert not (tmp_path / "run" / "checkpoint.pkl").exists()
+
+
+def test_ctrl_c_to_the_command_line_process(tmp_path):
+    """The real command in its own process: SIGINT once its first periodic checkpoint
+    exists (a run that cannot finish first), exit status 130, a checkpoint to resume."""
+    sets = ["train.runs=1", "train.episodes=10000000", "train.steps_per_episode=1000", "train.checkpoint_every=1"]
+    out = tmp_path / "cut"
+    cmd = [sys.executable, "-m", "deepqsq", "train", "--quiet", "--out", str(out)]
+    cmd += [x for kv in [*sets, "train.plots=false"] for x in ("--set", kv)]
+    proc = subprocess.Popen(cmd, stderr=subprocess.PIPE, text=True, env=dict(os.environ, PYTHONUNBUFFERED="1"))
+    try:
+        while not (out / "checkpoint.pkl").exists():  # written inside the training loop
+            assert proc.poll() is None, proc.stderr.read()
+            time.sleep(0.01)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 130 and f"--resume {out}" in err and "Traceback" not in err, err
+    blob = Trainer.read_checkpoint(out)
+    assert blob["progress"].episode >= 2 and not blob["progress"].done
+    assert json.loads((out / "summary.json").read_text())["interrupted"] is True
 
 
 def test_paper_epsilon_rule_takes_jumps_at_once():
@@ -260,15 +321,18 @@ def test_paper_epsilon_rule_takes_jumps_at_once():
         ["safety.update=local", "safety.mode=eq20"],
         ["safety.update=local", "safety.mode=one_step"],
         ["agent.kind=dqn", "dqn.n_envs=2", "dqn.learning_starts=20", "dqn.batch_size=16", "safety.refresh_interval=7"],
-        [
-            "env.id=deepqsq/ContinuousNav-v0",
-            "task.formula=GF goal1 & G !unsafe",
-            "agent.kind=dqn",
-            "dqn.n_envs=2",
-            "dqn.learning_starts=20",
-            "dqn.batch_size=16",
-            "train.eval_episodes=5",
-        ],
+        pytest.param(
+            [
+                "env.id=deepqsq/ContinuousNav-v0",
+                "task.formula=GF goal1 & G !unsafe",
+                "agent.kind=dqn",
+                "dqn.n_envs=2",
+                "dqn.learning_starts=20",
+                "dqn.batch_size=16",
+                "train.eval_episodes=5",
+            ],
+            marks=pytest.mark.slow,  # 20-40 s on 2 cores: Monte Carlo evaluation after every episode
+        ),
     ],
     ids=[
         "tabular-global",
