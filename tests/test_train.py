@@ -211,7 +211,7 @@ CTRL_C_SETS = [
 def _sigint_after(monkeypatch, calls: int, signals: int = 1) -> dict:
     """Make the tabular runner send SIGINT to this very process (its main thread) after its ``calls``-th
     ``advance`` (``signals`` times): a real Ctrl-C at a known point of training."""
-    from deepqsq.training.tabular import TabularRunner
+    from deepqsq.learners.algorithm1 import TabularRunner
 
     original = TabularRunner.advance
     seen = {"n": 0}

@@ -1,6 +1,6 @@
 """The learner contract: what the trainer drives and what every evaluation reads.
 
-Both learners implement it: :class:`deepqsq.training.tabular.TabularRunner`
+Both learners implement it: :class:`deepqsq.learners.algorithm1.TabularRunner`
 (Algorithm 1 on tables) and :class:`deepqsq.deep.runner.DQNRunner` (DQN over the
 product). A learner holds ``runs`` independent runs that learn in lockstep.
 

@@ -51,8 +51,8 @@ def prepare(config: Config) -> Prepared:
     from deepqsq.contract import describe
     from deepqsq.envspec import make_env, require_model
     from deepqsq.explore import Schedule, make_selector
+    from deepqsq.learners.algorithm1 import TabularRunner
     from deepqsq.product import Task
-    from deepqsq.training.tabular import TabularRunner
 
     env = make_env(config.env.id, config.env.kwargs)
     view = describe(env)

@@ -1,8 +1,8 @@
 """The trainer: episodes, progress, checkpoints, interruption, outputs.
 
 The trainer knows nothing about tables or networks: it drives a
-:class:`~deepqsq.learners.base.Learner`
-(tabular Algorithm 1 now; the deep learner plugs in the same way) through episodes
+:class:`~deepqsq.learners.base.Learner` (tabular Algorithm 1 in
+:mod:`deepqsq.learners.algorithm1`, the DQN learner in :mod:`deepqsq.deep.runner`) through episodes
 of ``steps_per_episode`` product steps, in chunks so that Ctrl-C is answered within
 a fraction of a second. Per episode it collects one metrics row per run.
 
@@ -10,7 +10,7 @@ Run directory (written atomically):
 
 * ``config.yaml``: the resolved configuration;
 * ``metrics.csv``: one row per run and episode;
-* ``summary.json``: totals and exact evaluation (see :mod:`deepqsq.training.report`);
+* ``summary.json``: totals and exact evaluation (see :mod:`deepqsq.training.evaluation`);
 * ``checkpoint.pkl``: everything needed to continue (on Ctrl-C, every
   ``checkpoint_every`` episodes, and at the end);
 * ``plots/*.png``: the figures (see :mod:`deepqsq.training.plots`).

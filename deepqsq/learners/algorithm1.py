@@ -7,7 +7,7 @@ score them with ``Q + beta Q_s`` (Eq. 25), select (ε-greedy or another selector
 take the product step (Definition 4, Eq. 11-15), update ``Q`` (Eq. 24), then the
 counts and safety status (Eq. 17-18, 21) and, with local updates, ``Q_s``.
 :class:`TabularRunner` owns the tables and random streams of all runs and implements
-the :class:`~deepqsq.training.trainer.Runner` protocol the trainer drives.
+the :class:`~deepqsq.learners.base.Learner` protocol the trainer drives.
 
 Randomness: run ``r`` draws from its own generator, seeded with ``seed + r``: two
 uniforms per episode reset (start state, label noise) and, per step, one for the
