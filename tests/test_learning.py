@@ -8,7 +8,7 @@ from scipy import stats
 
 from deepqsq.explore import Schedule
 from deepqsq.explore.selectors import BOLTZMANN, EGREEDY, GREEDY, NO_TABLE, select_batch, select_one
-from deepqsq.learners.tabular import CONSTANT, COUNT, POWER, greedy_policy, new_table, q_update
+from deepqsq.learners.tabular import CONSTANT, COUNT, POWER, new_table, q_update
 from deepqsq.safety.tabular import (
     EQ20,
     HORIZON,
@@ -262,12 +262,6 @@ def test_selectors():
     assert bz[:4] == pytest.approx(w / w.sum(), abs=0.015) and bz[4] == 0
     assert select_one(EGREEDY, 0.0, np.array([0.0, 0.0]), np.array([False, True]), 0.9, 0.0, NO_TABLE) == 1
     assert select_one(EGREEDY, 1.0, np.array([5.0, 0.0, 0.0]), np.array([True, True, True]), 0.99, 0.0, NO_TABLE) == 2
-
-
-def test_greedy_policy_splits_ties():
-    q = np.array([[0.5, 0.5, 0.1], [0.0, 0.2, 0.9]])
-    mask = np.array([[True, True, True], [True, True, False]])
-    assert greedy_policy(q, mask).tolist() == [[0.5, 0.5, 0.0], [0.0, 1.0, 0.0]]
 
 
 def test_schedules():

@@ -92,14 +92,3 @@ def q_update(
         if best > -np.inf:
             target += discount * best
     q[r, s, e, a] = (1.0 - lr) * q[r, s, e, a] + lr * target
-
-
-def greedy_policy(q: np.ndarray, mask: np.ndarray, tol: float = 1e-12) -> np.ndarray:
-    """float ``(n, U)``: per row, probability 1/k on each of the k available actions of
-    maximal ``q`` (within ``tol``); rows without an available action are all zero.
-    """
-    scores = np.where(mask, q, -np.inf)
-    best = scores.max(axis=-1, keepdims=True)
-    ties = mask & (scores >= best - tol)
-    k = ties.sum(axis=-1, keepdims=True)
-    return np.where(k > 0, ties / np.maximum(k, 1), 0.0)
