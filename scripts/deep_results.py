@@ -84,7 +84,7 @@ def tabular_overrides(steps: int, horizon: int) -> list[str]:
 
 def grid20(out: Path, figures: Path, seeds: int):
     """Returns the prepared counterfactual run (its run 0 feeds the safety part)."""
-    variants = {"plain replay": ["dqn.counterfactual=false"], "counterfactual replay": ["dqn.counterfactual=true"]}
+    variants = {"plain replay": ["agent.counterfactual=false"], "counterfactual replay": ["agent.counterfactual=true"]}
     print(
         "\n| variant | seeds | env steps | Pmax | safe greedy satisfaction | greedy satisfaction "
         "| E[rounds] safe greedy | E[rounds] greedy | best E[rounds] | unsafe visits | time s |"

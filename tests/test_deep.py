@@ -143,7 +143,7 @@ def test_quantum_selection_in_batch_follows_the_exact_table(path, overrides, noi
             *overrides,
             "dqn.n_envs=64",
             "dqn.learning_starts=1000000000",
-            "dqn.counterfactual=false",  # one stored transition per selection
+            "agent.counterfactual=false",  # one stored transition per selection
         ]
         + ["explore.kind=quantum", "explore.schedule=constant", f"explore.start={noise}", "quantum.resolution=0.0005"],
     )

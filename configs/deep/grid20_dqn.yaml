@@ -14,6 +14,7 @@ task:
   on_violation: continue
 agent:
   kind: dqn
+  counterfactual: true
 explore:
   kind: egreedy
   schedule: linear
@@ -32,7 +33,6 @@ dqn:
   tau: 0.005
   target_update_interval: 500
   n_envs: 16
-  counterfactual: true
   device: cpu
 safety:
   enabled: true

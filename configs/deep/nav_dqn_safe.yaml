@@ -10,8 +10,8 @@ task:
   gamma_F: 0.99
 agent:
   kind: dqn
+  counterfactual: true
 explore: {kind: egreedy, schedule: linear, start: 1.0, end: 0.05, decay_episodes: 75}
-dqn: {hidden: [256, 256], lr: 0.00025, n_envs: 16, learning_starts: 2000, train_freq: 1, target_update: soft, tau: 0.005,
-      counterfactual: true}
+dqn: {hidden: [256, 256], lr: 0.00025, n_envs: 16, learning_starts: 2000, train_freq: 1, target_update: soft, tau: 0.005}
 safety: {enabled: true, beta: 1.0, samples: 16}
 train: {runs: 1, episodes: 150, steps_per_episode: 200, seed: 0}

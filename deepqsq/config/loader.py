@@ -104,6 +104,10 @@ def _coerce(value: Any, tp: Any, key: str) -> Any:
     raise TypeError(f"unsupported annotation {tp!r} for {key}")  # pragma: no cover
 
 
+MOVED = {"dqn.counterfactual": "agent.counterfactual"}
+"""Keys of earlier releases and where they live now."""
+
+
 def _build(cls: type, data: dict[str, Any], prefix: str = "") -> Any:
     hints = typing.get_type_hints(cls)
     names = [f.name for f in dataclasses.fields(cls)]
@@ -111,6 +115,9 @@ def _build(cls: type, data: dict[str, Any], prefix: str = "") -> Any:
         if key not in names:
             close = difflib.get_close_matches(str(key), names, n=1)
             hint = f" (did you mean {prefix}{close[0]}?)" if close else ""
+            moved = MOVED.get(f"{prefix}{key}")
+            if moved:
+                raise ConfigError(f"{prefix}{key} has moved: use {moved}")
             raise ConfigError(f"unknown key {prefix}{key}{hint}")
     kwargs = {name: _coerce(data[name], hints[name], prefix + name) for name in names if name in data}
     return cls(**kwargs)
@@ -148,6 +155,10 @@ def _check_ranges(c: Config) -> None:
     need(0 < qc.resolution <= 1, "quantum.resolution", f"= {qc.resolution} must lie in (0, 1]")
     if e.schedule == "exponential":
         need(e.start > 0 and e.end > 0, "explore.end", "must be positive for an exponential schedule")
+    need(c.agent.planning_sweeps >= 0, "agent.planning_sweeps", f"= {c.agent.planning_sweeps} must be 0 or more")
+    b = c.bonus
+    need(b.scale >= 0, "bonus.scale", f"= {b.scale} must be 0 or more")
+    need(0 <= b.gamma < 1, "bonus.gamma", f"= {b.gamma} must lie in [0, 1)")
     s = c.safety
     need(s.beta >= 0, "safety.beta", f"= {s.beta} must be 0 or more")
     need(s.horizon >= 1, "safety.horizon", f"= {s.horizon} must be at least 1")
@@ -180,6 +191,9 @@ ONLY_FOR_KIND: dict[str, tuple[tuple[str, str, str], ...]] = {
         ("agent", "learning_rate", "the network learns with dqn.lr"),
         ("agent", "alpha", "the network learns with dqn.lr"),
         ("agent", "epsilon_actions", "the network learns ε-actions like the others"),
+        ("agent", "q_init", "the network starts from its random initialisation"),
+        ("agent", "planning_sweeps", "the network learns from its replay buffer"),
+        ("bonus", "kind", "deep mode has no exploration bonus yet"),
         ("safety", "mode", "learned safety values are one-step (Eq. 22-23)"),
         ("safety", "horizon", "learned safety values are one-step (Eq. 22-23)"),
         ("safety", "update", "learned safety values are updated with every minibatch"),

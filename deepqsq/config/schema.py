@@ -53,6 +53,17 @@ class AgentConfig:
     """Tabular: the constant learning rate, or the exponent of learning_rate: power (in (0.5, 1])."""
     epsilon_actions: Literal["learned", "paper"] = "learned"
     """Tabular: ε-actions: learned like the others (docs/paper.md R11) or taken whenever available (Alg. 1 line 18)."""
+    counterfactual: bool = False
+    """Learn each environment move also as it would have been in every other live automaton
+    state (the automaton is known): tabular, one more Eq. 24 update per state; dqn, one more
+    stored transition per state. Both also learn the ε-moves those states offer."""
+    planning_sweeps: int = 0
+    """Tabular: before each episode, this many sweeps of value iteration over the product
+    on the learned model (the MLE counts of Eq. 18) into Q; 0: none (Algorithm 1). With
+    q_init above every value it is R-max-style exploration (docs/exploration.md)."""
+    q_init: float = 0.0
+    """Tabular: the initial Q of every pair (Algorithm 1: 0). Above the largest value a
+    policy can reach (1 with the default reward) it is optimism: untried pairs look best."""
 
 
 @dataclass(frozen=True)
@@ -69,6 +80,25 @@ class ExploreConfig:
     """Its value at the end of the decay (linear, exponential)."""
     decay_episodes: int = 0
     """Episodes over which linear / exponential decay; 0: all episodes."""
+
+
+@dataclass(frozen=True)
+class BonusConfig:
+    """Exploration bonus: a second, intrinsic value learned beside Q and added to the score
+    the selector ranks (``Q + beta Q_s + Q_int``); the task's Q, its reward and every
+    reported metric stay as without it.
+    """
+
+    kind: Literal["none", "count"] = "none"
+    """none, or count: the intrinsic reward scale / sqrt(N) (MBIE-EB style) with N the visit
+    count of the pair just updated (see key)."""
+    scale: float = 0.1
+    """The bonus of a pair tried once (0 or more); untried pairs start at scale / (1 - gamma)."""
+    gamma: float = 0.9
+    """The discount of the intrinsic value, in [0, 1): how far ahead novelty pulls."""
+    key: Literal["product", "env"] = "product"
+    """What the count keys on: the product pair ((s, e), u), or the environment pair (s, a)
+    (shared by all automaton states; ε-moves get no bonus)."""
 
 
 @dataclass(frozen=True)
@@ -101,8 +131,6 @@ class DQNConfig:
     """Gradient-norm clipping (0: none)."""
     n_envs: int = 8
     """Environments per run, stepped together."""
-    counterfactual: bool = False
-    """Also store each environment transition for every other automaton state and frontier."""
     device: Literal["cpu", "cuda", "auto"] = "cpu"
     """Torch device; auto uses a GPU when there is one."""
 
@@ -188,6 +216,8 @@ class Config:
     """Double DQN (agent.kind: dqn)."""
     explore: ExploreConfig = field(default_factory=ExploreConfig)
     """The action selector."""
+    bonus: BonusConfig = field(default_factory=BonusConfig)
+    """The exploration bonus."""
     quantum: QuantumConfig = field(default_factory=QuantumConfig)
     """Quantum action selection (explore.kind: quantum)."""
     safety: SafetyConfig = field(default_factory=SafetyConfig)

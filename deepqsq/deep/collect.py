@@ -4,7 +4,7 @@ Per step of a run: the network input of every copy; ``Q`` from the online networ
 with learned safety values the Eq. 25 scores ``Q + beta Q_s``
 (:func:`~deepqsq.learners.scoring.eq25_scores`); the selector (ε-greedy, Boltzmann or
 quantum: the compiled ``select_batch`` the tabular kernel also uses); the product
-step; the transitions into the replay buffer (and, with ``dqn.counterfactual``, the
+step; the transitions into the replay buffer (and, with ``agent.counterfactual``, the
 relabelled ones, :mod:`deepqsq.deep.relabel`); the episode metrics.
 
 Randomness, per step and run: two uniforms per copy for the selection, then the

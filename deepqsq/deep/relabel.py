@@ -1,4 +1,4 @@
-"""Counterfactual relabelling (``dqn.counterfactual``): more transitions per step.
+"""Counterfactual relabelling (``agent.counterfactual``): more transitions per step.
 
 The automaton is known, so one environment move teaches what the same move would
 have done in every other automaton state: a move ``s --a--> s'`` observed in

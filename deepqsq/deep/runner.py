@@ -83,7 +83,9 @@ class DQNRunner:
     def _step(self, run: DeepRun) -> None:
         """One vector step of a run, then the updates due."""
         cfg = self.config.dqn
-        collect_step(run, self.selector, self._param, self._table, self.beta, self.live_e, cfg.counterfactual)
+        collect_step(
+            run, self.selector, self._param, self._table, self.beta, self.live_e, self.config.agent.counterfactual
+        )
         maybe_update(run, cfg, self.device)
 
     def end_episode(self) -> dict[str, np.ndarray]:

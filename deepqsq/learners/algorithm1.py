@@ -25,9 +25,11 @@ import numpy as np
 from numba import njit, prange
 
 from deepqsq.config.schema import Config
+from deepqsq.explore.bonus import NONE, BonusParams, bonus_params, count_bonus, intrinsic_update, new_intrinsic
 from deepqsq.explore.selectors import Selector, select_one, uniform_available
+from deepqsq.learners.planning import plan
 from deepqsq.learners.scoring import eq25_row, eq25_scores
-from deepqsq.learners.tabular import LEARNING_RATES, QTable, new_table, q_update
+from deepqsq.learners.tabular import LEARNING_RATES, QTable, new_table, q_update, rate
 from deepqsq.models.mdp import ExplicitMDP
 from deepqsq.product.batch_env import ModelBatchEnv
 from deepqsq.product.kernels import ProductTables, product_tables, shaping_step, start_run, step_run
@@ -98,12 +100,83 @@ def reset_runs(T: ProductTables, S: SafetyArrays, SP: SafetyParams, st: RunState
         st.acc[r, DISC] = 1.0
 
 
+@njit(cache=True, inline="always")
+def counterfactual_updates(
+    T: ProductTables,
+    Q: QTable,
+    X: BonusParams,
+    qi: np.ndarray,
+    r: int,
+    s: int,
+    e: int,
+    a: int,
+    s1: int,
+    is_eps: bool,
+    mask1: np.ndarray,
+    nsa: np.ndarray,
+) -> None:
+    """``agent.counterfactual``: what run ``r``'s step ``(s, e) --a--> (s1, .)`` teaches
+    about the other automaton states. An environment move ``s --a--> s1`` is learned
+    (Eq. 24) in every other live E-LDGBA state ``e_c`` with the automaton's own successor
+    ``delta(e_c, L(s1))``, reward and discount (Eq. 11-12); and every ε-move a live state
+    offers in ``s1`` is learned (the environment does not move, no reward, ``gamma_F``).
+    Shaping rewards are not relabelled (they depend on the run's own frontier).
+    """
+    q, count, lr_mode, alpha = Q.q, Q.count, Q.lr_mode, Q.alpha
+    available, eps_next, sink, terminate = T.available, T.eps_next, T.sink, T.terminate_on_sink
+    n_env = available.shape[1]
+    bonus_on = X.kind != NONE
+    if not is_eps:
+        letter = T.letters[s1]
+        for ec in range(T.next.shape[0]):
+            if ec == e or sink[ec]:
+                continue
+            ec1 = T.next[ec, letter]
+            fill_mask(available, eps_next, s1, ec1, mask1)
+            term = terminate and sink[ec1]
+            q_update(
+                q,
+                count,
+                lr_mode,
+                alpha,
+                r,
+                s,
+                ec,
+                a,
+                T.reward[ec, letter],
+                T.discount[ec, letter],
+                s1,
+                ec1,
+                term,
+                mask1,
+            )
+            if bonus_on:
+                n = nsa[r, s, a] if X.env_key else count[r, s, ec, a]
+                lr = rate(count[r, s, ec, a], lr_mode, alpha)
+                intrinsic_update(qi, lr, r, s, ec, a, count_bonus(X.scale, n), X.gamma, s1, ec1, term, mask1)
+    for ec in range(T.next.shape[0]):
+        if sink[ec]:
+            continue
+        for k in range(eps_next.shape[1]):
+            t = eps_next[ec, k]
+            if t < 0:
+                continue
+            fill_mask(available, eps_next, s1, t, mask1)
+            q_update(q, count, lr_mode, alpha, r, s1, ec, n_env + k, 0.0, T.gamma_F, s1, t, False, mask1)
+            if bonus_on:
+                lr = rate(count[r, s1, ec, n_env + k], lr_mode, alpha)
+                r_int = 0.0 if X.env_key else count_bonus(X.scale, count[r, s1, ec, n_env + k])
+                intrinsic_update(qi, lr, r, s1, ec, n_env + k, r_int, X.gamma, s1, t, False, mask1)
+
+
 @njit(cache=True, parallel=True)
 def run_steps(
     T: ProductTables,
     Q: QTable,
     S: SafetyArrays,
     SP: SafetyParams,
+    X: BonusParams,
+    qi: np.ndarray,
     sel_kind: int,
     sel_param: float,
     sel_table: np.ndarray,
@@ -119,6 +192,9 @@ def run_steps(
         T: Product tables.
         Q: Q-table (Eq. 24).
         S, SP: Safety tables and parameters (Eq. 17-21).
+        X: Counterfactual updates and the exploration bonus
+            (:mod:`deepqsq.explore.bonus`).
+        qi: ``Q_int`` (a placeholder without a bonus).
         sel_kind, sel_param, sel_table: The selector, its parameter and table for this episode.
         paper_eps: Take an ε-action whenever one is available (Alg. 1 line 18).
         st: Run states, updated in place.
@@ -134,6 +210,7 @@ def run_steps(
     safety_on, beta, noisy, label_noise, local = SP.enabled, SP.beta, SP.noisy, SP.label_noise, SP.local
     available, eps_next, unsafe, sink, violation = T.available, T.eps_next, T.unsafe, T.sink, T.violation
     shaping, terminate = T.shaping, T.terminate_on_sink
+    bonus_on, scale, gamma_i, env_key, counterfactual = X.kind != NONE, X.scale, X.gamma, X.env_key, X.counterfactual
     state, eldgba, active, acc, tphi = st.s, st.e, st.active, st.acc, st.tphi
     n_runs = state.shape[0]
     n_act = q.shape[3]
@@ -156,6 +233,9 @@ def run_steps(
             else:
                 for a in range(n_act):
                     scores[a] = q[r, s, e, a]
+            if bonus_on:  # the exploration bonus: Q + beta Q_s + Q_int
+                for a in range(n_act):
+                    scores[a] += qi[r, s, e, a]
             a = -1
             if paper_eps:  # Algorithm 1 line 18: an ε-action whenever one is available
                 for k in range(n_act):
@@ -179,6 +259,13 @@ def run_steps(
                 observe_status(us, ns, noisy, label_noise, r, s1, unsafe[s1], noise_u)
                 if local:
                     update_local(S, SP, r, s, a, available)
+            if bonus_on:
+                n = nsa[r, s, a] if env_key else count[r, s, e, a]
+                r_int = 0.0 if (env_key and is_eps) else count_bonus(scale, n)
+                lr = rate(count[r, s, e, a], lr_mode, alpha)
+                intrinsic_update(qi, lr, r, s, e, a, r_int, gamma_i, s1, e1, terminal, mask1)
+            if counterfactual:
+                counterfactual_updates(T, Q, X, qi, r, s, e, a, s1, is_eps, mask1, nsa)
             acc[r, RETURN] += reward
             acc[r, DISC_RETURN] += acc[r, DISC] * reward
             acc[r, DISC] *= discount
@@ -221,7 +308,11 @@ class TabularRunner:
         n_e = task.automaton.n_states
         n_u = model.n_actions + task.automaton.n_eps
         agent = config.agent
-        self.q = new_table(runs, model.n_states, n_e, n_u, LEARNING_RATES[agent.learning_rate], agent.alpha)
+        self.q = new_table(
+            runs, model.n_states, n_e, n_u, LEARNING_RATES[agent.learning_rate], agent.alpha, agent.q_init
+        )
+        self.bonus = bonus_params(config)
+        self.q_int = new_intrinsic(runs, model.n_states, n_e, n_u, self.bonus)
         slots = self.tables.nxt.shape[2]
         self.safety = new_arrays(runs, model.n_states, model.n_actions, slots)
         sc = config.safety
@@ -235,6 +326,7 @@ class TabularRunner:
             label_noise=float(label_noise),
         )
         self.paper_eps = agent.epsilon_actions == "paper"
+        self.planning_sweeps = int(agent.planning_sweeps)
         self.state = RunState(
             s=np.zeros(runs, dtype=np.int64),
             e=np.zeros(runs, dtype=np.int64),
@@ -262,15 +354,20 @@ class TabularRunner:
         scratch = RunState(*(a.copy() for a in self.state))
         safety = SafetyArrays(*(a.copy() for a in self.safety))
         q = self.q._replace(q=self.q.q.copy(), count=self.q.count.copy())
+        q_int = self.q_int.copy()
         reset_runs(
             self.tables, safety, self.safety_params, scratch, self._initial_cum, np.zeros((self.runs, RESET_UNIFORMS))
         )
         recompute(safety, self.safety_params, self.model.available)
+        if self.planning_sweeps:
+            plan(self.tables, q, safety, 1)
         run_steps(
             self.tables,
             q,
             safety,
             self.safety_params,
+            self.bonus,
+            q_int,
             self.selector.kind,
             0.0,
             self._sel_table,
@@ -282,10 +379,14 @@ class TabularRunner:
         )
 
     def begin_episode(self, episode: int) -> None:
-        """Global safety update (Algorithm 1 line 14), ε for the episode, reset."""
+        """Global safety update (Algorithm 1 line 14), planning on the learned model
+        (``agent.planning_sweeps``), ε for the episode, reset.
+        """
         sp = self.safety_params
         if sp.enabled and (not sp.local or sp.mode == MODES["horizon"]):
             recompute(self.safety, sp, self.model.available)
+        if self.planning_sweeps:
+            plan(self.tables, self.q, self.safety, self.planning_sweeps)
         self._param = self.selector.parameter(episode)
         self._sel_table = self.selector.table(self._param, self.q.q.shape[3])
         u = np.stack([g.random(RESET_UNIFORMS) for g in self.generators])
@@ -302,6 +403,8 @@ class TabularRunner:
             self.q,
             self.safety,
             self.safety_params,
+            self.bonus,
+            self.q_int,
             self.selector.kind,
             self._param,
             self._sel_table,
@@ -370,6 +473,7 @@ class TabularRunner:
         return {
             "q": self.q.q.copy(),
             "count": self.q.count.copy(),
+            "q_int": self.q_int.copy(),
             "safety": {k: v.copy() for k, v in self.safety._asdict().items()},
             "state": {k: v.copy() for k, v in self.state._asdict().items()},
             "generators": [g.bit_generator.state for g in self.generators],
@@ -381,6 +485,7 @@ class TabularRunner:
         """Restore :meth:`state_dict`."""
         self.q.q[...] = d["q"]
         self.q.count[...] = d["count"]
+        self.q_int[...] = d["q_int"]
         for k, v in d["safety"].items():
             getattr(self.safety, k)[...] = v
         for k, v in d["state"].items():

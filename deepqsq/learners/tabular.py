@@ -40,10 +40,32 @@ class QTable(NamedTuple):
     alpha: float
 
 
-def new_table(runs: int, n_states: int, n_eldgba: int, n_actions: int, lr_mode: int, alpha: float) -> QTable:
-    """Zeroed tables (Algorithm 1 lines 6-9)."""
+def new_table(
+    runs: int, n_states: int, n_eldgba: int, n_actions: int, lr_mode: int, alpha: float, q_init: float = 0.0
+) -> QTable:
+    """Tables with every ``Q`` at ``q_init`` and every count zero (Algorithm 1 lines 6-9: ``q_init = 0``)."""
     shape = (runs, n_states, n_eldgba, n_actions)
-    return QTable(np.zeros(shape), np.zeros(shape, dtype=np.int64), lr_mode, float(alpha))
+    return QTable(np.full(shape, float(q_init)), np.zeros(shape, dtype=np.int64), lr_mode, float(alpha))
+
+
+@njit(cache=True, inline="always")
+def rate(n: int, lr_mode: int, alpha: float) -> float:
+    """The learning rate of the ``n``-th update of a pair (Eq. 24's ``alpha``)."""
+    if lr_mode == COUNT:
+        return 1.0 / n
+    if lr_mode == POWER:
+        return n**-alpha
+    return alpha
+
+
+@njit(cache=True, inline="always")
+def bootstrap(q: np.ndarray, r: int, s1: int, e1: int, mask1: np.ndarray) -> float:
+    """``max_{u' in U(x')} q(x', u')`` (0 when ``U(x')`` is empty)."""
+    best = -np.inf
+    for k in range(mask1.shape[0]):
+        if mask1[k] and q[r, s1, e1, k] > best:
+            best = q[r, s1, e1, k]
+    return best if best > -np.inf else 0.0
 
 
 @njit(cache=True, inline="always")
@@ -77,18 +99,8 @@ def q_update(
 
     """
     count[r, s, e, a] += 1
-    if lr_mode == COUNT:
-        lr = 1.0 / count[r, s, e, a]
-    elif lr_mode == POWER:
-        lr = count[r, s, e, a] ** -alpha
-    else:
-        lr = alpha
+    lr = rate(count[r, s, e, a], lr_mode, alpha)
     target = reward
     if not terminal:
-        best = -np.inf
-        for k in range(mask1.shape[0]):
-            if mask1[k] and q[r, s1, e1, k] > best:
-                best = q[r, s1, e1, k]
-        if best > -np.inf:
-            target += discount * best
+        target += discount * bootstrap(q, r, s1, e1, mask1)
     q[r, s, e, a] = (1.0 - lr) * q[r, s, e, a] + lr * target

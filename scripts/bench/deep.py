@@ -85,7 +85,7 @@ def bench_deepqsq(steps: int, safety: bool, counterfactual: bool = False) -> flo
         CONFIG,
         [
             f"safety.enabled={str(safety).lower()}",
-            f"dqn.counterfactual={str(counterfactual).lower()}",
+            f"agent.counterfactual={str(counterfactual).lower()}",
             "dqn.target_update=hard",
             "dqn.target_update_interval=500",
             "dqn.lr=0.0005",
