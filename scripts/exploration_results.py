@@ -83,7 +83,7 @@ def main() -> None:
         steps_to = (
             f"{max(reached):,} (slowest)"
             if len(reached) == len(r["steps_to"])
-            else f"{len(reached)}/{len(r['steps_to'])} runs"
+            else f"reached by {len(reached)} of {len(r['steps_to'])} runs"
         )
         time_to = f"{max(times):.1f}" if len(times) == len(r["time_to"]) else "-"
         print(
