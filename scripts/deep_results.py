@@ -74,6 +74,7 @@ def tabular_overrides(steps: int, horizon: int) -> list[str]:
     episodes = steps // horizon
     return [
         "agent.kind=tabular",
+        "agent.counterfactual=false",  # Algorithm 1 as written (the deep config turns it on)
         "agent.learning_rate=constant",
         "agent.alpha=0.1",
         f"train.steps_per_episode={horizon}",
