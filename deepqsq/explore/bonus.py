@@ -29,7 +29,7 @@ from typing import NamedTuple
 import numpy as np
 from numba import njit
 
-from deepqsq.learners.tabular import bootstrap
+from deepqsq.learners.tabular import bootstrap, rate
 
 NONE, COUNT = 0, 1
 BONUS_KINDS = {"none": NONE, "count": COUNT}
@@ -103,3 +103,35 @@ def intrinsic_update(
     if not terminal:
         target += gamma * bootstrap(qi, r, s1, e1, mask1)
     qi[r, s, e, a] = (1.0 - lr) * qi[r, s, e, a] + lr * target
+
+
+@njit(cache=True, inline="always")
+def bonus_update(
+    qi: np.ndarray,
+    count: np.ndarray,
+    nsa: np.ndarray,
+    lr_mode: int,
+    alpha: float,
+    scale: float,
+    gamma: float,
+    env_key: bool,
+    r: int,
+    s: int,
+    e: int,
+    a: int,
+    env_move: bool,
+    s1: int,
+    e1: int,
+    terminal: bool,
+    mask1: np.ndarray,
+) -> None:
+    """The ``Q_int`` update that goes with the ``Q`` update of ``((s, e), a)`` just made
+    (its ``Count`` already raised): ``r_int`` from that count, or with ``env_key`` from
+    ``N(s, a)`` (already raised; ε-moves, ``env_move`` False, earn nothing), at the same
+    learning rate.
+    """
+    if env_key:
+        r_int = count_bonus(scale, nsa[r, s, a]) if env_move else 0.0
+    else:
+        r_int = count_bonus(scale, count[r, s, e, a])
+    intrinsic_update(qi, rate(count[r, s, e, a], lr_mode, alpha), r, s, e, a, r_int, gamma, s1, e1, terminal, mask1)

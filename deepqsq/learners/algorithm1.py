@@ -25,11 +25,11 @@ import numpy as np
 from numba import njit, prange
 
 from deepqsq.config.schema import Config
-from deepqsq.explore.bonus import NONE, BonusParams, bonus_params, count_bonus, intrinsic_update, new_intrinsic
+from deepqsq.explore.bonus import NONE, BonusParams, bonus_params, bonus_update, new_intrinsic
 from deepqsq.explore.selectors import Selector, select_one, uniform_available
 from deepqsq.learners.planning import plan
 from deepqsq.learners.scoring import eq25_row, eq25_scores
-from deepqsq.learners.tabular import LEARNING_RATES, QTable, new_table, q_update, rate
+from deepqsq.learners.tabular import LEARNING_RATES, QTable, new_table, q_update
 from deepqsq.models.mdp import ExplicitMDP
 from deepqsq.product.batch_env import ModelBatchEnv
 from deepqsq.product.kernels import ProductTables, product_tables, shaping_step, start_run, step_run
@@ -151,9 +151,9 @@ def counterfactual_updates(
                 mask1,
             )
             if bonus_on:
-                n = nsa[r, s, a] if X.env_key else count[r, s, ec, a]
-                lr = rate(count[r, s, ec, a], lr_mode, alpha)
-                intrinsic_update(qi, lr, r, s, ec, a, count_bonus(X.scale, n), X.gamma, s1, ec1, term, mask1)
+                bonus_update(
+                    qi, count, nsa, lr_mode, alpha, X.scale, X.gamma, X.env_key, r, s, ec, a, True, s1, ec1, term, mask1
+                )
     for ec in range(T.next.shape[0]):
         if sink[ec]:
             continue
@@ -164,9 +164,25 @@ def counterfactual_updates(
             fill_mask(available, eps_next, s1, t, mask1)
             q_update(q, count, lr_mode, alpha, r, s1, ec, n_env + k, 0.0, T.gamma_F, s1, t, False, mask1)
             if bonus_on:
-                lr = rate(count[r, s1, ec, n_env + k], lr_mode, alpha)
-                r_int = 0.0 if X.env_key else count_bonus(X.scale, count[r, s1, ec, n_env + k])
-                intrinsic_update(qi, lr, r, s1, ec, n_env + k, r_int, X.gamma, s1, t, False, mask1)
+                bonus_update(
+                    qi,
+                    count,
+                    nsa,
+                    lr_mode,
+                    alpha,
+                    X.scale,
+                    X.gamma,
+                    X.env_key,
+                    r,
+                    s1,
+                    ec,
+                    n_env + k,
+                    False,
+                    s1,
+                    t,
+                    False,
+                    mask1,
+                )
 
 
 @njit(cache=True, parallel=True)
@@ -260,10 +276,10 @@ def run_steps(
                 if local:
                     update_local(S, SP, r, s, a, available)
             if bonus_on:
-                n = nsa[r, s, a] if env_key else count[r, s, e, a]
-                r_int = 0.0 if (env_key and is_eps) else count_bonus(scale, n)
-                lr = rate(count[r, s, e, a], lr_mode, alpha)
-                intrinsic_update(qi, lr, r, s, e, a, r_int, gamma_i, s1, e1, terminal, mask1)
+                moved = not is_eps
+                bonus_update(
+                    qi, count, nsa, lr_mode, alpha, scale, gamma_i, env_key, r, s, e, a, moved, s1, e1, terminal, mask1
+                )
             if counterfactual:
                 counterfactual_updates(T, Q, X, qi, r, s, e, a, s1, is_eps, mask1, nsa)
             acc[r, RETURN] += reward
