@@ -250,7 +250,10 @@ def test_the_checkpoint_holds_the_intrinsic_table(tmp_path):
         (["--set", "agent.kind=dqn", "--set", "bonus.kind=count"], "bonus.kind = count is not used by agent.kind: dqn"),
         (["--set", "agent.kind=dqn", "--set", "agent.q_init=1"], "agent.q_init = 1.0 is not used by agent.kind: dqn"),
         (["--set", "agent.planning_sweeps=-1"], "agent.planning_sweeps = -1 must be 0 or more"),
-        (["--set", "agent.kind=dqn", "--set", "agent.planning_sweeps=2"], "agent.planning_sweeps = 2 is not used"),
+        (
+            ["--set", "agent.kind=dqn", "--set", "safety.enabled=false", "--set", "agent.planning_sweeps=2"],
+            "agent.planning_sweeps = 2: deep planning runs on the learned transition network",
+        ),
     ],
 )
 def test_bad_exploration_values_are_one_line_errors(tmp_path, capsys, argv, fragment):

@@ -192,7 +192,6 @@ ONLY_FOR_KIND: dict[str, tuple[tuple[str, str, str], ...]] = {
         ("agent", "alpha", "the network learns with dqn.lr"),
         ("agent", "epsilon_actions", "the network learns ε-actions like the others"),
         ("agent", "q_init", "the network starts from its random initialisation"),
-        ("agent", "planning_sweeps", "the network learns from its replay buffer"),
         ("bonus", "kind", "deep mode has no exploration bonus yet"),
         ("safety", "mode", "learned safety values are one-step (Eq. 22-23)"),
         ("safety", "horizon", "learned safety values are one-step (Eq. 22-23)"),

@@ -58,9 +58,11 @@ class AgentConfig:
     state (the automaton is known): tabular, one more Eq. 24 update per state; dqn, one more
     stored transition per state. Both also learn the ε-moves those states offer."""
     planning_sweeps: int = 0
-    """Tabular: before each episode, this many sweeps of value iteration over the product
-    on the learned model (the MLE counts of Eq. 18) into Q; 0: none (Algorithm 1). With
-    q_init above every value it is R-max-style exploration (docs/exploration.md)."""
+    """Before each episode, this many sweeps of value iteration over the product on the
+    learned model; 0: none (Algorithm 1). Tabular: on the MLE counts of Eq. 18, into Q
+    (with q_init above every value it is R-max-style exploration). dqn (grids, with
+    safety.enabled): on the learned transition network, and the Q-network also fits the
+    planned values (docs/exploration.md)."""
     q_init: float = 0.0
     """Tabular: the initial Q of every pair (Algorithm 1: 0). Above the largest value a
     policy can reach (1 with the default reward) it is optimism: untried pairs look best."""

@@ -63,6 +63,8 @@ def collect_step(run: DeepRun, selector, param: float, table: np.ndarray, beta: 
     out = prod.step(actions, active, run.rng)
     rows = np.flatnonzero(active)
     move = out.valid & ~out.epsilon
+    if run.plan is not None:
+        run.plan.see(env.state[rows])
     _store(run, obs[rows], actions[rows], out, rows, prod.observe()[rows], prod.action_mask()[rows], move[rows], before)
     if counterfactual:
         store_counterfactual(run.buffer, prod, live_e, feats0, e0, actions, rows, move)

@@ -98,8 +98,16 @@ class DQN:
         """``Q(x, .)`` for a batch of network inputs."""
         return self.q(obs)
 
-    def update(self, batch: Batch) -> float:
-        """One gradient step on a minibatch; returns the loss."""
+    def update(self, batch: Batch, planned: tuple[torch.Tensor, ...] | None = None) -> float:
+        """One gradient step on a minibatch; returns the loss.
+
+        Args:
+            batch: Replayed transitions (the Double DQN loss).
+            planned: Optional ``(obs (n, d), target (n, U), mask (n, U))``: planned values
+                (:meth:`deepqsq.deep.plan.ModelPlan.batch`) whose Huber loss over the
+                available actions is added.
+
+        """
         with torch.no_grad():
             targets = double_dqn_targets(
                 self.q(batch.next_obs),
@@ -111,6 +119,9 @@ class DQN:
             )
         q = self.q(batch.obs).gather(1, batch.action.unsqueeze(1)).squeeze(1)
         loss = self.loss_fn(q, targets)
+        if planned is not None:
+            obs, target, mask = planned
+            loss = loss + self.loss_fn(self.q(obs)[mask], target[mask])
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
         if self.grad_clip > 0:

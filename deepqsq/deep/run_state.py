@@ -8,6 +8,7 @@ import numpy as np
 import torch
 
 from deepqsq.deep.dqn import DQN
+from deepqsq.deep.plan import ModelPlan
 from deepqsq.deep.replay import ReplayBuffer
 from deepqsq.deep.safety import LearnedSafety
 from deepqsq.errors import ConfigError
@@ -31,7 +32,8 @@ class DeepRun:
         device: Where the networks live.
 
     Raises:
-        ConfigError: Learned safety values on an environment without geometry.
+        ConfigError: Learned safety values on an environment without geometry;
+            planning (``agent.planning_sweeps``) without learned safety values on a grid.
 
     """
 
@@ -72,6 +74,18 @@ class DeepRun:
                 device,
                 seed,
             )
+        self.plan = None
+        if config.agent.planning_sweeps:
+            if self.safety is None or self.env.kind != "grid":
+                raise ConfigError(
+                    f"agent.planning_sweeps = {config.agent.planning_sweeps}: deep planning runs on the learned "
+                    "transition network of a grid world (safety.enabled=true; safety.beta=0 keeps the safety "
+                    "values out of the score); set agent.planning_sweeps=0"
+                )
+            from deepqsq.product.kernels import product_tables
+
+            tables = product_tables(self.env.model, task)
+            self.plan = ModelPlan(self.env, tables, self.product.n_actions, config.agent.planning_sweeps)
         self.active = np.zeros(d.n_envs, dtype=bool)
         self.acc = np.zeros(N_ACC)
         self.disc = np.ones(d.n_envs)
@@ -90,6 +104,8 @@ class DeepRun:
         self.acc[:] = 0.0
         self.disc[:] = 1.0
         self.violated[:] = False
+        if self.plan is not None:
+            self.plan.see(self.env.state)
         q = self.q(self.product.observe())
         self.acc[VALUE] = float(np.where(self.product.action_mask(), q, -np.inf).max(axis=1).mean())
 
@@ -103,6 +119,7 @@ class DeepRun:
             "dqn": self.dqn.state_dict(),
             "buffer": self.buffer.state_dict(),
             "safety": None if self.safety is None else self.safety.state_dict(),
+            "plan": None if self.plan is None else self.plan.state_dict(),
             "active": self.active.copy(),
             "acc": self.acc.copy(),
             "disc": self.disc.copy(),
@@ -120,6 +137,8 @@ class DeepRun:
         self.buffer.load_state_dict(s["buffer"])
         if self.safety is not None:
             self.safety.load_state_dict(s["safety"])
+        if self.plan is not None:
+            self.plan.load_state_dict(s["plan"])
         self.active[...] = s["active"]
         self.acc[...] = s["acc"]
         self.disc[...] = s["disc"]

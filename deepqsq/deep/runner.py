@@ -73,6 +73,8 @@ class DQNRunner:
         self._param = self.selector.parameter(episode)
         self._table = self.selector.table(self._param, self.n_actions)
         for run in self.state:
+            if run.plan is not None and run.safety.trained:
+                run.plan.replan(run.safety.transition_probs())
             run.reset()
 
     def advance(self, steps: int) -> None:

@@ -104,13 +104,19 @@ class LearnedSafety:
         """``(u (S,), Q_s (S, A))`` of every grid state from the networks as they are now
         (exact sum over displacements).
         """
+        u = self.u(torch.as_tensor(self.env.table, device=self.device)).cpu().numpy()
+        return u, (self.transition_probs() * u[self.env.neighbour][:, None, :]).sum(axis=-1)
+
+    @torch.no_grad()
+    def transition_probs(self) -> np.ndarray:
+        """float32 ``(S, A, 5)``: ``P̄(d | s, a)`` of every grid state and action, the
+        displacements in the order of ``env.neighbour``.
+        """
         table = torch.as_tensor(self.env.table, device=self.device)
-        u = self.u(table).cpu().numpy()
         n_s, n_a = self.qs_table.shape
         x = table.repeat_interleave(n_a, dim=0)
         a = torch.arange(n_a, device=self.device).repeat(n_s)
-        probs = self.p(x, a).cpu().numpy().reshape(n_s, n_a, -1)
-        return u, (probs * u[self.env.neighbour][:, None, :]).sum(axis=-1)
+        return self.p(x, a).cpu().numpy().reshape(n_s, n_a, -1)
 
     def refresh(self) -> None:
         """Recompute the tables the agent acts with (every ``refresh_interval`` updates)."""

@@ -6,7 +6,8 @@ the buffer fills several times faster, so the buffer size would start learning
 early) and holds a batch: ``dqn.gradient_steps`` Double DQN updates
 (:meth:`~deepqsq.deep.dqn.DQN.update`) and, with learned safety values, as many
 updates of the safety networks (:meth:`~deepqsq.deep.safety.LearnedSafety.update`),
-each on a fresh batch drawn with the run's generator.
+each on a fresh batch drawn with the run's generator. With a plan
+(:mod:`deepqsq.deep.plan`) each Double DQN update also fits a batch of planned values.
 """
 
 from __future__ import annotations
@@ -28,7 +29,8 @@ def maybe_update(run: DeepRun, cfg, device) -> int:
         return 0
     for _ in range(cfg.gradient_steps):
         batch = run.buffer.sample(cfg.batch_size, run.rng, device)
-        run.dqn.update(batch)
+        planned = run.plan.batch(cfg.batch_size, run.rng, run.product, device) if run.plan and run.plan.ready else None
+        run.dqn.update(batch, planned)
         if run.safety is not None:
             run.safety.update(batch)
     return cfg.gradient_steps

@@ -39,7 +39,7 @@ from deepqsq.training.callbacks import Callback, RunInfo
 CHUNK = 2048
 """Steps per call into the runner (bounds the reaction time to Ctrl-C)."""
 
-CHECKPOINT_VERSION = 4
+CHECKPOINT_VERSION = 5
 """2: metrics rows gained the ``copies`` column; 3: progress keeps each run's env steps."""
 METRIC_COLUMNS = (
     "run",
