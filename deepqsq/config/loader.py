@@ -159,6 +159,13 @@ def _check_ranges(c: Config) -> None:
     b = c.bonus
     need(b.scale >= 0, "bonus.scale", f"= {b.scale} must be 0 or more")
     need(0 <= b.gamma < 1, "bonus.gamma", f"= {b.gamma} must lie in [0, 1)")
+    for kind, learner, other in (("count", "tabular", "rnd"), ("rnd", "dqn", "count")):
+        need(
+            b.kind != kind or c.agent.kind == learner,
+            "bonus.kind",
+            f"= {kind} is not used by agent.kind: {c.agent.kind} (it applies to agent.kind: {learner}; "
+            f"this learner's bonus is bonus.kind: {other})",
+        )
     s = c.safety
     need(s.beta >= 0, "safety.beta", f"= {s.beta} must be 0 or more")
     need(s.horizon >= 1, "safety.horizon", f"= {s.horizon} must be at least 1")
@@ -192,7 +199,6 @@ ONLY_FOR_KIND: dict[str, tuple[tuple[str, str, str], ...]] = {
         ("agent", "alpha", "the network learns with dqn.lr"),
         ("agent", "epsilon_actions", "the network learns ε-actions like the others"),
         ("agent", "q_init", "the network starts from its random initialisation"),
-        ("bonus", "kind", "deep mode has no exploration bonus yet"),
         ("safety", "mode", "learned safety values are one-step (Eq. 22-23)"),
         ("safety", "horizon", "learned safety values are one-step (Eq. 22-23)"),
         ("safety", "update", "learned safety values are updated with every minibatch"),

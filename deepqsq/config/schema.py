@@ -91,16 +91,18 @@ class BonusConfig:
     reported metric stay as without it.
     """
 
-    kind: Literal["none", "count"] = "none"
-    """none, or count: the intrinsic reward scale / sqrt(N) (MBIE-EB style) with N the visit
-    count of the pair just updated (see key)."""
+    kind: Literal["none", "count", "rnd"] = "none"
+    """none; count (tabular): the intrinsic reward scale / sqrt(N) (MBIE-EB style) with N
+    the visit count of the pair just updated (see key); rnd (dqn): scale times the
+    normalised error of random network distillation on the state entered."""
     scale: float = 0.1
     """The bonus of a pair tried once (0 or more); untried pairs start at scale / (1 - gamma)."""
     gamma: float = 0.9
     """The discount of the intrinsic value, in [0, 1): how far ahead novelty pulls."""
     key: Literal["product", "env"] = "product"
-    """What the count keys on: the product pair ((s, e), u), or the environment pair (s, a)
-    (shared by all automaton states; ε-moves get no bonus)."""
+    """What novelty is measured on: the product pair ((s, e), u) (rnd: the product state), or
+    the environment pair (s, a) (rnd: the environment state), shared by all automaton
+    states; ε-moves get no bonus."""
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,8 @@
 
 Per step of a run: the network input of every copy; ``Q`` from the online network;
 with learned safety values the Eq. 25 scores ``Q + beta Q_s``
-(:func:`~deepqsq.learners.scoring.eq25_scores`); the selector (ε-greedy, Boltzmann or
+(:func:`~deepqsq.learners.scoring.eq25_scores`), plus ``Q_int`` with a novelty bonus
+(:mod:`deepqsq.deep.novelty`); the selector (ε-greedy, Boltzmann or
 quantum: the compiled ``select_batch`` the tabular kernel also uses); the product
 step; the transitions into the replay buffer (and, with ``agent.counterfactual``, the
 relabelled ones, :mod:`deepqsq.deep.relabel`); the episode metrics.
@@ -51,6 +52,8 @@ def collect_step(run: DeepRun, selector, param: float, table: np.ndarray, beta: 
     obs = prod.observe()
     mask = prod.action_mask()
     scores = run.q(obs)
+    if run.q_int is not None:
+        scores = scores + run.q_intrinsic(obs)  # the novelty value (bonus.kind: rnd)
     if run.safety is not None and beta > 0:
         qs, u = run.safety.values()
         scores = eq25_scores(scores, qs, u, beta)

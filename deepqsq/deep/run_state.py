@@ -8,6 +8,7 @@ import numpy as np
 import torch
 
 from deepqsq.deep.dqn import DQN
+from deepqsq.deep.novelty import RND
 from deepqsq.deep.plan import ModelPlan
 from deepqsq.deep.replay import ReplayBuffer
 from deepqsq.deep.safety import LearnedSafety
@@ -74,6 +75,26 @@ class DeepRun:
                 device,
                 seed,
             )
+        self.novelty, self.q_int, self.bonus = None, None, None
+        b = config.bonus
+        if b.kind == "rnd":
+            columns = self.env.feature_dim if b.key == "env" else None
+            n_in = self.env.feature_dim if columns else self.product.obs_dim
+            self.novelty = RND(n_in, d.hidden, d.lr, columns, device, seed)
+            self.q_int = DQN(
+                self.product.obs_dim,
+                self.product.n_actions,
+                d.hidden,
+                d.lr,
+                d.huber_delta,
+                d.grad_clip,
+                d.target_update,
+                d.target_update_interval,
+                d.tau,
+                device,
+                seed + 1,
+            )
+            self.bonus = (float(b.scale), float(b.gamma), self.product.n_env_actions if columns else None)
         self.plan = None
         if config.agent.planning_sweeps:
             if self.safety is None or self.env.kind != "grid":
@@ -96,6 +117,10 @@ class DeepRun:
     def q(self, obs: np.ndarray) -> np.ndarray:
         """``Q`` of the online network for network inputs ``obs``."""
         return self.dqn.values(torch.as_tensor(obs, device=self.dqn.device)).cpu().numpy()
+
+    def q_intrinsic(self, obs: np.ndarray) -> np.ndarray:
+        """``Q_int`` of the novelty value for network inputs ``obs`` (``bonus.kind: rnd``)."""
+        return self.q_int.values(torch.as_tensor(obs, device=self.q_int.device)).cpu().numpy()
 
     def reset(self) -> None:
         """Start an episode: every copy anew, accumulators cleared."""
@@ -120,6 +145,7 @@ class DeepRun:
             "buffer": self.buffer.state_dict(),
             "safety": None if self.safety is None else self.safety.state_dict(),
             "plan": None if self.plan is None else self.plan.state_dict(),
+            "novelty": None if self.novelty is None else (self.novelty.state_dict(), self.q_int.state_dict()),
             "active": self.active.copy(),
             "acc": self.acc.copy(),
             "disc": self.disc.copy(),
@@ -139,6 +165,9 @@ class DeepRun:
             self.safety.load_state_dict(s["safety"])
         if self.plan is not None:
             self.plan.load_state_dict(s["plan"])
+        if self.novelty is not None:
+            self.novelty.load_state_dict(s["novelty"][0])
+            self.q_int.load_state_dict(s["novelty"][1])
         self.active[...] = s["active"]
         self.acc[...] = s["acc"]
         self.disc[...] = s["disc"]

@@ -7,11 +7,14 @@ early) and holds a batch: ``dqn.gradient_steps`` Double DQN updates
 (:meth:`~deepqsq.deep.dqn.DQN.update`) and, with learned safety values, as many
 updates of the safety networks (:meth:`~deepqsq.deep.safety.LearnedSafety.update`),
 each on a fresh batch drawn with the run's generator. With a plan
-(:mod:`deepqsq.deep.plan`) each Double DQN update also fits a batch of planned values.
+(:mod:`deepqsq.deep.plan`) each Double DQN update also fits a batch of planned values;
+with a novelty bonus (:mod:`deepqsq.deep.novelty`) the same batch trains ``Q_int`` on
+its intrinsic rewards, then the predictor.
 """
 
 from __future__ import annotations
 
+from deepqsq.deep.novelty import intrinsic_batch
 from deepqsq.deep.run_state import DeepRun
 
 
@@ -31,6 +34,9 @@ def maybe_update(run: DeepRun, cfg, device) -> int:
         batch = run.buffer.sample(cfg.batch_size, run.rng, device)
         planned = run.plan.batch(cfg.batch_size, run.rng, run.product, device) if run.plan and run.plan.ready else None
         run.dqn.update(batch, planned)
+        if run.novelty is not None:
+            run.q_int.update(intrinsic_batch(batch, run.novelty, *run.bonus))
+            run.novelty.update(batch.next_obs)
         if run.safety is not None:
             run.safety.update(batch)
     return cfg.gradient_steps

@@ -1,7 +1,10 @@
-"""Deep planning (``agent.planning_sweeps`` with ``agent.kind: dqn``): value iteration on
-the learned transition network, checked against a dense value iteration of the product
-written here from the model's transition arrays, by hand on a line, and through training
-(the network fits the plan; resume; off is unchanged; bad settings are one-line errors).
+"""Deep exploration. Planning (``agent.planning_sweeps`` with ``agent.kind: dqn``): value
+iteration on the learned transition network, checked against a dense value iteration of
+the product written here from the model's transition arrays, by hand on a line, and
+through training (the network fits the plan; resume; off is unchanged; bad settings are
+one-line errors). Novelty (``bonus.kind: rnd``): random network distillation by hand,
+its bonus decays with training on a state, the intrinsic batch, and the same training
+checks.
 """
 
 from __future__ import annotations
@@ -187,4 +190,148 @@ def test_deep_planning_needs_a_learned_grid_model(tmp_path, capsys, extra):
     code = main(["train", "--out", str(tmp_path / "o"), *argv])
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "agent.planning_sweeps = 2: deep planning" in err, err
+    assert not (tmp_path / "o").exists()
+
+
+# ----------------------------------------------------------------- novelty (RND)
+NAV = [
+    "env.id=deepqsq/ContinuousNav-v0",
+    "env.kwargs={start: null}",
+    "task.formula=GF goal1 & GF goal2 & G !unsafe",
+    "agent.kind=dqn",
+    "dqn.n_envs=4",
+    "dqn.hidden=[32, 32]",
+    "dqn.learning_starts=50",
+    "train.runs=1",
+    "train.plots=false",
+    "train.eval_episodes=4",
+]
+
+
+def test_rnd_reward_by_hand():
+    """With zero predictor and a target whose last layer is known, the error is the
+    squared norm of the target's output; before two batches the scale is 1, after them
+    the running standard deviation of every error seen."""
+    import torch
+
+    from deepqsq.deep.novelty import EMBEDDING, RND
+
+    rnd = RND(3, [4], 1e-3, None, torch.device("cpu"), seed=0)
+    with torch.no_grad():
+        for p in rnd.predictor.parameters():
+            p.zero_()
+        last = rnd.target.net[-1]
+        last.weight.zero_()
+        last.bias.copy_(torch.arange(EMBEDDING, dtype=torch.float32) / EMBEDDING)
+    x = torch.rand(5, 3)
+    expected = float((torch.arange(EMBEDDING, dtype=torch.float64) / EMBEDDING).pow(2).sum())
+    assert rnd.reward(x).tolist() == pytest.approx([expected] * 5, rel=1e-6)
+    seen = []
+    for batch in (torch.rand(7, 3), torch.rand(9, 3)):
+        seen += rnd.error(batch).tolist()
+        rnd.update(batch)
+    std = float(np.std(seen, ddof=1))
+    assert rnd.count == 16 and rnd.mean == pytest.approx(np.mean(seen), rel=1e-6)
+    assert rnd.reward(x).tolist() == pytest.approx((rnd.error(x).detach() / std).tolist(), rel=1e-5)
+
+
+def test_the_rnd_bonus_decays_on_a_state_it_trains_on():
+    import torch
+
+    from deepqsq.deep.novelty import RND
+
+    rnd = RND(2, [64, 64], 1e-3, None, torch.device("cpu"), seed=0)
+    seen = torch.tensor([[0.2, 0.3]]).repeat(64, 1)
+    novel = torch.tensor([[0.9, 0.8]])
+    first = float(rnd.error(seen[:1]).detach())
+    for _ in range(300):
+        rnd.update(seen)
+    trained, other = float(rnd.error(seen[:1]).detach()), float(rnd.error(novel).detach())
+    assert trained < 0.01 * first
+    assert other > 10 * trained  # a state it was not trained on keeps a much larger bonus
+
+
+def test_the_intrinsic_batch():
+    """Reward scale * r_int(x'), discount bonus.gamma, never terminal; under the env
+    key ε-moves earn nothing; everything else as replayed."""
+    import torch
+
+    from deepqsq.deep.novelty import RND, intrinsic_batch
+    from deepqsq.deep.replay import ReplayBuffer
+
+    buf = ReplayBuffer(8, 3, 3)
+    rng = np.random.default_rng(0)
+    buf.add(
+        obs=rng.random((4, 3)),
+        action=np.array([0, 1, 2, 2]),
+        reward=np.array([1.0, 0.0, 0.0, 0.5]),
+        discount=np.full(4, 0.9),
+        next_obs=rng.random((4, 3)),
+        next_mask=np.ones((4, 3), dtype=bool),
+        terminal=np.array([True, False, False, True]),
+        env_move=np.ones(4, dtype=bool),
+        displacement=np.zeros((4, 2)),
+        disp_class=np.zeros(4, dtype=np.int64),
+        safe_next=np.ones(4),
+    )
+    batch = buf.sample(6, rng, torch.device("cpu"))
+    rnd = RND(3, [8], 1e-3, None, torch.device("cpu"), seed=0)
+    out = intrinsic_batch(batch, rnd, 0.5, 0.7)
+    assert torch.allclose(out.reward, 0.5 * rnd.reward(batch.next_obs))
+    assert (out.discount == torch.tensor(0.7)).all() and not out.terminal.any()
+    assert torch.equal(out.obs, batch.obs) and torch.equal(out.action, batch.action)
+    env_key = intrinsic_batch(batch, rnd, 0.5, 0.7, eps_from=2)
+    assert (env_key.reward[batch.action == 2] == 0).all()
+    assert torch.allclose(env_key.reward[batch.action < 2], out.reward[batch.action < 2])
+
+
+NAV_TINY = ["train.episodes=3", "train.steps_per_episode=40", "explore.decay_episodes=2"]
+
+
+def _nav_rows(tmp_path, name, extra):
+    prep = prepare(load_config(None, [*NAV, *NAV_TINY, *extra]))
+    train(prep, tmp_path / name, progress=False)
+    return prep, (tmp_path / name / "metrics.csv").read_text()
+
+
+def test_rnd_changes_training_and_off_is_unchanged(tmp_path):
+    _, base = _nav_rows(tmp_path, "base", [])
+    assert _nav_rows(tmp_path, "off", ["bonus.kind=none", "bonus.scale=3.0", "bonus.key=env"])[1] == base
+    prep, on = _nav_rows(tmp_path, "on", ["bonus.kind=rnd", "bonus.scale=1.0"])
+    assert on != base
+    run = prep.runner.state[0]
+    assert run.novelty.count > 0 and run.q_int.updates == run.dqn.updates > 0
+
+
+@pytest.mark.parametrize("key", ["product", "env"])
+def test_the_checkpoint_holds_the_novelty_networks(tmp_path, key):
+    import torch
+
+    from deepqsq.training.trainer import Trainer
+
+    extra = ["bonus.kind=rnd", f"bonus.key={key}"]
+    prep, _ = _nav_rows(tmp_path, "run", extra)
+    fresh = prepare(load_config(None, [*NAV, *NAV_TINY, *extra])).runner
+    fresh.load_state_dict(Trainer.read_checkpoint(tmp_path / "run")["runner"])
+    a, b = fresh.state[0], prep.runner.state[0]
+    x = torch.rand(5, b.product.obs_dim)
+    assert torch.equal(a.novelty.reward(x), b.novelty.reward(x))
+    assert np.array_equal(a.q_intrinsic(x.numpy()), b.q_intrinsic(x.numpy()))
+
+
+@pytest.mark.parametrize(
+    "argv, fragment",
+    [
+        (["--set", "bonus.kind=rnd"], "bonus.kind = rnd is not used by agent.kind: tabular"),
+        (["--set", "agent.kind=dqn", "--set", "bonus.kind=count"], "bonus.kind = count is not used by agent.kind: dqn"),
+        (["--set", "agent.kind=dqn", "--set", "bonus.kind=rnd", "--set", "bonus.scale=-0.5"], "bonus.scale = -0.5"),
+        (["--set", "agent.kind=dqn", "--set", "bonus.kind=novelty"], "bonus.kind"),
+    ],
+)
+def test_bad_novelty_settings_are_one_line_errors(tmp_path, capsys, argv, fragment):
+    from deepqsq.cli import main
+
+    code = main(["train", "--out", str(tmp_path / "o"), *argv])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and fragment in err, err
     assert not (tmp_path / "o").exists()
