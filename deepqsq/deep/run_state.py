@@ -43,19 +43,7 @@ class DeepRun:
         self.rng = make_generator(seed)
         self.env = make_batch_env(env, task, d.n_envs)
         self.product = VectorProduct(self.env, task)
-        self.dqn = DQN(
-            self.product.obs_dim,
-            self.product.n_actions,
-            d.hidden,
-            d.lr,
-            d.huber_delta,
-            d.grad_clip,
-            d.target_update,
-            d.target_update_interval,
-            d.tau,
-            device,
-            seed,
-        )
+        self.dqn = self._network(d, device, seed)
         self.buffer = ReplayBuffer(d.buffer_size, self.product.obs_dim, self.product.n_actions)
         sc = config.safety
         self.safety = None
@@ -81,19 +69,7 @@ class DeepRun:
             columns = self.env.feature_dim if b.key == "env" else None
             n_in = self.env.feature_dim if columns else self.product.obs_dim
             self.novelty = RND(n_in, d.hidden, d.lr, columns, device, seed)
-            self.q_int = DQN(
-                self.product.obs_dim,
-                self.product.n_actions,
-                d.hidden,
-                d.lr,
-                d.huber_delta,
-                d.grad_clip,
-                d.target_update,
-                d.target_update_interval,
-                d.tau,
-                device,
-                seed + 1,
-            )
+            self.q_int = self._network(d, device, seed + 1)
             self.bonus = (float(b.scale), float(b.gamma), self.product.n_env_actions if columns else None)
         self.plan = None
         if config.agent.planning_sweeps:
@@ -113,6 +89,22 @@ class DeepRun:
         self.violated = np.zeros(d.n_envs, dtype=bool)
         self.env_steps = 0
         self.vector_steps = 0
+
+    def _network(self, d, device: torch.device, seed: int) -> DQN:
+        """A Double DQN over this run's product with the ``dqn`` section's settings."""
+        return DQN(
+            self.product.obs_dim,
+            self.product.n_actions,
+            d.hidden,
+            d.lr,
+            d.huber_delta,
+            d.grad_clip,
+            d.target_update,
+            d.target_update_interval,
+            d.tau,
+            device,
+            seed,
+        )
 
     def q(self, obs: np.ndarray) -> np.ndarray:
         """``Q`` of the online network for network inputs ``obs``."""
