@@ -153,6 +153,26 @@ def test_the_network_fits_the_plan(tmp_path):
     assert err < 0.25 * scale, (err, scale)
 
 
+def test_with_a_plan_the_run_acts_by_it_on_entered_cells(tmp_path):
+    """The values the run acts and is evaluated by: the plan's on entered cells, the
+    network's on the others (and the network's alone before the first plan)."""
+    prep = prepare(load_config(None, [*GRID, *TINY, "agent.planning_sweeps=3"]))
+    runner = prep.runner
+    run = runner.state[0]
+    n_s = run.env.table.shape[0]
+    s = np.arange(n_s)
+    e = np.full(n_s, int(run.plan.live_e[0]))
+    obs = run.product.observe(e, run.env.table[s])
+    assert np.array_equal(runner.q_values(0, s, e), run.q(obs))  # no plan yet
+    train(prep, tmp_path / "run", progress=False)
+    run.plan.known[: n_s // 2] = False
+    got = runner.q_values(0, s, e)
+    known = run.plan.known[s]
+    assert known.any() and (~known).any()
+    assert np.array_equal(got[known], run.plan.q[s[known], e[known]])
+    assert np.array_equal(got[~known], run.q(obs)[~known].astype(np.float64))
+
+
 def test_planning_changes_training_and_off_is_unchanged(tmp_path):
     def rows(name, extra):
         prep = prepare(load_config(None, [*GRID, *TINY, *extra]))

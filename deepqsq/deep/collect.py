@@ -1,6 +1,7 @@
 """Collection: one vector step of a deep run (act, step the product, store, count).
 
-Per step of a run: the network input of every copy; ``Q`` from the online network;
+Per step of a run: the network input of every copy; ``Q`` from the online network
+(with a plan, the planned values on the cells entered: :meth:`DeepRun.scores`);
 with learned safety values the Eq. 25 scores ``Q + beta Q_s``
 (:func:`~deepqsq.learners.scoring.eq25_scores`), plus ``Q_int`` with a novelty bonus
 (:mod:`deepqsq.deep.novelty`); the selector (ε-greedy, Boltzmann or
@@ -51,7 +52,7 @@ def collect_step(run: DeepRun, selector, param: float, table: np.ndarray, beta: 
     prod, env = run.product, run.env
     obs = prod.observe()
     mask = prod.action_mask()
-    scores = run.q(obs)
+    scores = run.scores(obs, env.state, prod.e)
     if run.q_int is not None:
         scores = scores + run.q_intrinsic(obs)  # the novelty value (bonus.kind: rnd)
     if run.safety is not None and beta > 0:

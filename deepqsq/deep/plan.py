@@ -14,12 +14,15 @@ with ``s'`` the cell one displacement ``d`` from ``s`` (Eq. 11-12 for reward and
 discount). Only cells the run has entered are planned and bootstrapped from: their
 labels are the ones observed there; an unknown cell is worth 0.
 
-The Q-network learns the plan beside its Double DQN loss: every update adds the Huber
-loss between ``Q(x, .)`` and ``Q_plan(x, .)`` over the available actions of a batch of
-product states ``x = (s, e)`` drawn uniformly from the entered cells and the live
-E-LDGBA states (:meth:`ModelPlan.batch`). The plan moves values along the whole
-learned model at once where temporal differences move them one step per update; the
-network is what acts and what is evaluated, as without planning.
+Once there is a plan, the run acts by (and is evaluated by) the planned values on the
+cells it has entered and by the Q-network elsewhere
+(:meth:`deepqsq.deep.run_state.DeepRun.scores`; the safety values still enter the
+score, Eq. 25). The Q-network learns the plan beside its Double DQN loss: every update
+adds the Huber loss between ``Q(x, .)`` and ``Q_plan(x, .)`` over the available actions
+of a batch of product states ``x = (s, e)`` drawn uniformly from the entered cells and
+the live E-LDGBA states (:meth:`ModelPlan.batch`), so that the two agree where they
+meet. The plan moves values along the whole learned model at once where temporal
+differences move them one step per update.
 """
 
 from __future__ import annotations

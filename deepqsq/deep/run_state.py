@@ -110,6 +110,19 @@ class DeepRun:
         """``Q`` of the online network for network inputs ``obs``."""
         return self.dqn.values(torch.as_tensor(obs, device=self.dqn.device)).cpu().numpy()
 
+    def scores(self, obs: np.ndarray, s: np.ndarray, e: np.ndarray) -> np.ndarray:
+        """The values the run acts by and is evaluated by at network inputs ``obs`` of the
+        product states ``(s, e)``: the network's ``Q``; with a plan
+        (``agent.planning_sweeps``), the planned values on the cells entered.
+        """
+        q = self.q(obs)
+        if self.plan is None or not self.plan.ready:
+            return q
+        q = q.astype(np.float64)
+        known = self.plan.known[s]
+        q[known] = self.plan.q[s[known], e[known]]
+        return q
+
     def q_intrinsic(self, obs: np.ndarray) -> np.ndarray:
         """``Q_int`` of the novelty value for network inputs ``obs`` (``bonus.kind: rnd``)."""
         return self.q_int.values(torch.as_tensor(obs, device=self.q_int.device)).cpu().numpy()
@@ -123,7 +136,7 @@ class DeepRun:
         self.violated[:] = False
         if self.plan is not None:
             self.plan.see(self.env.state)
-        q = self.q(self.product.observe())
+        q = self.scores(self.product.observe(), self.env.state, self.product.e)
         self.acc[VALUE] = float(np.where(self.product.action_mask(), q, -np.inf).max(axis=1).mean())
 
     def state_dict(self) -> dict:

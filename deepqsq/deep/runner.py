@@ -104,9 +104,11 @@ class DQNRunner:
 
     # ---------------------------------------------------------- evaluation
     def q_values(self, run: int, s: np.ndarray, e: np.ndarray) -> np.ndarray:
-        """``Q`` of the run's online network at model states ``s`` and E-LDGBA states ``e``."""
+        """``Q`` of the run's online network at model states ``s`` and E-LDGBA states ``e``
+        (with a plan, the planned values on the cells entered: what the run acts by).
+        """
         r = self.state[run]
-        return r.q(r.product.observe(e, r.env.table[s]))
+        return r.scores(r.product.observe(e, r.env.table[s]), s, e)
 
     def safety_model(self, run: int):
         """The run's learned safety values where they have a table form (grids), else None."""
@@ -118,7 +120,7 @@ class DQNRunner:
 
     def rollout_scores(self, run: int, product, safe: bool, generator) -> np.ndarray:
         r = self.state[run]
-        q = r.q(product.observe())
+        q = r.q(product.observe()) if r.plan is None else r.scores(product.observe(), product.env.state, product.e)
         if not (safe and r.safety is not None and self.beta > 0):
             return q
         qs, u = r.safety.values(product.env, generator)
