@@ -1,12 +1,13 @@
-# Double DQN with planning on its learned transition network, on the 100 x 100 slippery
-# grid (sideways slips: 0.85 intended, 0.075 to each side; random starts), the task with
-# two accepting sets and a safety part. Budget: 64 envs x 800 steps x 58 episodes =
-# 2,969,600 env steps. Before each episode 30 sweeps of value iteration over the product
-# on the transition network the learned safety values train (agent.planning_sweeps,
-# warm-started), and every update also fits the network to the planned values
+# Double DQN with planning on its learned transition network, on the 100 x 100
+# slippery grid (sideways slips: 0.85 intended, 0.075 to each side; random starts),
+# the task with two accepting sets and a safety part. Budget: 64 envs x 800 steps x 58
+# episodes = 2,969,600 env steps. Before each episode 30 sweeps of value iteration
+# over the product on the transition network the learned safety values train
+# (agent.planning_sweeps, warm-started); the run acts by the planned values on the
+# cells it has entered and every update also fits the network to them
 # (docs/exploration.md, "Deep planning"). Without planning the same settings reach
-# nothing at this size (docs/results.md). Other layouts:
-# --set env.kwargs.seed=1 (or 2).
+# nothing at this size (docs/results.md). Other layouts: --set env.kwargs.seed=1 (or
+# 2).
 env:
   id: deepqsq/LargeSlipperyGrid-v0
   kwargs: {size: 100, seed: 0, dynamics: sideways, p: 0.85, random_start: true, observation: rowcol}

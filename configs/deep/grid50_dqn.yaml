@@ -1,11 +1,12 @@
 # Double DQN with planning on its learned transition network, on the 50 x 50 slippery
-# grid (sideways slips: 0.85 intended, 0.075 to each side; random starts), the task with
-# two accepting sets and a safety part. Budget: 16 envs x 800 steps x 62 episodes =
-# 793,600 env steps. Before each episode 30 sweeps of value iteration over the product
-# on the transition network the learned safety values train (agent.planning_sweeps,
-# warm-started), and every update also fits the network to the planned values
+# grid (sideways slips: 0.85 intended, 0.075 to each side; random starts), the task
+# with two accepting sets and a safety part. Budget: 16 envs x 800 steps x 62 episodes
+# = 793,600 env steps. Before each episode 30 sweeps of value iteration over the
+# product on the transition network the learned safety values train
+# (agent.planning_sweeps, warm-started); the run acts by the planned values on the
+# cells it has entered and every update also fits the network to them
 # (docs/exploration.md, "Deep planning"). Without planning the same settings reach
-# 0.4-34% of the best expected rounds (docs/results.md). Other layouts:
+# 0.1-34% of the best expected rounds on layout 0 (docs/results.md). Other layouts:
 # --set env.kwargs.seed=1 (or 2).
 env:
   id: deepqsq/LargeSlipperyGrid-v0
