@@ -52,7 +52,7 @@ def collect_step(run: DeepRun, selector, param: float, table: np.ndarray, beta: 
     prod, env = run.product, run.env
     obs = prod.observe()
     mask = prod.action_mask()
-    scores = run.scores(obs, env.state, prod.e)
+    scores = run.scores(obs)
     if run.q_int is not None:
         scores = scores + run.q_intrinsic(obs)  # the novelty value (bonus.kind: rnd)
     if run.safety is not None and beta > 0:

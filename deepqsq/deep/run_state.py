@@ -110,14 +110,16 @@ class DeepRun:
         """``Q`` of the online network for network inputs ``obs``."""
         return self.dqn.values(torch.as_tensor(obs, device=self.dqn.device)).cpu().numpy()
 
-    def scores(self, obs: np.ndarray, s: np.ndarray, e: np.ndarray) -> np.ndarray:
+    def scores(self, obs: np.ndarray, s: np.ndarray | None = None, e: np.ndarray | None = None) -> np.ndarray:
         """The values the run acts by and is evaluated by at network inputs ``obs`` of the
-        product states ``(s, e)``: the network's ``Q``; with a plan
-        (``agent.planning_sweeps``), the planned values on the cells entered.
+        product states ``(s, e)`` (default: the run's own copies): the network's ``Q``;
+        with a plan (``agent.planning_sweeps``), the planned values on the cells entered.
         """
         q = self.q(obs)
         if self.plan is None or not self.plan.ready:
             return q
+        if s is None:
+            s, e = self.env.state, self.product.e
         q = q.astype(np.float64)
         known = self.plan.known[s]
         q[known] = self.plan.q[s[known], e[known]]
@@ -136,7 +138,7 @@ class DeepRun:
         self.violated[:] = False
         if self.plan is not None:
             self.plan.see(self.env.state)
-        q = self.scores(self.product.observe(), self.env.state, self.product.e)
+        q = self.scores(self.product.observe())
         self.acc[VALUE] = float(np.where(self.product.action_mask(), q, -np.inf).max(axis=1).mean())
 
     def state_dict(self) -> dict:
