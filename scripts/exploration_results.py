@@ -15,6 +15,9 @@ visits during training and their ratio to the first variant (the ε-greedy + saf
 baseline) at the same budget, training time per run, and the env steps and wall time
 until the run's periodic evaluation (``train.eval_every``) first reached 80% of the best
 (wall time scaled from the run's training time by the share of env steps; "-" if never).
+With ``--figure PNG`` it also draws each variant's periodic evaluations over env steps
+(the median over all runs of all directories, and the band from the lowest to the
+highest run).
 """
 
 from __future__ import annotations
@@ -48,12 +51,48 @@ def _time_to(run: Path, summary: dict, fraction: float) -> tuple[int | None, flo
     return None, None
 
 
+def _curve(run: Path, best: float) -> tuple[list[int], list[float]]:
+    with open(run / "evaluations.csv") as f:
+        rows = list(csv.DictReader(f))
+    return [int(r["env_steps"]) for r in rows], [float(r["safe_expected_rounds"]) / best for r in rows]
+
+
+def figure(curves: dict[str, list[tuple[list[int], list[float]]]], path: Path, title: str) -> None:
+    """Median and min-max band per variant of the runs' evaluation curves."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for i, (name, runs) in enumerate(curves.items()):
+        n = min(len(x) for x, _ in runs)
+        steps = np.array(runs[0][0][:n])
+        ys = np.array([y[:n] for _, y in runs])
+        ax.plot(steps, np.median(ys, axis=0), color=f"C{i}", label=f"{name} ({len(runs)} runs)")
+        ax.fill_between(steps, ys.min(axis=0), ys.max(axis=0), color=f"C{i}", alpha=0.2)
+    ax.axhline(1.0, color="k", ls=":", lw=1, label="best possible")
+    ax.set_xlabel("env steps per run")
+    ax.set_ylabel("exact E[rounds] / best (safe greedy policy)")
+    ax.set_ylim(-0.02, 1.05)
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    tmp = path.with_name(path.stem + ".tmp.png")
+    fig.savefig(tmp, dpi=110)
+    tmp.replace(path)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("dirs", nargs="+", type=Path, help="comparison directories (one per layout)")
     ap.add_argument("--fraction", type=float, default=0.8, help="the share of the best for time-to-target")
+    ap.add_argument("--figure", type=Path, help="also draw the evaluation curves into this PNG")
+    ap.add_argument("--title", default="", help="the figure's title")
     args = ap.parse_args()
     rows: dict[str, dict[str, list]] = {}
+    curves: dict[str, list] = {}
     for directory in args.dirs:
         for name, runs in _runs(directory).items():
             r = rows.setdefault(name, {"frac": [], "unsafe": [], "time": [], "steps_to": [], "time_to": []})
@@ -62,6 +101,7 @@ def main() -> None:
                 r["frac"].append(s["safe_horizon_metrics"][0]["expected_rounds"] / s["max_expected_rounds"])
                 r["unsafe"].append(s["unsafe_visits"][0])
                 r["time"].append(s["wall_time_s"])
+                curves.setdefault(name, []).append(_curve(run, s["max_expected_rounds"]))
                 steps, t = _time_to(run, s, args.fraction)
                 r["steps_to"].append(steps)
                 r["time_to"].append(t)
@@ -90,6 +130,9 @@ def main() -> None:
             f"| {name} | {', '.join(f'{x:.3f}' for x in r['frac'])} | {min(r['frac']):.3f} | {unsafe:,.0f} | "
             f"{unsafe / base_unsafe:.2f} | {sum(r['time']) / len(r['time']):.1f} | {steps_to} | {time_to} |"
         )
+
+    if args.figure:
+        figure({k: v for k, v in curves.items() if v}, args.figure, args.title)
 
 
 if __name__ == "__main__":
