@@ -296,11 +296,11 @@ def test_the_intrinsic_batch():
     )
     batch = buf.sample(6, rng, torch.device("cpu"))
     rnd = RND(3, [8], 1e-3, None, torch.device("cpu"), seed=0)
-    out = intrinsic_batch(batch, rnd, 0.5, 0.7)
+    out = intrinsic_batch(batch, rnd.reward(batch.next_obs), 0.5, 0.7)
     assert torch.allclose(out.reward, 0.5 * rnd.reward(batch.next_obs))
     assert (out.discount == torch.tensor(0.7)).all() and not out.terminal.any()
     assert torch.equal(out.obs, batch.obs) and torch.equal(out.action, batch.action)
-    env_key = intrinsic_batch(batch, rnd, 0.5, 0.7, eps_from=2)
+    env_key = intrinsic_batch(batch, rnd.reward(batch.next_obs), 0.5, 0.7, eps_from=2)
     assert (env_key.reward[batch.action == 2] == 0).all()
     assert torch.allclose(env_key.reward[batch.action < 2], out.reward[batch.action < 2])
 

@@ -16,9 +16,9 @@ automaton states). As in the tabular bonus, the intrinsic reward trains a second
 (:func:`intrinsic_batch`); the selector ranks ``Q + beta Q_s + Q_int``, while the
 task's ``Q``, its rewards and every reported metric are those without the bonus.
 
-The error is computed when a batch is replayed (with the predictor as it is then), and
-the predictor is trained on the states entered of the same batches, so states are
-learned in proportion to how often they were visited.
+The error is computed when a batch is replayed (with the predictor as it is then, in
+the same forward pass that trains the predictor on the states entered of that batch),
+so states are learned in proportion to how often they were visited.
 """
 
 from __future__ import annotations
@@ -64,18 +64,27 @@ class RND:
         x = self._x(obs)
         return (self.predictor(x) - self.target(x)).pow(2).sum(dim=1)
 
+    def _normalised(self, err: torch.Tensor) -> torch.Tensor:
+        std = (self.m2 / (self.count - 1)) ** 0.5 if self.count > 1 else 1.0
+        return err.detach() / max(std, 1e-8)
+
     @torch.no_grad()
     def reward(self, obs: torch.Tensor) -> torch.Tensor:
         """``(n,)``: the squared error over its running standard deviation (1 until the
         moments have two samples).
         """
-        err = self.error(obs)
-        std = (self.m2 / (self.count - 1)) ** 0.5 if self.count > 1 else 1.0
-        return err / max(std, 1e-8)
+        return self._normalised(self.error(obs))
 
-    def update(self, obs: torch.Tensor) -> float:
-        """One predictor step on ``obs``; the moments take in the batch's errors."""
+    def update(self, obs: torch.Tensor) -> torch.Tensor:
+        """One predictor step on ``obs``; the moments take in the batch's errors.
+
+        Returns:
+            ``(n,)``: :meth:`reward` of ``obs`` as it was before the step (one forward
+            pass serves both).
+
+        """
         err = self.error(obs)
+        reward = self._normalised(err)
         loss = err.mean()
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
@@ -87,7 +96,7 @@ class RND:
         self.mean += delta * n / total
         self.m2 += m2 + delta**2 * self.count * n / total
         self.count = total
-        return float(loss.detach())
+        return reward
 
     def state_dict(self) -> dict:
         return {
@@ -104,20 +113,22 @@ class RND:
         self.count, self.mean, self.m2 = d["moments"]
 
 
-def intrinsic_batch(batch: Batch, rnd: RND, scale: float, gamma: float, eps_from: int | None = None) -> Batch:
+def intrinsic_batch(
+    batch: Batch, r_int: torch.Tensor, scale: float, gamma: float, eps_from: int | None = None
+) -> Batch:
     """The batch ``Q_int`` learns from: reward ``scale * r_int(x')``, discount ``gamma``
     on every transition, never terminal (the other fields unchanged).
 
     Args:
         batch: A replayed batch.
-        rnd: The run's novelty networks.
+        r_int: ``(n,)``: :meth:`RND.reward` of ``batch.next_obs``.
         scale: ``bonus.scale``.
         gamma: ``bonus.gamma``.
         eps_from: With ``bonus.key: env``, the first ε-action index: ε-moves, which
             leave the environment where it is, earn nothing.
 
     """
-    r = scale * rnd.reward(batch.next_obs)
+    r = scale * r_int
     if eps_from is not None:
         r = torch.where(batch.action >= eps_from, torch.zeros_like(r), r)
     return dataclasses.replace(

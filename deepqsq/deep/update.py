@@ -8,8 +8,8 @@ early) and holds a batch: ``dqn.gradient_steps`` Double DQN updates
 updates of the safety networks (:meth:`~deepqsq.deep.safety.LearnedSafety.update`),
 each on a fresh batch drawn with the run's generator. With a plan
 (:mod:`deepqsq.deep.plan`) each Double DQN update also fits a batch of planned values;
-with a novelty bonus (:mod:`deepqsq.deep.novelty`) the same batch trains ``Q_int`` on
-its intrinsic rewards, then the predictor.
+with a novelty bonus (:mod:`deepqsq.deep.novelty`) the same batch trains the predictor
+and, on the intrinsic rewards of that forward pass, ``Q_int``.
 """
 
 from __future__ import annotations
@@ -35,8 +35,8 @@ def maybe_update(run: DeepRun, cfg, device) -> int:
         planned = run.plan.batch(cfg.batch_size, run.rng, run.product, device) if run.plan and run.plan.ready else None
         run.dqn.update(batch, planned)
         if run.novelty is not None:
-            run.q_int.update(intrinsic_batch(batch, run.novelty, *run.bonus))
-            run.novelty.update(batch.next_obs)
+            r_int = run.novelty.update(batch.next_obs)  # the rewards before the predictor's step
+            run.q_int.update(intrinsic_batch(batch, r_int, *run.bonus))
         if run.safety is not None:
             run.safety.update(batch)
     return cfg.gradient_steps
