@@ -2,12 +2,15 @@
 iteration on the learned transition network, checked against a dense value iteration of
 the product written here from the model's transition arrays, by hand on a line, and
 through training (the network fits the plan; resume; off is unchanged; bad settings are
-one-line errors). Novelty (``bonus.kind: rnd``): random network distillation by hand,
+one-line errors). Observed safety statuses (``safety.observed``): the tables on entered cells, off is
+unchanged, resume, bad settings. Novelty (``bonus.kind: rnd``): random network distillation by hand,
 its bonus decays with training on a state, the intrinsic batch, and the same training
 checks.
 """
 
 from __future__ import annotations
+
+import csv
 
 import numpy as np
 import pytest
@@ -349,6 +352,78 @@ def test_the_checkpoint_holds_the_novelty_networks(tmp_path, key):
     ],
 )
 def test_bad_novelty_settings_are_one_line_errors(tmp_path, capsys, argv, fragment):
+    from deepqsq.cli import main
+
+    code = main(["train", "--out", str(tmp_path / "o"), *argv])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and fragment in err, err
+    assert not (tmp_path / "o").exists()
+
+
+# ----------------------------------------------------- observed safety statuses
+GRID16 = ["env.kwargs={size: 16, seed: 1, dynamics: sideways, p: 0.85, random_start: true}"]
+
+def test_observed_statuses_replace_the_network_on_entered_cells(tmp_path):
+    """With ``safety.observed`` the tables hold, on every cell entered, its status as
+    the environment reports it (exactly 0 or 1 here), the network's ``u`` on the others,
+    and ``Q_s`` is Eq. 23 on those; the counts are every state entered (the starts of
+    every episode and every product step)."""
+    import torch
+
+    prep = prepare(load_config(None, [*GRID, *TINY, *GRID16, "train.episodes=2", "safety.observed=true"]))
+    train(prep, tmp_path / "run", progress=False)
+    run = prep.runner.state[0]
+    safety, env = run.safety, run.env
+    seen = safety.visits > 0
+    assert seen.any() and (~seen).any()
+    with open(tmp_path / "run" / "metrics.csv") as f:
+        steps = [int(r["steps"]) for r in csv.DictReader(f)]
+    steps, episodes = sum(steps), len(steps)
+    assert safety.visits.sum() == steps + episodes * env.n
+    tables = safety.tables()
+    status = (~env.unsafe_of).astype(np.float64)
+    assert np.array_equal(tables.us[seen], status[seen])
+    with torch.no_grad():
+        u_net = safety.u(torch.as_tensor(env.table)).numpy()
+    assert np.allclose(tables.us[~seen], u_net[~seen])
+    assert not np.allclose(u_net[seen], status[seen], atol=1e-3)  # the network alone differs
+    qs = (safety.transition_probs() * tables.us[env.neighbour][:, None, :]).sum(axis=-1)
+    assert np.allclose(tables.qs, qs)
+
+
+def test_observed_off_is_unchanged_and_on_changes_training(tmp_path):
+    def rows(name, extra):
+        prep = prepare(load_config(None, [*GRID, *TINY, *GRID16, "safety.refresh_interval=10", *extra]))
+        train(prep, tmp_path / name, progress=False)
+        return (tmp_path / name / "metrics.csv").read_text()
+
+    base = rows("base", [])
+    assert rows("off", ["safety.observed=false"]) == base
+    assert rows("on", ["safety.observed=true"]) != base
+
+
+def test_the_checkpoint_holds_the_observed_statuses(tmp_path):
+    from deepqsq.training.trainer import Trainer
+
+    over = [*GRID, *TINY, "safety.observed=true"]
+    prep = prepare(load_config(None, over))
+    train(prep, tmp_path / "run", progress=False)
+    fresh = prepare(load_config(None, over)).runner
+    fresh.load_state_dict(Trainer.read_checkpoint(tmp_path / "run")["runner"])
+    a, b = fresh.state[0].safety, prep.runner.state[0].safety
+    assert a.visits.sum() > 0 and np.array_equal(a.visits, b.visits) and np.array_equal(a.safe_visits, b.safe_visits)
+
+
+@pytest.mark.parametrize(
+    "argv, fragment",
+    [
+        (["--set", "safety.observed=true"], "safety.observed = True is not used by agent.kind: tabular"),
+        ([f"--set={o}" for o in NAV] + ["--set", "safety.observed=true"], "safety.observed: observed safety statuses"),
+        (["--set", "agent.kind=dqn", "--set", "safety.observed=2"], "safety.observed"),
+    ],
+    ids=["tabular", "continuous", "ill-typed"],
+)
+def test_bad_observed_settings_are_one_line_errors(tmp_path, capsys, argv, fragment):
     from deepqsq.cli import main
 
     code = main(["train", "--out", str(tmp_path / "o"), *argv])

@@ -5,7 +5,9 @@
 # over the product on the transition network the learned safety values train
 # (agent.planning_sweeps, warm-started); the run acts by the planned values on the
 # cells it has entered and every update also fits the network to them
-# (docs/exploration.md, "Deep planning"). Without planning the same settings reach
+# (docs/exploration.md, "Deep planning"). safety.observed: the cells entered keep
+# their observed safety status, so that Q_s does not drift when the safety network
+# forgets the unsafe cells the policy has stopped visiting. Without planning the same settings reach
 # nothing at this size (docs/results.md). Other layouts: --set env.kwargs.seed=1 (or
 # 2).
 env:
@@ -41,6 +43,7 @@ dqn:
 safety:
   enabled: true
   beta: 1.0
+  observed: true
 train:
   runs: 1
   episodes: 58

@@ -210,6 +210,7 @@ ONLY_FOR_KIND: dict[str, tuple[tuple[str, str, str], ...]] = {
         ("safety", "mixture_components", "tabular safety values come from transition counts"),
         ("safety", "samples", "tabular safety values come from transition counts"),
         ("safety", "refresh_interval", "tabular safety values come from transition counts"),
+        ("safety", "observed", "tabular safety values already use the observed statuses (Eq. 17)"),
     ),
 }
 """Keys of shared sections that only one ``agent.kind`` reads, with the reason the other

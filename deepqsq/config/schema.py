@@ -177,6 +177,12 @@ class SafetyConfig:
     """Deep (dqn): samples per Q_s estimate on continuous states."""
     refresh_interval: int = 200
     """Deep (dqn): updates between recomputations of the grid safety tables."""
+    observed: bool = False
+    """Deep (dqn), grids: a cell the run has entered gets its observed safety status
+    (the running average of the statuses seen there: Eq. 17, or Eq. 21 under noisy
+    labels) in place of the safety network's output; the network still answers for the
+    cells never entered. Keeps ``Q_s`` from drifting where the network forgets cells the
+    policy no longer visits (docs/exploration.md, "Deep planning at 100 × 100")."""
 
 
 @dataclass(frozen=True)

@@ -69,6 +69,8 @@ def collect_step(run: DeepRun, selector, param: float, table: np.ndarray, beta: 
     move = out.valid & ~out.epsilon
     if run.plan is not None:
         run.plan.see(env.state[rows])
+    if run.safety is not None:
+        run.safety.see(env.state[rows], ~env.unsafe()[rows])
     _store(run, obs[rows], actions[rows], out, rows, prod.observe()[rows], prod.action_mask()[rows], move[rows], before)
     if counterfactual:
         store_counterfactual(run.buffer, prod, live_e, feats0, e0, actions, rows, move)

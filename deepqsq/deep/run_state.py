@@ -52,6 +52,11 @@ class DeepRun:
                 "safety.enabled: learned safety values need a grid or the navigation world "
                 f"(this environment is {self.env.kind!r}); set safety.enabled=false"
             )
+        if sc.enabled and sc.observed and self.env.kind != "grid":
+            raise ConfigError(
+                "safety.observed: observed safety statuses are kept per cell of a grid world "
+                f"(this environment is {self.env.kind!r}); set safety.observed=false"
+            )
         if sc.enabled:
             self.safety = LearnedSafety(
                 self.env,
@@ -62,6 +67,7 @@ class DeepRun:
                 sc.refresh_interval,
                 device,
                 seed,
+                observed=sc.observed,
             )
         self.novelty, self.q_int, self.bonus = None, None, None
         b = config.bonus
@@ -138,6 +144,8 @@ class DeepRun:
         self.violated[:] = False
         if self.plan is not None:
             self.plan.see(self.env.state)
+        if self.safety is not None:
+            self.safety.see(self.env.state, ~self.env.unsafe())
         q = self.scores(self.product.observe())
         self.acc[VALUE] = float(np.where(self.product.action_mask(), q, -np.inf).max(axis=1).mean())
 

@@ -13,6 +13,11 @@ R2): an exact sum over displacements on grids, ``samples`` draws on
 continuous states. ``V_s(s) = min_a Q_s(s, a)`` (Eq. 22). On grids the values of all
 states are tabulated after every ``refresh_interval`` updates; on continuous states
 they are computed for the current positions at each step.
+
+With ``observed`` (``safety.observed``, grids) the tables take, for every cell the run
+has entered, the running average of the safety statuses seen there (:meth:`see`;
+Eq. 17 for deterministic labels) in place of ``u``; the network answers only for the
+cells never entered.
 """
 
 from __future__ import annotations
@@ -38,10 +43,22 @@ class LearnedSafety:
         samples: Samples per ``Q_s`` estimate (continuous).
         refresh_interval: Updates between table refreshes (grid).
         device: Torch device; seed: initialisation and sampling seed.
+        observed: Grids: the observed status of the cells entered replaces ``u`` there.
 
     """
 
-    def __init__(self, env, hidden, lr: float, components: int, samples: int, refresh_interval: int, device, seed: int):
+    def __init__(
+        self,
+        env,
+        hidden,
+        lr: float,
+        components: int,
+        samples: int,
+        refresh_interval: int,
+        device,
+        seed: int,
+        observed: bool = False,
+    ):
         torch.manual_seed(seed + 7919)
         self.env = env
         self.kind = env.kind
@@ -61,6 +78,23 @@ class LearnedSafety:
         if self.kind == "grid":
             self.qs_table = np.zeros((env.table.shape[0], a))
             self.u_table = np.zeros(env.table.shape[0])
+        self.observed = bool(observed)
+        if self.observed:
+            n_s = env.table.shape[0]
+            self.visits = np.zeros(n_s, dtype=np.int64)
+            self.safe_visits = np.zeros(n_s, dtype=np.int64)
+
+    def see(self, states: np.ndarray, safe: np.ndarray) -> None:
+        """Count the cells entered and their safety status (``observed`` only).
+
+        Args:
+            states: int ``(m,)``: cells entered (repeats count once each).
+            safe: bool ``(m,)``: their status as the environment reports it.
+
+        """
+        if self.observed:
+            np.add.at(self.visits, states, 1)
+            np.add.at(self.safe_visits, states, safe.astype(np.int64))
 
     def update(self, batch: Batch) -> float:
         """One gradient step on the environment moves of a minibatch."""
@@ -105,6 +139,10 @@ class LearnedSafety:
         (exact sum over displacements).
         """
         u = self.u(torch.as_tensor(self.env.table, device=self.device)).cpu().numpy()
+        if self.observed:
+            seen = self.visits > 0
+            u = u.astype(np.float64)
+            u[seen] = self.safe_visits[seen] / self.visits[seen]
         return u, (self.transition_probs() * u[self.env.neighbour][:, None, :]).sum(axis=-1)
 
     @torch.no_grad()
@@ -157,6 +195,8 @@ class LearnedSafety:
         }
         if self.kind == "grid":
             out["tables"] = (self.qs_table.copy(), self.u_table.copy())
+        if self.observed:
+            out["status"] = (self.visits.copy(), self.safe_visits.copy())
         return out
 
     def load_state_dict(self, d: dict) -> None:
@@ -167,3 +207,5 @@ class LearnedSafety:
         self.generator.set_state(d["generator"])
         if self.kind == "grid":
             self.qs_table, self.u_table = (t.copy() for t in d["tables"])
+        if self.observed:
+            self.visits, self.safe_visits = (t.copy() for t in d["status"])
