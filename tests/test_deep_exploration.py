@@ -363,6 +363,7 @@ def test_bad_novelty_settings_are_one_line_errors(tmp_path, capsys, argv, fragme
 # ----------------------------------------------------- observed safety statuses
 GRID16 = ["env.kwargs={size: 16, seed: 1, dynamics: sideways, p: 0.85, random_start: true}"]
 
+
 def test_observed_statuses_replace_the_network_on_entered_cells(tmp_path):
     """With ``safety.observed`` the tables hold, on every cell entered, its status as
     the environment reports it (exactly 0 or 1 here), the network's ``u`` on the others,
