@@ -12,6 +12,8 @@ Ids (namespace ``deepqsq``, version 0):
   ``seed``, ``layout``, ``dynamics``, ``p``, ...).
 * ``deepqsq/ContinuousNav-v0``: a point robot in the unit square with labelled
   regions and ``headings`` (4, 8, 16, 32) actions; no exact model.
+* ``deepqsq/OfficeWorld-v0``: the Office world of the Reward Machines benchmark
+  (12 × 9, rooms and doors; tasks ``office/t1`` ... ``office/t4`` of the registry).
 
 Every id has a native vector version: ``gymnasium.make_vec(id, num_envs=n)``.
 ``gymnasium.make("envs:deepqsq/GridWorld-v0", ...)`` imports this package on the fly;
@@ -38,6 +40,7 @@ _ENVS = {
         "envs.grid.large:large_slippery_grid_vector",
     ),
     "deepqsq/ContinuousNav-v0": ("envs.nav.env:ContinuousNavEnv", "envs.nav.env:ContinuousNavVectorEnv"),
+    "deepqsq/OfficeWorld-v0": ("envs.rm.office:office_world", "envs.rm.office:office_world_vector"),
 }
 
 

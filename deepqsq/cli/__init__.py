@@ -33,12 +33,12 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
 def build_parser() -> argparse.ArgumentParser:
     """The full parser with every subcommand."""
     from deepqsq import __version__
-    from deepqsq.cli import automaton, compare, pmax, quantum, train
+    from deepqsq.cli import automaton, compare, pmax, quantum, tasks, train
 
     parser = _Parser(prog="deepqsq", description="Safe RL under LTL tasks (E-LDGBA products, exact evaluation).")
     parser.add_argument("--version", action="version", version=f"deepqsq {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    for module in (train, compare, pmax, automaton, quantum):
+    for module in (train, compare, pmax, automaton, quantum, tasks):
         module.register(sub)
     return parser
 

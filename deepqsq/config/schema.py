@@ -27,6 +27,9 @@ class TaskConfig:
 
     formula: str | None = None
     """LTL formula in Spot syntax; None: the paper's formula for the paper's grids."""
+    name: str | None = None
+    """A registered task instead of a formula (``deepqsq tasks`` lists them, e.g.
+    ``office/t3``); task.formula must then be unset."""
     unsafe: tuple[str, ...] | None = None
     """Unsafe labels L_us (Eq. 17); None: the propositions that alone violate the safety part."""
     r_F: float = 0.99

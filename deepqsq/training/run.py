@@ -34,6 +34,14 @@ class Prepared:
 
 
 def _formula(config: Config, view) -> str:
+    if config.task.name is not None:
+        from deepqsq.tasks import get_task
+
+        if config.task.formula is not None:
+            raise ConfigError(
+                f"task.name = {config.task.name!r} and task.formula are both set; a registered task brings its formula"
+            )
+        return get_task(config.task.name).formula
     if config.task.formula is not None:
         return config.task.formula
     if view.default_formula is None:

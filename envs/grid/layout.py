@@ -10,7 +10,12 @@ A layout is text, one row per line, tokens separated by spaces:
 Without ``S`` an episode starts in a uniformly random non-obstacle cell (optionally
 excluding cells with given labels).
 
-Dynamics (moves that would leave the grid or enter an obstacle stay in place):
+A layout may also carry **walls** between neighbouring cells (``GridLayout.walls``, set
+in code: the text notation has none), as the Office world of the Reward Machines
+benchmark does: a move across a wall stays in place.
+
+Dynamics (moves that would leave the grid, enter an obstacle or cross a wall stay in
+place):
 
 * ``deterministic``: the intended move;
 * ``sideways``: the intended move with probability ``p``, each perpendicular move
@@ -24,7 +29,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -51,6 +56,9 @@ class GridLayout:
         absorbing: bool ``(rows, cols)``.
         labels: Per cell (row-major), the frozenset of labels.
         start: The ``S`` cell or None.
+        walls: Blocked moves ``(row, col, move)`` (``move`` an index of
+            :data:`ACTIONS`): that move from that cell stays in place. Empty for
+            parsed layouts; see :meth:`with_walls`.
 
     """
 
@@ -60,6 +68,22 @@ class GridLayout:
     absorbing: np.ndarray
     labels: tuple[frozenset[str], ...]
     start: tuple[int, int] | None
+    walls: frozenset[tuple[int, int, int]] = frozenset()
+
+    def with_walls(self, walls) -> GridLayout:
+        """A copy of the layout with the blocked moves ``walls`` (each ``(row, col, move)``).
+
+        Raises:
+            LayoutError: A wall outside the grid or with an unknown move.
+
+        """
+        out = set()
+        for w in walls:
+            r, c, m = (int(x) for x in w)
+            if not (0 <= r < self.rows and 0 <= c < self.cols and 0 <= m < len(ACTIONS)):
+                raise LayoutError(f"wall {tuple(w)} is outside the {self.rows} x {self.cols} grid or has no move")
+            out.add((r, c, m))
+        return replace(self, walls=frozenset(out))
 
     @classmethod
     def parse(cls, layout: str | Sequence[str]) -> GridLayout:
@@ -199,6 +223,7 @@ def grid_model(
                     continue
                 rr, cc = r + MOVES[m, 0], c + MOVES[m, 1]
                 ok = 0 <= rr < layout.rows and 0 <= cc < layout.cols and not layout.obstacle[rr, cc]
+                ok = ok and (r, c, m) not in layout.walls
                 src.append(s), act.append(a), dst.append(index[(rr, cc)] if ok else s), prob.append(q)
     labels = [layout.labels[r * layout.cols + c] for r, c in cells]
     if layout.start is not None:

@@ -1,0 +1,174 @@
+"""The task registry: named LTL tasks a config can use (``task.name``).
+
+Each entry is a formula in Spot syntax over an environment's propositions, with where
+it comes from. The Reward Machines benchmark's tasks (``office/t1`` ... ``office/t4``,
+``craft/t1`` ... ``craft/t10``) carry their published machine too
+(:mod:`deepqsq.tasks.machines`), and ``tests/test_tasks.py`` proves each translation:
+the language of the machine (:meth:`~deepqsq.tasks.reward_machine.RewardMachine.automaton`)
+over the environment's letters equals the formula's, checked with Spot.
+
+The benchmark's tasks are co-safe: done after a finite prefix. Run them with
+``task.on_accept: terminate`` to end an episode when the task is done, as the
+benchmark's episodes end.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from deepqsq.errors import ConfigError
+from deepqsq.tasks import machines
+
+OFFICE_LETTERS = {"e": "mail", "f": "coffee", "g": "office", "n": "plant"}
+"""Office: the published letters and our proposition names (``a`` - ``d`` are kept)."""
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """A registered task.
+
+    Attributes:
+        name: ``suite/task``.
+        env: The environment id the task is written for.
+        formula: LTL in Spot syntax over the environment's propositions.
+        description: What it asks, in words.
+        machine: The published reward machine's text, or None.
+        rename: The machine's letters that the environment names differently.
+
+    """
+
+    name: str
+    env: str
+    formula: str
+    description: str
+    machine: str | None = None
+    rename: tuple[tuple[str, str], ...] = ()
+
+
+def _seq(*props: str) -> str:
+    """``F(p1 & F(p2 & ... F pn))``: the propositions in this order."""
+    out = props[-1]
+    for p in reversed(props[:-1]):
+        out = f"{p} & F({out})" if " " in out else f"{p} & F {out}"
+    return f"F({out})"
+
+
+def _orders(*orders: tuple[str, ...]) -> str:
+    return " | ".join(_seq(*o) for o in orders)
+
+
+def _avoid(props: tuple[str, ...], avoid: str) -> str:
+    """``!avoid U (p1 & (!avoid U (p2 & ...)))``: in this order, never ``avoid`` before the end."""
+    out = props[-1]
+    for p in reversed(props[:-1]):
+        out = f"{p} & (!{avoid} U {out})" if " " not in out else f"{p} & (!{avoid} U ({out}))"
+    return f"!{avoid} U ({out})" if " " in out else f"!{avoid} U {out}"
+
+
+_OFFICE = "deepqsq/OfficeWorld-v0"
+_CRAFT = "deepqsq/CraftWorld-v0"
+_ORENAME = tuple(OFFICE_LETTERS.items())
+
+_ENTRIES = [
+    TaskSpec(
+        "office/t1",
+        _OFFICE,
+        _avoid(("coffee", "office"), "plant"),
+        "coffee, then the office; never a plant on the way",
+        machines.OFFICE["t1"],
+        _ORENAME,
+    ),
+    TaskSpec(
+        "office/t2",
+        _OFFICE,
+        _avoid(("mail", "office"), "plant"),
+        "the mail, then the office; never a plant on the way",
+        machines.OFFICE["t2"],
+        _ORENAME,
+    ),
+    TaskSpec(
+        "office/t3",
+        _OFFICE,
+        f"({_avoid(('coffee', 'mail', 'office'), 'plant')}) | ({_avoid(('mail', 'coffee', 'office'), 'plant')})",
+        "coffee and the mail in either order, then the office; never a plant on the way (the single task)",
+        machines.OFFICE["t3"],
+        _ORENAME,
+    ),
+    TaskSpec(
+        "office/t4",
+        _OFFICE,
+        _avoid(("a", "b", "c", "d"), "plant"),
+        "patrol a, b, c, d in this order; never a plant on the way",
+        machines.OFFICE["t4"],
+        _ORENAME,
+    ),
+    TaskSpec("craft/t1", _CRAFT, _seq("a", "b"), "a, then b", machines.CRAFT["t1"]),
+    TaskSpec("craft/t2", _CRAFT, _seq("a", "c"), "a, then c", machines.CRAFT["t2"]),
+    TaskSpec("craft/t3", _CRAFT, _seq("d", "e"), "d, then e", machines.CRAFT["t3"]),
+    TaskSpec("craft/t4", _CRAFT, _seq("d", "b"), "d, then b", machines.CRAFT["t4"]),
+    TaskSpec(
+        "craft/t5",
+        _CRAFT,
+        _orders(("a", "f", "e"), ("f", "a", "e")),
+        "a and f in either order, then e",
+        machines.CRAFT["t5"],
+    ),
+    TaskSpec(
+        "craft/t6",
+        _CRAFT,
+        _orders(("a", "b", "d", "c"), ("a", "d", "b", "c"), ("d", "a", "b", "c")),
+        "a then b, and d at any point of that, then c",
+        machines.CRAFT["t6"],
+    ),
+    TaskSpec(
+        "craft/t7",
+        _CRAFT,
+        _orders(("a", "c", "f", "b"), ("a", "f", "c", "b"), ("f", "a", "c", "b")),
+        "a then c, and f at any point of that, then b",
+        machines.CRAFT["t7"],
+    ),
+    TaskSpec(
+        "craft/t8",
+        _CRAFT,
+        _orders(("a", "f", "c"), ("f", "a", "c")),
+        "a and f in either order, then c",
+        machines.CRAFT["t8"],
+    ),
+    TaskSpec(
+        "craft/t9",
+        _CRAFT,
+        _orders(("a", "f", "e", "g"), ("f", "a", "e", "g")),
+        "a and f in either order, then e, then g",
+        machines.CRAFT["t9"],
+    ),
+    TaskSpec(
+        "craft/t10",
+        _CRAFT,
+        _orders(("a", "c", "f", "b", "h"), ("a", "f", "c", "b", "h"), ("f", "a", "c", "b", "h")),
+        "a then c, and f at any point of that, then b, then h (the single task)",
+        machines.CRAFT["t10"],
+    ),
+]
+
+TASKS: dict[str, TaskSpec] = {t.name: t for t in _ENTRIES}
+"""Every registered task by name."""
+
+
+def get_task(name: str) -> TaskSpec:
+    """The registered task ``name``.
+
+    Raises:
+        ConfigError: An unknown name (the message lists the suites and a close match).
+
+    """
+    try:
+        return TASKS[name]
+    except KeyError:
+        import difflib
+
+        close = difflib.get_close_matches(str(name), TASKS, n=1)
+        hint = f"; did you mean {close[0]!r}?" if close else ""
+        suites = sorted({n.split("/")[0] for n in TASKS})
+        raise ConfigError(
+            f"task.name = {name!r} is not a registered task ({', '.join(suites)}: see `deepqsq tasks`){hint}"
+        ) from None

@@ -1,0 +1,1 @@
+"""The worlds of the Reward Machines benchmark (Toro Icarte et al., JAIR 2022)."""

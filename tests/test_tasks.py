@@ -1,0 +1,103 @@
+"""The task registry and the reward machines of the Reward Machines benchmark.
+
+Each registered machine's language (its accepting runs over the environment's letters,
+with the published semantics for letters no edge matches) equals its formula's,
+checked with Spot; a wrong formula is told apart; the machine semantics by hand.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import pytest
+
+from deepqsq.errors import ConfigError
+from deepqsq.tasks import TASKS, RewardMachine, get_task
+from deepqsq.tasks.registry import OFFICE_LETTERS
+
+spot = pytest.importorskip("spot")
+
+
+def _office_props() -> tuple[str, ...]:
+    from envs.rm.office import OBJECTS
+
+    return tuple(sorted(OBJECTS))
+
+
+def _letters(props) -> list[frozenset[str]]:
+    """One proposition or none per step: the alphabet of the grid worlds."""
+    return [frozenset(), *(frozenset([p]) for p in props)]
+
+
+def _alphabet_formula(props) -> str:
+    pairs = [f"!({p} & {q})" for p, q in itertools.combinations(props, 2)]
+    return "G(" + " & ".join(pairs) + ")" if pairs else "1"
+
+
+def _machine_and_props(spec):
+    rm = RewardMachine.parse(spec.machine, dict(spec.rename))
+    props = _office_props() if spec.env.endswith("OfficeWorld-v0") else tuple(sorted(rm.propositions))
+    return rm, props
+
+
+def _equivalent(rm: RewardMachine, props, formula: str) -> bool:
+    a = rm.automaton(props, _letters(props))
+    b = spot.translate(f"({formula}) & {_alphabet_formula(props)}")
+    return spot.are_equivalent(a, b)
+
+
+@pytest.mark.parametrize("name", [n for n, t in TASKS.items() if t.machine is not None])
+def test_the_formula_has_the_machines_language(name):
+    spec = get_task(name)
+    rm, props = _machine_and_props(spec)
+    used = {str(ap) for ap in spot.atomic_prop_collect(spot.formula(spec.formula))}
+    assert used <= set(props) and rm.propositions <= set(props)
+    assert _equivalent(rm, props, spec.formula), name
+
+
+@pytest.mark.parametrize(
+    "name, wrong",
+    [
+        ("office/t3", "F(coffee & F(mail & F office)) | F(mail & F(coffee & F office))"),  # plants allowed
+        ("office/t1", "!plant U (coffee & (!plant U office)) | !plant U office"),
+        ("craft/t6", "F(a & F(b & F(d & F c))) | F(a & F(d & F(b & F c)))"),  # one order missing
+        ("craft/t10", "F(a & F(c & F(f & F(b & F h)))) | F(f & F(a & F(c & F(h & F b))))"),
+    ],
+)
+def test_a_wrong_formula_is_told_apart(name, wrong):
+    rm, props = _machine_and_props(get_task(name))
+    assert not _equivalent(rm, props, wrong)
+
+
+def test_the_machine_semantics_by_hand():
+    rm = RewardMachine.parse(get_task("office/t3").machine, OFFICE_LETTERS)
+    assert rm.initial == 0 and rm.terminal == {1} and rm.states == (0, 2, 3, 4)
+    assert rm.step(0, frozenset()) == (0, 0.0, False)
+    assert rm.step(0, frozenset({"office"})) == (0, 0.0, False)  # the office before anything: stay
+    assert rm.step(0, frozenset({"coffee"})) == (3, 0.0, False)
+    assert rm.step(3, frozenset({"mail"})) == (4, 0.0, False)
+    assert rm.step(4, frozenset({"office"})) == (None, 1.0, True)  # done, reward 1
+    assert rm.step(4, frozenset({"plant"})) == (None, 0.0, True)  # no edge holds: ends, reward 0
+    assert rm.step(0, frozenset({"coffee", "mail"})) == (2, 0.0, False)  # the first edge in file order
+    assert rm.propositions == {"coffee", "mail", "office", "plant"}
+
+
+@pytest.mark.parametrize(
+    "text, fragment",
+    [
+        ("0\n[1]\n", "needs an initial state"),
+        ("x\n[1]\n(0,1,'a',ConstantRewardFunction(1))", "line 1"),
+        ("0\n1\n(0,1,'a',ConstantRewardFunction(1))", "line 2"),
+        ("0\n[1]\n(0,1,'a',Reward(1))", "line 3"),
+        ("0\n[1]\n(0,1,'a+b',ConstantRewardFunction(1))", "'a+b' is not a literal"),
+    ],
+)
+def test_a_bad_machine_is_a_one_line_error(text, fragment):
+    with pytest.raises(ConfigError, match=fragment.replace("(", r"\(").replace("+", r"\+")) as err:
+        RewardMachine.parse(text)
+    assert "\n" not in str(err.value)
+
+
+def test_an_unknown_task_name_is_refused_with_a_hint():
+    with pytest.raises(ConfigError, match=r"'office/t5' is not a registered task.*did you mean 'office/t"):
+        get_task("office/t5")
