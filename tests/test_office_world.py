@@ -130,3 +130,63 @@ def test_bad_task_names_are_one_line_errors(tmp_path, capsys, extra, fragment):
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and fragment in err, err
     assert not (tmp_path / "o").exists()
+
+
+def _shortest_actions(env, rm) -> list[int]:
+    """The actions of one shortest completion (breadth-first search with parents)."""
+    start = (int(env.model.initial.argmax()), rm.initial)
+    parent, queue = {start: None}, deque([start])
+    while queue:
+        s, u = queue.popleft()
+        for a in range(4):
+            d = _next(env, s, a)
+            nu, reward, done = rm.step(u, env.model.labels[d])
+            if done and reward > 0:
+                path, node = [a], (s, u)
+                while parent[node] is not None:
+                    node, act = parent[node]
+                    path.append(act)
+                return path[::-1]
+            if not done and (d, nu) not in parent:
+                parent[(d, nu)] = ((s, u), a)
+                queue.append((d, nu))
+    raise AssertionError("no completion")
+
+
+@pytest.mark.parametrize("task", ["office/t1", "office/t4"])
+def test_on_accept_terminate_ends_the_episode_when_the_task_is_done(task):
+    """Along a shortest completion the product pays nothing until the last step, which
+    is paid as accepting (reward 1 - r_F) and terminal; with ``on_accept: continue`` the
+    same step does not end the episode and the automaton's own acceptance comes one step
+    later (Spot marks the ``true`` loop). A plant ends it under ``on_violation: terminate``."""
+    from deepqsq.product import ProductEnv
+
+    spec = get_task(task)
+    base = _office()
+    actions = _shortest_actions(base, RewardMachine.parse(spec.machine, OFFICE_LETTERS))
+    for on_accept in ("terminate", "continue"):
+        env = ProductEnv(gym.make("deepqsq/OfficeWorld-v0"), spec.formula, r_F=0.9, on_accept=on_accept)
+        env.reset(seed=0)
+        stop = on_accept == "terminate"
+        for i, a in enumerate(actions):
+            _, reward, terminated, truncated, info = env.step(a)
+            last = i == len(actions) - 1
+            assert reward == pytest.approx(0.1 if last and stop else 0.0)
+            assert terminated == (last and stop) and not truncated
+        if not stop:
+            _, reward, terminated, _, info = env.step(UP)
+            assert reward == pytest.approx(0.1) and info["accepting"] and not terminated
+    env = ProductEnv(gym.make("deepqsq/OfficeWorld-v0"), spec.formula, on_accept="terminate", on_violation="terminate")
+    env.reset(seed=0)
+    for a in (RIGHT, RIGHT):  # (2, 1) -> (3, 1) -> the plant at (4, 1)
+        _, reward, terminated, _, info = env.step(a)
+    assert terminated and reward == 0.0 and info["labels"] == ("plant",)
+
+
+def test_on_accept_terminate_needs_a_co_safe_task():
+    from deepqsq.errors import ConfigError
+    from deepqsq.product import Task
+
+    with pytest.raises(ConfigError, match="task.on_accept = terminate: the automaton of 'GF a' has no state"):
+        Task("GF a", on_accept="terminate")
+    assert Task("F a", on_accept="terminate").done.any()

@@ -85,7 +85,7 @@ class Backends:
         f, b = np.zeros((1, 2)), np.zeros((1, 4), dtype=np.bool_)
         tphi = np.zeros((1, self.task.automaton.n_states), dtype=np.bool_)
         step_batch(self.tables, st, ee, np.array([a]), np.array([u]), tphi, f, b)
-        sink = bool(self.task.automaton.sink[ee[0]])
+        terminal = bool(self.tables.terminal[ee[0]])
         moved = bool(b[0, 3]) and not bool(b[0, 2])
         return (
             int(st[0]),
@@ -95,7 +95,7 @@ class Backends:
             bool(b[0, 0]),
             bool(b[0, 1]),
             bool(b[0, 3]),
-            (moved and sink and self.task.terminate_on_sink),
+            (moved and terminal),
         )
 
     def batched(self, s, e, a, u):
@@ -160,16 +160,21 @@ def check_pair(model, task, seen):
                         assert discount == task.gamma_F and not term, (name, s, e, a)
                         continue
                     assert valid, (name, s, e, a)
-                    assert reward == ((1 - task.r_F) if acc else 0.0), (name, s, e, a)
-                    assert discount == (task.r_F if acc else task.gamma_F), (name, s, e, a)
                     is_env = a < n_env
-                    assert term == (is_env and task.terminate_on_sink and bool(auto.sink[e1])), (name, s, e, a)
+                    completes = is_env and task.on_accept == "terminate" and task.done[e1] and not task.done[e]
+                    paid = acc or completes  # a completing step is paid like an accepting one
+                    assert reward == ((1 - task.r_F) if paid else 0.0), (name, s, e, a)
+                    assert discount == (task.r_F if paid else task.gamma_F), (name, s, e, a)
+                    ends = task.terminate_on_sink and bool(auto.sink[e1])
+                    ends = ends or (task.on_accept == "terminate" and bool(task.done[e1]))
+                    assert term == (is_env and ends), (name, s, e, a)
                     got[(p.index(s1, e1), acc, rnd)] += prob
                     checked += 1
                     seen["epsilon"] += a >= n_env
                     seen["accepting"] += acc
                     seen["round"] += rnd
                     seen["terminated"] += term
+                    seen["done"] += term and bool(task.done[e1])
                     seen["violation"] += bool(auto.violation[e1])
                 if law is not None:
                     assert got.keys() == law.keys(), (name, s, e, a, dict(got), law)
@@ -187,6 +192,8 @@ def test_every_backend_follows_the_explicit_product_on_random_pairs():
     while pairs < 220:
         formula = str(next(gen))
         task = Task(formula, on_violation=["continue", "terminate"][pairs % 2])
+        if pairs % 3 == 0 and task.done.any():  # co-safe: end episodes when the task is done
+            task = Task(formula, on_violation=task.on_violation, on_accept="terminate")
         model = random_mdp(rng, int(rng.integers(2, 7)), APS, n_actions=int(rng.integers(1, 4)))
         if task.automaton.n_states > 40:
             continue
@@ -194,7 +201,8 @@ def test_every_backend_follows_the_explicit_product_on_random_pairs():
         pairs += 1
     assert steps > 10_000
     # The draw exercises every part of the law.
-    assert min(seen[k] for k in ("epsilon", "accepting", "round", "terminated", "violation", "no-op")) >= 50, seen
+    parts = ("epsilon", "accepting", "round", "terminated", "violation", "no-op", "done")
+    assert min(seen[k] for k in parts) >= 50, seen
 
 
 @pytest.mark.filterwarnings("ignore:the environment never produces")

@@ -40,6 +40,9 @@ class TaskConfig:
     """Add the shaping reward of Eq. 13-15."""
     on_violation: Literal["continue", "terminate"] = "continue"
     """After the automaton enters a rejecting sink: keep going (the paper) or end the episode."""
+    on_accept: Literal["continue", "terminate"] = "continue"
+    """After the automaton enters a state where the task is done (co-safe tasks: an accepting
+    state it never leaves): keep going or end the episode there (the Reward Machines benchmark)."""
     max_automaton_states: int = 20_000
     """Refuse formulas whose automata (deterministic, LDGBA, E-LDGBA) pass this many states."""
 

@@ -54,7 +54,7 @@ class ModelPlan:
         self.q = np.zeros((n_s, n_e, n_actions))
         self.known = np.zeros(n_s, dtype=np.bool_)
         self.succ = np.ascontiguousarray(np.broadcast_to(env.neighbour[:, None, :], (n_s, n_a, env.neighbour.shape[1])))
-        self.live_e = np.flatnonzero(~tables.sink)
+        self.live_e = np.flatnonzero(~tables.sink & ~tables.terminal)
         self.ready = False
 
     def see(self, states: np.ndarray) -> None:

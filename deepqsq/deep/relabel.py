@@ -65,7 +65,7 @@ def store_counterfactual(
             discount=task.discount_table[e_c, letters],
             next_obs=product.observe(e1, env.features()[r]),
             next_mask=np.concatenate([env.available()[r], auto.eps_available[e1]], axis=1),
-            terminal=auto.sink[e1] & task.terminate_on_sink,
+            terminal=task.terminal[e1],
             **_no_move(len(r)),
         )
     if auto.n_eps:

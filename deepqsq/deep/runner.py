@@ -54,7 +54,7 @@ class DQNRunner:
         self.n_actions = self.state[0].product.n_actions
         self._param = selector.parameter(1)
         self._table = selector.table(self._param, self.n_actions)
-        self.live_e = np.flatnonzero(~task.automaton.sink)
+        self.live_e = np.flatnonzero(~task.automaton.sink & ~task.terminal)
 
     # ------------------------------------------------------------ training
     def warm_up(self) -> None:

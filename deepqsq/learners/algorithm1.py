@@ -123,17 +123,17 @@ def counterfactual_updates(
     Shaping rewards are not relabelled (they depend on the run's own frontier).
     """
     q, count, lr_mode, alpha = Q.q, Q.count, Q.lr_mode, Q.alpha
-    available, eps_next, sink, terminate = T.available, T.eps_next, T.sink, T.terminate_on_sink
+    available, eps_next, sink, terminal = T.available, T.eps_next, T.sink, T.terminal
     n_env = available.shape[1]
     bonus_on = X.kind != NONE
     if not is_eps:
         letter = T.letters[s1]
         for ec in range(T.next.shape[0]):
-            if ec == e or sink[ec]:
+            if ec == e or sink[ec] or terminal[ec]:
                 continue
             ec1 = T.next[ec, letter]
             fill_mask(available, eps_next, s1, ec1, mask1)
-            term = terminate and sink[ec1]
+            term = terminal[ec1]
             q_update(
                 q,
                 count,
@@ -224,8 +224,8 @@ def run_steps(
     q, count, lr_mode, alpha = Q.q, Q.count, Q.lr_mode, Q.alpha
     us, ns, qs, succ, cnt, nsa = S.us, S.ns, S.qs, S.succ, S.cnt, S.nsa
     safety_on, beta, noisy, label_noise, local = SP.enabled, SP.beta, SP.noisy, SP.label_noise, SP.local
-    available, eps_next, unsafe, sink, violation = T.available, T.eps_next, T.unsafe, T.sink, T.violation
-    shaping, terminate = T.shaping, T.terminate_on_sink
+    available, eps_next, unsafe, violation = T.available, T.eps_next, T.unsafe, T.violation
+    shaping, terminal_e = T.shaping, T.terminal
     bonus_on, scale, gamma_i, env_key, counterfactual = X.kind != NONE, X.scale, X.gamma, X.env_key, X.counterfactual
     state, eldgba, active, acc, tphi = st.s, st.e, st.active, st.acc, st.tphi
     n_runs = state.shape[0]
@@ -264,7 +264,7 @@ def run_steps(
             s1, e1, reward, discount, accepting, completed, is_eps, valid = step_run(T, s, e, a, u[r, t, TRANSITION])
             if shaping and not is_eps:
                 reward += shaping_step(T, tphi, r, accepting, completed, e1)
-            terminal = terminate and sink[e1] and not is_eps
+            terminal = terminal_e[e1] and not is_eps
             # Eq. 24.
             fill_mask(available, eps_next, s1, e1, mask1)
             q_update(q, count, lr_mode, alpha, r, s, e, a, reward, discount, s1, e1, terminal, mask1)

@@ -73,13 +73,13 @@ def sweep_model(
 
     """
     available, eps_next, sink, letters = T.available, T.eps_next, T.sink, T.letters
-    nxt, reward, discount, terminate, gamma_F = T.next, T.reward, T.discount, T.terminate_on_sink, T.gamma_F
+    nxt, reward, discount, terminal, gamma_F = T.next, T.reward, T.discount, T.terminal, T.gamma_F
     n_states, n_e = q.shape[0], q.shape[1]
     n_env = available.shape[1]
     for _ in range(sweeps):
         for s in range(n_states):
             for e in range(n_e):
-                if sink[e]:
+                if sink[e] or terminal[e]:
                     continue
                 for a in range(n_env):
                     n = norm[s, a]
@@ -96,7 +96,7 @@ def sweep_model(
                         letter = letters[s1]
                         e1 = nxt[e, letter]
                         v = reward[e, letter]
-                        if not (terminate and sink[e1]):
+                        if not terminal[e1]:
                             v += discount[e, letter] * _best(q, s1, e1, available, eps_next)
                         total += c * v
                     q[s, e, a] = total / n

@@ -41,7 +41,8 @@ class ProductStep:
         unsafe: ``L(s') ∩ L_us ≠ ∅``.
         epsilon: The action was an ε-action.
         valid: The action was available.
-        terminated: The episode ends (a sink under ``on_violation="terminate"``).
+        terminated: The episode ends (:attr:`Task.terminal`: a sink under
+            ``on_violation="terminate"``, a done state under ``on_accept="terminate"``).
 
     """
 
@@ -131,5 +132,5 @@ class BatchedProduct:
             unsafe=self.tables.unsafe[s1],
             epsilon=self._b[:, 2].copy(),
             valid=self._b[:, 3].copy(),
-            terminated=rejected & self.task.terminate_on_sink & ~is_eps,
+            terminated=self.task.terminal[e1] & ~is_eps,
         )

@@ -34,6 +34,7 @@ class ProductTables(NamedTuple):
             bonus: ``gamma_F * (1 - r_F)``.
         gamma_F: The discount of ε-moves.
         terminate_on_sink: Episodes end in rejecting sinks.
+        terminal: bool ``(E,)``: entering the state ends the episode (:attr:`Task.terminal`).
 
     """
 
@@ -56,6 +57,7 @@ class ProductTables(NamedTuple):
     bonus: float
     gamma_F: float
     terminate_on_sink: bool
+    terminal: np.ndarray
 
 
 def product_tables(model: ExplicitMDP, task: Task) -> ProductTables:
@@ -84,6 +86,7 @@ def product_tables(model: ExplicitMDP, task: Task) -> ProductTables:
         bonus=float(task.gamma_F * task.potential),
         gamma_F=float(task.gamma_F),
         terminate_on_sink=bool(task.terminate_on_sink),
+        terminal=task.terminal,
     )
 
 

@@ -10,7 +10,8 @@ One product step of a run in E-LDGBA state ``e`` is one of:
   (Eq. 13-15, R4) a non-accepting step into a state of ``T_Phi`` earns
   ``gamma_F (1 - r_F)`` more and removes it from ``T_Phi``, and a completed round
   resets ``T_Phi``; entering a rejecting sink ends the episode under
-  ``on_violation: terminate``;
+  ``on_violation: terminate``, entering a state where the task is done under
+  ``on_accept: terminate``;
 * an **ε-action** ``k``: the automaton jumps to ``eps_next[e, k]`` if that exists (the
   environment does not move, nothing is earned, the discount is ``gamma_F``), else a
   no-op;
@@ -47,7 +48,8 @@ class LawStep:
         round_completed: The step completed a round (``B``).
         epsilon: The action was an ε-action.
         valid: Something moved (an environment step was taken, or an available ε-jump).
-        terminated: The step entered a rejecting sink under ``on_violation: terminate``.
+        terminated: The step entered a terminal state (:attr:`Task.terminal`: a rejecting
+            sink under ``on_violation: terminate``, a done state under ``on_accept: terminate``).
 
     """
 
@@ -124,5 +126,5 @@ def automaton_step(
         round_completed=completed,
         epsilon=is_eps,
         valid=moved | jumped,
-        terminated=moved & auto.sink[e1] & task.terminate_on_sink,
+        terminated=moved & task.terminal[e1],
     )

@@ -45,6 +45,7 @@ from deepqsq.automata.ldgba import LDGBA
 from deepqsq.errors import ConfigError
 
 ON_VIOLATION = ("continue", "terminate")
+ON_ACCEPT = ("continue", "terminate")
 
 
 @dataclass(frozen=True, eq=False)
@@ -59,6 +60,10 @@ class Task:
         on_violation: ``"continue"`` (the run goes on after the automaton enters a
             rejecting sink, docs/paper.md R7) or ``"terminate"`` (the episode ends
             there: every sink has value 0).
+        on_accept: ``"continue"`` or ``"terminate"``: the episode ends when the
+            automaton enters a state where the task is done (:attr:`done`; co-safe
+            tasks such as the Reward Machines benchmark's). The step that enters it
+            is accepting (it earns ``1 - r_F``) and terminal.
         unsafe: Labels whose states are unsafe (Eq. 17 as docs/paper.md R1 reads it:
             ``L(s) ∩ L_us ≠ ∅``). Default: the propositions that alone violate the
             safety part of the formula (``c`` for ``G !c``).
@@ -74,6 +79,7 @@ class Task:
     gamma_F: float = 0.99999
     shaping: bool = False
     on_violation: str = "continue"
+    on_accept: str = "continue"
     unsafe: tuple[str, ...] | None = None
     ldgba: LDGBA | None = None
     max_automaton_states: int = MAX_AUTOMATON_STATES
@@ -86,6 +92,8 @@ class Task:
             raise ConfigError(f"task.gamma_F = {self.gamma_F!r} must lie in (0, 1]")
         if self.on_violation not in ON_VIOLATION:
             raise ConfigError(f"task.on_violation = {self.on_violation!r}; choose one of {', '.join(ON_VIOLATION)}")
+        if self.on_accept not in ON_ACCEPT:
+            raise ConfigError(f"task.on_accept = {self.on_accept!r}; choose one of {', '.join(ON_ACCEPT)}")
         limit = self.max_automaton_states
         if not (isinstance(limit, int) and limit >= 1):
             raise ConfigError(f"task.max_automaton_states = {limit!r} must be a positive integer")
@@ -97,6 +105,11 @@ class Task:
         else:
             unsafe = tuple(ldgba.unsafe_aps) if self.unsafe is None else tuple(self.unsafe)
         object.__setattr__(self, "unsafe", unsafe)
+        if self.on_accept == "terminate" and not self.done.any():
+            raise ConfigError(
+                f"task.on_accept = terminate: the automaton of {self.formula!r} has no state where the task is "
+                "done (an accepting state it never leaves); the formula is not co-safe"
+            )
 
     @classmethod
     def make(cls, task: Task | str, **kwargs: Any) -> Task:
@@ -110,13 +123,28 @@ class Task:
     # -------------------------------------------------------------- tables
     @cached_property
     def reward_table(self) -> np.ndarray:
-        """float64 ``(n_eldgba, n_letters)``: Eq. 11 per transition."""
-        return np.where(self.automaton.accepting, 1.0 - self.r_F, 0.0)
+        """float64 ``(n_eldgba, n_letters)``: Eq. 11 per transition (a completing
+        transition under ``on_accept: terminate`` counts as accepting, :attr:`completes`).
+        """
+        return np.where(self.automaton.accepting | self.completes, 1.0 - self.r_F, 0.0)
 
     @cached_property
     def discount_table(self) -> np.ndarray:
         """float64 ``(n_eldgba, n_letters)``: Eq. 12 per transition."""
-        return np.where(self.automaton.accepting, self.r_F, self.gamma_F)
+        return np.where(self.automaton.accepting | self.completes, self.r_F, self.gamma_F)
+
+    @cached_property
+    def completes(self) -> np.ndarray:
+        """bool ``(n_eldgba, n_letters)``: under ``on_accept: terminate``, the transition
+        enters a state where the task is done from one where it is not. It earns
+        ``1 - r_F`` like an accepting one (the automaton may mark acceptance only on a
+        later step: Spot's automaton of ``F a`` enters its ``true`` state unmarked and
+        marks the loop there) and ends the episode. All False otherwise.
+        """
+        if self.on_accept != "terminate":
+            return np.zeros(self.automaton.next.shape, dtype=bool)
+        done = self.done
+        return done[self.automaton.next] & ~done[:, None]
 
     @cached_property
     def shaping_initial(self) -> np.ndarray:
@@ -142,6 +170,40 @@ class Task:
     def terminate_on_sink(self) -> bool:
         """Whether episodes end when the automaton enters a rejecting sink."""
         return self.on_violation == "terminate"
+
+    @cached_property
+    def done(self) -> np.ndarray:
+        """bool ``(n_eldgba,)``: the task is done: every continuation is accepted.
+
+        The LDGBA states from which every word leads, within finitely many letters and
+        without ε-moves, into a state that is in every accepting set and that every
+        letter keeps (the accepting ``true`` loop of a co-safe formula's automaton);
+        the least fixpoint of "every letter leads to a done state" from those.
+        """
+        lg = self.ldgba
+        no_eps = (lg.eps < 0).all(axis=1) if lg.eps.size else np.ones(lg.n_states, dtype=bool)
+        stays = (lg.delta == np.arange(lg.n_states)[:, None]).all(axis=1)
+        done = stays & no_eps & lg.accepting_sets.all(axis=0)
+        while True:
+            grown = done | (no_eps & done[lg.delta].all(axis=1))
+            if (grown == done).all():
+                break
+            done = grown
+        out = done[self.automaton.q]
+        out.setflags(write=False)
+        return out
+
+    @cached_property
+    def terminal(self) -> np.ndarray:
+        """bool ``(n_eldgba,)``: entering the state ends the episode (a rejecting sink
+        under ``on_violation: terminate``, a done state under ``on_accept: terminate``).
+        """
+        out = self.automaton.sink & self.terminate_on_sink
+        if self.on_accept == "terminate":
+            out = out | self.done
+        out = np.ascontiguousarray(out, dtype=np.bool_)
+        out.setflags(write=False)
+        return out
 
     def check_propositions(self, produced: Sequence[str] | frozenset[str]) -> list[str]:
         """Formula propositions (and unsafe labels) that the environment never produces."""

@@ -89,6 +89,7 @@ def prepare(config: Config) -> Prepared:
         gamma_F=t.gamma_F,
         shaping=t.shaping,
         on_violation=t.on_violation,
+        on_accept=t.on_accept,
         unsafe=t.unsafe,
         max_automaton_states=t.max_automaton_states,
     )
