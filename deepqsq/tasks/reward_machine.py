@@ -14,7 +14,8 @@ disjunctions (``|``, loosest) of conjunctions (``&``) of literals (``p``, ``!p``
 ``True``, ``False``). If no edge holds, the machine falls into the terminal state and
 the episode ends with reward 0 (the published code then pays the reward of ``u``'s
 edge into the terminal state, its open issue 50; we read that as a bug, see
-docs/benchmarks.md). Edges out of terminal states are ignored.
+docs/reward_machines.md). With one-character propositions, as published, the published
+test "the letter occurs in the label string" is membership. Edges out of terminal states are ignored.
 
 A run of the machine *accepts* when it enters a terminal state by an edge of positive
 reward: the task is done. :meth:`RewardMachine.automaton` builds the Büchi automaton of
