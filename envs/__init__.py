@@ -14,6 +14,8 @@ Ids (namespace ``deepqsq``, version 0):
   regions and ``headings`` (4, 8, 16, 32) actions; no exact model.
 * ``deepqsq/OfficeWorld-v0``: the Office world of the Reward Machines benchmark
   (12 × 9, rooms and doors; tasks ``office/t1`` ... ``office/t4`` of the registry).
+* ``deepqsq/CraftWorld-v0``: the Craft world of the same benchmark (41 × 41, kwargs
+  ``map`` 0-10 or ``layout``; tasks ``craft/t1`` ... ``craft/t10``).
 
 Every id has a native vector version: ``gymnasium.make_vec(id, num_envs=n)``.
 ``gymnasium.make("envs:deepqsq/GridWorld-v0", ...)`` imports this package on the fly;
@@ -41,6 +43,7 @@ _ENVS = {
     ),
     "deepqsq/ContinuousNav-v0": ("envs.nav.env:ContinuousNavEnv", "envs.nav.env:ContinuousNavVectorEnv"),
     "deepqsq/OfficeWorld-v0": ("envs.rm.office:office_world", "envs.rm.office:office_world_vector"),
+    "deepqsq/CraftWorld-v0": ("envs.rm.craft:craft_world", "envs.rm.craft:craft_world_vector"),
 }
 
 
