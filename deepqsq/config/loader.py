@@ -134,6 +134,12 @@ def _check_ranges(c: Config) -> None:
     need(t.steps_per_episode >= 1, "train.steps_per_episode", f"= {t.steps_per_episode} must be at least 1")
     need(t.checkpoint_every >= 0, "train.checkpoint_every", f"= {t.checkpoint_every} must be 0 or more")
     need(t.eval_every >= 0, "train.eval_every", f"= {t.eval_every} must be 0 or more")
+    need(t.max_episode_steps >= 0, "train.max_episode_steps", f"= {t.max_episode_steps} must be 0 or more")
+    need(
+        t.autoreset or not t.max_episode_steps,
+        "train.max_episode_steps",
+        f"= {t.max_episode_steps} cuts the episodes of train.autoreset; set train.autoreset=true",
+    )
     need(t.eval_episodes >= 1, "train.eval_episodes", f"= {t.eval_episodes} must be at least 1")
     need(c.task.max_automaton_states >= 1, "task.max_automaton_states", "must be at least 1")
     need(0 < c.task.r_F < 1, "task.r_F", f"= {c.task.r_F} must lie in (0, 1)")
@@ -203,6 +209,8 @@ ONLY_FOR_KIND: dict[str, tuple[tuple[str, str, str], ...]] = {
         ("safety", "horizon", "learned safety values are one-step (Eq. 22-23)"),
         ("safety", "update", "learned safety values are updated with every minibatch"),
         ("safety", "noisy_labels", "learned safety values read the labels the environment reports"),
+        ("train", "autoreset", "the deep runner's copies wait for the episode's end"),
+        ("train", "max_episode_steps", "the deep runner's copies wait for the episode's end"),
     ),
     "dqn": (
         ("safety", "network_hidden", "tabular safety values come from transition counts"),

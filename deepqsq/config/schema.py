@@ -207,6 +207,14 @@ class TrainConfig:
     """Write a checkpoint every this many episodes (0: only on Ctrl-C and at the end)."""
     plots: bool = True
     """Write the PNG figures."""
+    autoreset: bool = False
+    """Tabular: a run whose episode ends early (a terminal step: task.on_accept or
+    task.on_violation terminate, or max_episode_steps) starts a new one at once, within
+    the same ``steps_per_episode`` block; every such episode goes to ``episodes.csv``.
+    The budget is then ``episodes x steps_per_episode`` steps, as in benchmarks that count
+    steps (the Reward Machines suite)."""
+    max_episode_steps: int = 0
+    """Tabular, with train.autoreset: cut an episode after this many product steps (0: no limit)."""
     eval_every: int = 0
     """Evaluate the greedy policies every this many episodes (0: only at the end) into
     ``evaluations.csv``: exact satisfaction for environments with a model, Monte Carlo

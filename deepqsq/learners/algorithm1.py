@@ -48,6 +48,10 @@ from deepqsq.safety.tabular import (
 )
 
 RESET_UNIFORMS = 2
+OUTCOMES = ("cut", "done", "failed")
+"""How a ``train.autoreset`` episode ended: cut at ``train.max_episode_steps``, the task
+done (``task.on_accept: terminate``), or another terminal step (a rejecting sink under
+``task.on_violation: terminate``)."""
 SELECT, TRANSITION = 0, 1  # columns of the per-step uniforms; then the selector's second and the noise
 
 # Per-episode accumulators (columns of RunState.acc).
@@ -63,6 +67,8 @@ class RunState(NamedTuple):
         tphi: bool ``(R, E)``: shaping frontier.
         active: bool ``(R,)``: still in the episode (False after a terminating step).
         acc: float64 ``(R, N_ACC)``: per-episode sums (see the column constants).
+        sub: float64 ``(R, 4)``: with ``train.autoreset``, the running sub-episode's
+            product steps, env steps, reward and whether the task was done.
 
     """
 
@@ -71,6 +77,26 @@ class RunState(NamedTuple):
     tphi: np.ndarray
     active: np.ndarray
     acc: np.ndarray
+    sub: np.ndarray
+
+
+class AutoReset(NamedTuple):
+    """``train.autoreset``: a run whose sub-episode ends (a terminal step, or
+    ``max_steps`` product steps) starts a new one at once from a fresh start state, and
+    the finished one is logged (the benchmark's episodes, :meth:`TabularRunner.episode_log`).
+
+    Attributes:
+        on: Enabled (otherwise a terminal step ends the run's episode, as before).
+        max_steps: Product steps after which a sub-episode is cut (0: no limit).
+        col: The first of the two uniform columns of a reset (start state, label noise).
+        initial_cum: float64 ``(S,)``: the cumulative start distribution.
+
+    """
+
+    on: bool
+    max_steps: int
+    col: int
+    initial_cum: np.ndarray
 
 
 @njit(cache=True, inline="always")
@@ -201,6 +227,9 @@ def run_steps(
     u: np.ndarray,
     col_select2: int,
     col_noise: int,
+    ar: AutoReset,
+    log: np.ndarray,
+    n_log: np.ndarray,
 ) -> None:
     """Advance every active run by ``u.shape[1]`` steps of Algorithm 1.
 
@@ -217,6 +246,11 @@ def run_steps(
         u: float64 ``(R, n, k)`` uniforms: selection, transition, then optional columns.
         col_select2, col_noise: Columns of ``u`` with the selector's second uniform and
             the label-noise uniform, -1 where there is none.
+        ar: Automatic resets (:class:`AutoReset`).
+        log: float64 ``(R, n, 4)``: with ``ar.on``, the sub-episodes that end here
+            (product steps, env steps, reward, outcome: 1 the task done, 2 another
+            terminal step, 0 cut at ``ar.max_steps``), ``n_log[r]`` rows per run, written.
+        n_log: int64 ``(R,)``: rows of ``log`` per run (counted from its value on entry).
 
     """
     # Named-tuple fields are read once here: numba runs the loop much faster on
@@ -227,7 +261,8 @@ def run_steps(
     available, eps_next, unsafe, violation = T.available, T.eps_next, T.unsafe, T.violation
     shaping, terminal_e = T.shaping, T.terminal
     bonus_on, scale, gamma_i, env_key, counterfactual = X.kind != NONE, X.scale, X.gamma, X.env_key, X.counterfactual
-    state, eldgba, active, acc, tphi = st.s, st.e, st.active, st.acc, st.tphi
+    state, eldgba, active, acc, tphi, sub = st.s, st.e, st.active, st.acc, st.tphi, st.sub
+    done_e = T.done
     n_runs = state.shape[0]
     n_act = q.shape[3]
     n_env = available.shape[1]
@@ -298,6 +333,27 @@ def run_steps(
                 acc[r, VIOLATION_STEPS] += 1
             state[r] = s1
             eldgba[r] = e1
+            if ar.on:
+                sub[r, 0] += 1
+                sub[r, 1] += 0.0 if is_eps else 1.0
+                sub[r, 2] += reward
+                if terminal or (ar.max_steps > 0 and sub[r, 0] >= ar.max_steps):
+                    k = n_log[r]
+                    log[r, k, 0] = sub[r, 0]
+                    log[r, k, 1] = sub[r, 1]
+                    log[r, k, 2] = sub[r, 2]
+                    log[r, k, 3] = (1.0 if done_e[e1] else 2.0) if terminal else 0.0
+                    n_log[r] = k + 1
+                    for j in range(4):
+                        sub[r, j] = 0.0
+                    k0 = 0
+                    while ar.initial_cum[k0] <= u[r, t, ar.col]:
+                        k0 += 1
+                    state[r] = k0
+                    eldgba[r] = start_run(T, k0, tphi, r)
+                    observe_status(us, ns, noisy, label_noise, r, k0, unsafe[k0], u[r, t, ar.col + 1])
+                    acc[r, DISC] = 1.0
+                continue
             if terminal:
                 active[r] = False
 
@@ -349,6 +405,7 @@ class TabularRunner:
             tphi=np.zeros((runs, n_e), dtype=np.bool_),
             active=np.zeros(runs, dtype=np.bool_),
             acc=np.zeros((runs, N_ACC)),
+            sub=np.zeros((runs, 4)),
         )
         self.generators = [make_generator(config.train.seed + r) for r in range(runs)]
         cum = np.cumsum(model.initial)
@@ -360,6 +417,12 @@ class TabularRunner:
         self._col_select2 = 2 if selector.n_uniforms > 1 else -1
         self._col_noise = 2 + (selector.n_uniforms > 1) if label_noise > 0 else -1
         self._n_uniforms = 2 + (selector.n_uniforms > 1) + (label_noise > 0)
+        tc = config.train
+        self.autoreset = AutoReset(bool(tc.autoreset), int(tc.max_episode_steps), self._n_uniforms, cum)
+        if tc.autoreset:
+            self._n_uniforms += 2  # a reset's start state and label noise
+        self._log: list[tuple[int, int, int, float, str]] = []
+        self._started = False
         self._sel_table = selector.table(selector.parameter(1), n_u)
 
     # ------------------------------------------------------------ protocol
@@ -392,6 +455,9 @@ class TabularRunner:
             np.zeros((self.runs, 1, self._n_uniforms)),
             self._col_select2,
             self._col_noise,
+            self.autoreset,
+            np.zeros((self.runs, 1, 4)),
+            np.zeros(self.runs, dtype=np.int64),
         )
 
     def begin_episode(self, episode: int) -> None:
@@ -405,8 +471,13 @@ class TabularRunner:
             plan(self.tables, self.q, self.safety, self.planning_sweeps)
         self._param = self.selector.parameter(episode)
         self._sel_table = self.selector.table(self._param, self.q.q.shape[3])
-        u = np.stack([g.random(RESET_UNIFORMS) for g in self.generators])
-        reset_runs(self.tables, self.safety, sp, self.state, self._initial_cum, u)
+        if self.autoreset.on and self._started:  # the runs go on; only the episode's sums restart
+            self.state.acc[:] = 0.0
+            self.state.acc[:, DISC] = 1.0
+        else:
+            u = np.stack([g.random(RESET_UNIFORMS) for g in self.generators])
+            reset_runs(self.tables, self.safety, sp, self.state, self._initial_cum, u)
+            self._started = True
         self._value_start = self.start_values()
 
     def advance(self, steps: int) -> None:
@@ -414,6 +485,9 @@ class TabularRunner:
         u = np.empty((self.runs, steps, self._n_uniforms))
         for g, row in zip(self.generators, u, strict=True):
             g.random(out=row)
+        on = self.autoreset.on
+        log = np.zeros((self.runs, steps if on else 1, 4))
+        n_log = np.zeros(self.runs, dtype=np.int64)
         run_steps(
             self.tables,
             self.q,
@@ -429,7 +503,23 @@ class TabularRunner:
             u,
             self._col_select2,
             self._col_noise,
+            self.autoreset,
+            log,
+            n_log,
         )
+        if on:
+            for r in range(self.runs):
+                for k in range(n_log[r]):
+                    steps_k, env_k, reward, outcome = log[r, k]
+                    self._log.append((r, int(steps_k), int(env_k), float(reward), OUTCOMES[int(outcome)]))
+
+    def episode_log(self) -> list[tuple[int, int, int, float, str]]:
+        """The sub-episodes finished since the last call (``train.autoreset``), in the
+        order each run finished them: ``(run, product steps, env steps, reward, outcome)``,
+        the outcome one of :data:`OUTCOMES`.
+        """
+        out, self._log = self._log, []
+        return out
 
     def end_episode(self) -> dict[str, np.ndarray]:
         """Per-run statistics of the episode just finished."""
@@ -495,6 +585,8 @@ class TabularRunner:
             "generators": [g.bit_generator.state for g in self.generators],
             "param": self._param,
             "value_start": self._value_start.copy(),
+            "log": list(self._log),
+            "started": self._started,
         }
 
     def load_state_dict(self, d: dict) -> None:
@@ -510,3 +602,5 @@ class TabularRunner:
             g.bit_generator.state = s
         self._param = d["param"]
         self._value_start = d["value_start"].copy()
+        self._log = list(d.get("log", []))
+        self._started = bool(d.get("started", True))

@@ -35,6 +35,7 @@ class ProductTables(NamedTuple):
         gamma_F: The discount of ε-moves.
         terminate_on_sink: Episodes end in rejecting sinks.
         terminal: bool ``(E,)``: entering the state ends the episode (:attr:`Task.terminal`).
+        done: bool ``(E,)``: the task is done there (:attr:`Task.done`).
 
     """
 
@@ -58,6 +59,7 @@ class ProductTables(NamedTuple):
     gamma_F: float
     terminate_on_sink: bool
     terminal: np.ndarray
+    done: np.ndarray
 
 
 def product_tables(model: ExplicitMDP, task: Task) -> ProductTables:
@@ -87,6 +89,7 @@ def product_tables(model: ExplicitMDP, task: Task) -> ProductTables:
         gamma_F=float(task.gamma_F),
         terminate_on_sink=bool(task.terminate_on_sink),
         terminal=task.terminal,
+        done=np.ascontiguousarray(task.done, dtype=np.bool_),
     )
 
 

@@ -59,6 +59,14 @@ METRIC_COLUMNS = (
 )
 
 
+EPISODE_COLUMNS = ("run", "block", "index", "steps", "env_steps", "reward", "outcome", "env_steps_total")
+"""``episodes.csv`` (``train.autoreset``): each finished episode of each run: the
+training episode (block of ``steps_per_episode`` steps) it ended in, its index in the
+run, its product and env steps, its reward (Eq. 11, the product's), how it ended
+(``done``: the task done; ``failed``: another terminal step; ``cut``: at
+``train.max_episode_steps``), and the run's env steps at its end."""
+
+
 def column(rows: list[list[Any]], name: str) -> np.ndarray:
     """One metrics column (by its name in ``METRIC_COLUMNS``) as a float array."""
     i = METRIC_COLUMNS.index(name)
@@ -78,6 +86,10 @@ class Progress:
     """Rows written by periodic evaluation (``evaluations.csv``)."""
     env_steps: list[int] = field(default_factory=list)
     """Each run's environment steps in the finished episodes."""
+    episode_log: list[list[Any]] = field(default_factory=list)
+    """Rows of ``episodes.csv`` (``train.autoreset``: every finished episode of every run)."""
+    log_totals: dict[int, tuple[int, int]] = field(default_factory=dict)
+    """Per run: episodes logged so far and their env steps."""
 
 
 class Interrupted(Exception):
@@ -154,8 +166,26 @@ class Trainer:
         write_bytes_atomic(self.checkpoint_path, pickle.dumps(blob, protocol=pickle.HIGHEST_PROTOCOL))
 
     def write_metrics(self) -> None:
-        """Atomically write ``metrics.csv`` with the rows so far."""
+        """Atomically write ``metrics.csv`` with the rows so far (and ``episodes.csv``
+        when the runner logs its episodes, ``train.autoreset``).
+        """
         write_text_atomic(self.out / "metrics.csv", csv_text(METRIC_COLUMNS, self.progress.rows))
+        if hasattr(self.runner, "episode_log") and getattr(self.runner, "autoreset", None) is not None:
+            if self.runner.autoreset.on:
+                rows = sorted(self.progress.episode_log, key=lambda row: (row[0], row[2]))  # by run, then index
+                write_text_atomic(self.out / "episodes.csv", csv_text(EPISODE_COLUMNS, rows))
+
+    def _collect_episode_log(self) -> None:
+        """Append the runner's finished sub-episodes to ``episodes.csv``'s rows."""
+        take = getattr(self.runner, "episode_log", None)
+        if take is None:
+            return
+        p = self.progress
+        for run, steps, env_steps, reward, outcome in take():
+            count, total = p.log_totals.get(run, (0, 0))
+            total += env_steps
+            p.episode_log.append([run, p.episode, count, steps, env_steps, reward, outcome, total])
+            p.log_totals[run] = (count + 1, total)
 
     @staticmethod
     def read_checkpoint(out_dir: str | Path) -> dict:
@@ -255,6 +285,7 @@ class Trainer:
                     self.write_metrics()
                     raise Interrupted(p.episode)
             stats = self.runner.end_episode()
+            self._collect_episode_log()
             for r in range(self.runner.runs):
                 p.rows.append([r, p.episode, *(stats[c][r] for c in METRIC_COLUMNS[2:])])
             if not p.env_steps:

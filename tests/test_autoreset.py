@@ -1,0 +1,122 @@
+"""``train.autoreset``: runs restart at once after a terminal step (or
+``train.max_episode_steps``), every finished episode goes to ``episodes.csv``; counted
+against the steps taken, cut where asked, resumable bit for bit, off unchanged."""
+
+from __future__ import annotations
+
+import csv
+
+import pytest
+
+from deepqsq.config import load_config
+from deepqsq.training import trainer as trainer_mod
+from deepqsq.training.run import train
+from deepqsq.training.trainer import Interrupted, Trainer
+
+OFFICE = [
+    "env.id=deepqsq/OfficeWorld-v0",
+    "task.name=office/t1",
+    "task.on_accept=terminate",
+    "task.on_violation=terminate",
+    "task.r_F=0.9",
+    "task.gamma_F=0.9",
+    "agent.learning_rate=constant",
+    "agent.alpha=0.5",
+    "explore.schedule=constant",
+    "explore.start=0.2",
+    "safety.enabled=false",
+    "train.runs=2",
+    "train.episodes=6",
+    "train.steps_per_episode=500",
+    "train.plots=false",
+    "train.autoreset=true",
+    "train.max_episode_steps=100",
+    "agent.q_init=0.2",
+]
+
+
+def _rows(path):
+    with open(path) as f:
+        return list(csv.DictReader(f))
+
+
+def test_every_step_belongs_to_a_logged_episode_or_the_running_one(tmp_path):
+    config = load_config(None, OFFICE)
+    train(config, tmp_path / "run", progress=False)
+    episodes = _rows(tmp_path / "run" / "episodes.csv")
+    metrics = _rows(tmp_path / "run" / "metrics.csv")
+    for run in ("0", "1"):
+        mine = [e for e in episodes if e["run"] == run]
+        assert [int(e["index"]) for e in mine] == list(range(len(mine)))
+        total = sum(int(m["env_steps"]) for m in metrics if m["run"] == run)
+        assert total == 6 * 500  # the runs never wait: every step of every block is taken
+        logged = sum(int(e["env_steps"]) for e in mine)
+        assert 0 <= total - logged < 100 and int(mine[-1]["env_steps_total"]) == logged
+        for e in mine:
+            steps, outcome, reward = int(e["steps"]), e["outcome"], float(e["reward"])
+            assert 1 <= steps <= 100
+            assert (reward > 0) == (outcome == "done")  # the completing step is the only one paid (t1)
+            assert outcome != "cut" or steps == 100  # cut only at the limit (a plant may end step 100)
+        assert {e["outcome"] for e in mine} == {"done", "failed", "cut"}
+    # the per-block returns are the logged rewards of the block (plus the running episode's)
+    for m in metrics:
+        logged = sum(float(e["reward"]) for e in episodes if e["run"] == m["run"] and e["block"] == m["episode"])
+        assert float(m["return"]) >= logged - 1e-12
+
+
+def test_resume_gives_the_same_episode_log(tmp_path, monkeypatch):
+    config = load_config(None, OFFICE)
+    train(config, tmp_path / "full", progress=False)
+    monkeypatch.setattr(trainer_mod, "CHUNK", 70)
+    calls = {"n": 0}
+    original = trainer_mod.Trainer._loop
+
+    def stopping_loop(self, bar):
+        advance = self.runner.advance
+
+        def counted(n):
+            advance(n)
+            calls["n"] += 1
+            if calls["n"] == 17:
+                self._stop = True
+
+        self.runner.advance = counted
+        return original(self, bar)
+
+    monkeypatch.setattr(trainer_mod.Trainer, "_loop", stopping_loop)
+    with pytest.raises(Interrupted):
+        train(config, tmp_path / "cut", progress=False)
+    monkeypatch.setattr(trainer_mod.Trainer, "_loop", original)
+    blob = Trainer.read_checkpoint(tmp_path / "cut")
+    assert blob["progress"].step > 0
+    train(config, tmp_path / "cut", progress=False, resume=blob)
+    for name in ("episodes.csv", "metrics.csv"):
+        assert (tmp_path / "cut" / name).read_text() == (tmp_path / "full" / name).read_text(), name
+
+
+def test_off_writes_no_episode_log_and_waits_after_a_terminal_step(tmp_path):
+    over = [o for o in OFFICE if not o.startswith(("train.autoreset", "train.max_episode_steps"))]
+    train(load_config(None, over), tmp_path / "run", progress=False)
+    assert not (tmp_path / "run" / "episodes.csv").exists()
+    metrics = _rows(tmp_path / "run" / "metrics.csv")
+    assert any(int(m["env_steps"]) < 500 for m in metrics)  # an episode ended early and the run waited
+
+
+@pytest.mark.parametrize(
+    "extra, fragment",
+    [
+        (["--set", "train.max_episode_steps=10"], "train.max_episode_steps = 10 cuts the episodes of train.autoreset"),
+        (["--set", "train.autoreset=true", "--set", "train.max_episode_steps=-1"], "train.max_episode_steps = -1"),
+        (
+            ["--set", "agent.kind=dqn", "--set", "train.autoreset=true"],
+            "train.autoreset = True is not used by agent.kind: dqn",
+        ),
+    ],
+)
+def test_bad_autoreset_settings_are_one_line_errors(tmp_path, capsys, extra, fragment):
+    from deepqsq.cli import main
+
+    code = main(["train", "--out", str(tmp_path / "o"), *extra])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and fragment in err, err
+    assert not (tmp_path / "o").exists()
