@@ -1,0 +1,1 @@
+"""Peer benchmarks: the Reward Machines suite's metric and published constants."""

@@ -1,0 +1,55 @@
+"""The Reward Machines benchmark's metric on a hand-made episode log."""
+
+from __future__ import annotations
+
+import pytest
+
+from deepqsq.benchmarks.rm_metric import (
+    OPTIMAL,
+    SETTINGS,
+    Setting,
+    first_reaching,
+    percentiles,
+    read_summary,
+    steps_to_level,
+    tick_values,
+)
+
+SMALL = Setting(window=2, total_steps=100, ticks=10)  # ticks of 10 steps
+
+
+def test_tick_values_by_hand():
+    # (length, reward); optimal 0.25, so a 4-step success is worth 1.0
+    log = [(4, 0), (4, 1), (4, 1), (6, 0), (2, 1), (25, 1), (50, 0), (10, 1)]
+    lengths, rewards = zip(*log, strict=True)
+    got = tick_values(lengths, rewards, 0.25, SMALL)
+    # ep 3 ends at 12: tick 0 gets mean(0, 1) before it joins; ep 5 ends exactly at 20:
+    # it joins (value 2.0, window [0, 2]) and fills tick 1; ep 6 ends at 45: tick 3 gets
+    # mean(0, 2); ep 7 ends at 95: tick 8 gets mean(2, 0.16); ep 8 ends at 105: tick 9
+    # gets mean(0.16, 0).
+    want = [0.5, 1.0, None, 1.0, None, None, None, None, 1.08, 0.08]
+    assert [None if v is None else pytest.approx(v) for v in got] == want
+
+
+def test_tasks_cycle_through_their_optima():
+    got = tick_values([5, 5, 5], [1, 1, 1], [0.2, 0.1], Setting(window=3, total_steps=100, ticks=10))
+    # values 1.0 and 2.0 (task 2's optimum is half); ep 2 ends exactly at 10, joins first
+    # and fills tick 0; ep 3 (task 1 again) ends at 15, inside tick 1: nothing more
+    assert got[0] == pytest.approx(1.5) and got[1:] == [None] * 9
+
+
+def test_percentiles_and_thresholds():
+    curves = [[0.5, 0.9, None, 1.0], [0.7, 0.95, 0.9, 1.0], [0.6, 1.0, 0.8, 0.9]]
+    setting = Setting(window=1, total_steps=4000, ticks=4)
+    rows = percentiles(curves, setting)
+    assert [r[0] for r in rows] == [1.0, 2.0, 4.0]  # tick 3 is missing from one run
+    assert rows[0][1:] == pytest.approx((0.55, 0.6, 0.65))
+    assert first_reaching(rows, 0.95) == 2000.0 and first_reaching(rows, 1.01) is None
+    assert steps_to_level(curves[0], setting, 0.9) == 2000 and steps_to_level(curves[0], setting, 1.5) is None
+
+
+def test_published_settings_and_constants():
+    assert SETTINGS["office-single"] == Setting(100, 100_000, 100) and SETTINGS["craft"].window == 1000
+    assert OPTIMAL["office"]["M1"][2] == 0.031344625839253674  # Office t3, the single task
+    assert len(OPTIMAL["craft"]) == 11 and all(len(v) == 10 for v in OPTIMAL["craft"].values())
+    assert read_summary("1.0\t0.1\t0.2\t0.3\nnoise\n2.0 0.4 0.5 0.6\n") == [(1.0, 0.1, 0.2, 0.3), (2.0, 0.4, 0.5, 0.6)]
