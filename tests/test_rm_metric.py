@@ -53,3 +53,69 @@ def test_published_settings_and_constants():
     assert OPTIMAL["office"]["M1"][2] == 0.031344625839253674  # Office t3, the single task
     assert len(OPTIMAL["craft"]) == 11 and all(len(v) == 10 for v in OPTIMAL["craft"].values())
     assert read_summary("1.0\t0.1\t0.2\t0.3\nnoise\n2.0 0.4 0.5 0.6\n") == [(1.0, 0.1, 0.2, 0.3), (2.0, 0.4, 0.5, 0.6)]
+
+
+# ------------------------------------------------ the optimum, computed exactly
+def test_the_exact_optimum_on_a_corridor_by_hand():
+    """``S . a``: the optimal policy goes right; ε = 0.1 over the four actions gives
+    right 0.925, left 0.025, stay 0.05 (up, down into the border). ``E[1 / L]`` by a
+    plain recursion over (cell, step)."""
+    import gymnasium as gym
+
+    import envs  # noqa: F401
+    from deepqsq.benchmarks.optimal import optimal_reward_per_step
+    from deepqsq.tasks import RewardMachine
+
+    model = gym.make("deepqsq/GridWorld-v0", layout="S . a").unwrapped.model
+    rm = RewardMachine.parse("0\n[1]\n(0,0,'!a',ConstantRewardFunction(0))\n(0,1,'a',ConstantRewardFunction(1))")
+    got = optimal_reward_per_step(model, rm, epsilon=0.1)
+    move = {+1: 0.925, -1: 0.025, 0: 0.05}
+    dist, want = {0: 1.0}, 0.0
+    for t in range(1, 400):
+        nxt = {}
+        for cell, mass in dist.items():
+            for d, q in move.items():
+                c = min(max(cell + d, 0), 2)
+                if c == 2:
+                    want += mass * q / t
+                else:
+                    nxt[c] = nxt.get(c, 0.0) + mass * q
+        dist = nxt
+    assert got.length == 2 and got.value == pytest.approx(want, abs=1e-12) and got.bound < 1e-12
+
+
+@pytest.mark.parametrize("index", range(4))
+def test_the_exact_optimum_reproduces_the_published_office_constants(index):
+    """With the published reward for a step onto a plant (``fall_off_pays``) the exact
+    value agrees with the published Monte Carlo estimate (250,000 episodes per task:
+    a standard error of about 1e-4 relative to it); with plants ending the episode
+    unpaid, ours, it is 23-29% lower."""
+    import gymnasium as gym
+
+    import envs  # noqa: F401
+    from deepqsq.benchmarks.optimal import optimal_reward_per_step
+    from deepqsq.tasks import RewardMachine, get_task
+    from deepqsq.tasks.registry import OFFICE_LETTERS
+
+    model = gym.make("deepqsq/OfficeWorld-v0").unwrapped.model
+    rm = RewardMachine.parse(get_task(f"office/t{index + 1}").machine, OFFICE_LETTERS)
+    published = OPTIMAL["office"]["M1"][index]
+    bug = optimal_reward_per_step(model, rm, fall_off_pays=True)
+    ours = optimal_reward_per_step(model, rm)
+    assert bug.value == pytest.approx(published, rel=3e-3) and bug.bound < 1e-12
+    assert 0.70 < ours.value / published < 0.78
+    assert (bug.length, ours.length) == [(11, 15), (23, 29), (23, 29), (25, 30)][index]
+
+
+@pytest.mark.parametrize("map_index", [1, 6, 10])
+def test_the_exact_optimum_reproduces_the_published_craft_constants(map_index):
+    import gymnasium as gym
+
+    import envs  # noqa: F401
+    from deepqsq.benchmarks.optimal import optimal_reward_per_step
+    from deepqsq.tasks import RewardMachine, get_task
+
+    model = gym.make("deepqsq/CraftWorld-v0", map=map_index).unwrapped.model
+    rm = RewardMachine.parse(get_task("craft/t10").machine)
+    got = optimal_reward_per_step(model, rm)
+    assert got.value == pytest.approx(OPTIMAL["craft"][f"M{map_index}"][9], rel=2e-3) and got.bound < 1e-12
