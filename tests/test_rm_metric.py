@@ -119,3 +119,43 @@ def test_the_exact_optimum_reproduces_the_published_craft_constants(map_index):
     rm = RewardMachine.parse(get_task("craft/t10").machine)
     got = optimal_reward_per_step(model, rm)
     assert got.value == pytest.approx(OPTIMAL["craft"][f"M{map_index}"][9], rel=2e-3) and got.bound < 1e-12
+
+
+# --------------------------------------------------- the benchmark config, end to end
+def test_the_office_benchmark_config_runs_and_reports_the_metric(tmp_path):
+    import csv
+    import json
+
+    from deepqsq.config import load_config
+    from deepqsq.training.run import train
+
+    over = ["train.runs=2", "train.episodes=12", "train.steps_per_episode=500"]
+    train(load_config("configs/benchmarks/office_t3.yaml", over), tmp_path / "run", progress=False)
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["normalized_optimal"] == pytest.approx(0.02228023860880931, rel=1e-9)
+    assert summary["normalized_setting"] == {"window": 100, "total_steps": 6000, "ticks": 100}
+    assert len(summary["normalized_reward"]) == 2 and set(summary["steps_to_normalized"]) == {"0.9", "0.95"}
+    with open(tmp_path / "run" / "normalized.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert rows and {r["run"] for r in rows} == {"0", "1"}
+    last = [float([r for r in rows if r["run"] == run][-1]["normalized_reward"]) for run in ("0", "1")]
+    assert last == pytest.approx(summary["normalized_reward"])
+
+
+@pytest.mark.parametrize(
+    "extra, fragment",
+    [
+        (["--set", "benchmark.metric=rm"], "benchmark.metric = rm reads the episode log of train.autoreset"),
+        (
+            ["--set", "benchmark.metric=rm", "--set", "train.autoreset=true"],
+            "benchmark.metric = rm needs a task of the registry's office or craft suite",
+        ),
+    ],
+)
+def test_bad_benchmark_settings_are_one_line_errors(tmp_path, capsys, extra, fragment):
+    from deepqsq.cli import main
+
+    code = main(["train", "--out", str(tmp_path / "o"), *extra])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and fragment in err, err
+    assert not (tmp_path / "o").exists()

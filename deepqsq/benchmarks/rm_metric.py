@@ -267,3 +267,53 @@ def read_summary(text: str) -> list[tuple[float, float, float, float]]:
         if len(parts) == 4:
             rows.append(tuple(float(x) for x in parts))
     return rows
+
+
+def benchmark_metric(config, model, episode_rows) -> dict:
+    """``benchmark.metric: rm`` for a finished run directory's episode log.
+
+    Args:
+        config: The run's configuration (task.name of the office or craft suite).
+        model: The environment's exact model (for ``benchmark.optimal: exact``).
+        episode_rows: The rows of ``episodes.csv`` (trainer order: run, block, index,
+            steps, env steps, reward, outcome, running env steps).
+
+    Returns:
+        ``optimal`` (the value divided by), ``setting`` (window, budget, ticks),
+        ``curves`` (one list of tick values per run), ``normalized_reward`` (each run's
+        last filled tick), ``steps_to_normalized`` (``{"0.9": [...], "0.95": [...]}``,
+        None where never), ``summary_rows`` (thousands of steps, p25, p50, p75) and
+        ``median_steps_to_normalized`` (where the median over runs first reaches each level).
+
+    """
+    from deepqsq.tasks import RewardMachine, get_task
+
+    spec = get_task(config.task.name)
+    suite, task = spec.name.split("/")
+    published_map = "M1" if suite == "office" else f"M{config.env.kwargs.get('map', 0)}"
+    if config.benchmark.optimal == "published":
+        if published_map not in OPTIMAL[suite]:
+            raise ValueError(f"benchmark.optimal = published: no published constant for {suite} map {published_map}")
+        optimal = OPTIMAL[suite][published_map][int(task[1:]) - 1]
+    else:
+        from deepqsq.benchmarks.optimal import optimal_reward_per_step
+
+        optimal = optimal_reward_per_step(model, RewardMachine.parse(spec.machine, dict(spec.rename))).value
+    published = SETTINGS[f"{suite}-single"]
+    setting = Setting(published.window, config.train.episodes * config.train.steps_per_episode, published.ticks)
+    curves = []
+    for run in range(config.train.runs):
+        mine = sorted((r for r in episode_rows if r[0] == run), key=lambda r: r[2])
+        lengths = [r[4] for r in mine]
+        rewards = [1.0 if r[6] == "done" else 0.0 for r in mine]
+        curves.append(tick_values(lengths, rewards, optimal, setting))
+    last = [next((v for v in reversed(c) if v is not None), None) for c in curves]
+    return {
+        "optimal": optimal,
+        "setting": {"window": setting.window, "total_steps": setting.total_steps, "ticks": setting.ticks},
+        "curves": curves,
+        "normalized_reward": last,
+        "steps_to_normalized": {str(lv): [steps_to_level(c, setting, lv) for c in curves] for lv in (0.9, 0.95)},
+        "summary_rows": percentiles(curves, setting),
+        "median_steps_to_normalized": {str(lv): first_reaching(percentiles(curves, setting), lv) for lv in (0.9, 0.95)},
+    }

@@ -182,6 +182,18 @@ def _check_ranges(c: Config) -> None:
     for h in s.network_hidden:
         need(1 <= h <= 4096, "safety.network_hidden", f"= {list(s.network_hidden)}: sizes must lie in [1, 4096]")
     _check_kind_keys(c)
+    if c.benchmark.metric == "rm":
+        need(
+            c.train.autoreset,
+            "benchmark.metric",
+            "= rm reads the episode log of train.autoreset; set train.autoreset=true",
+        )
+        suite = (c.task.name or "").split("/")[0]
+        need(
+            suite in ("office", "craft"),
+            "benchmark.metric",
+            f"= rm needs a task of the registry's office or craft suite (task.name), not {c.task.name!r}",
+        )
     d = c.dqn
     need(len(d.hidden) >= 1, "dqn.hidden", "needs at least one layer")
     for h in d.hidden:

@@ -227,6 +227,20 @@ class TrainConfig:
 
 
 @dataclass(frozen=True)
+class BenchmarkConfig:
+    """A peer benchmark's metric over the run's episodes (docs/reward_machines.md)."""
+
+    metric: Literal["none", "rm"] = "none"
+    """rm: the Reward Machines benchmark's normalised reward per step, computed from
+    ``episodes.csv`` (needs train.autoreset and a task of the registry's office or craft
+    suite) into ``normalized.csv`` and the summary (``normalized_reward``,
+    ``steps_to_normalized``)."""
+    optimal: Literal["exact", "published"] = "exact"
+    """The optimal reward per step divided by: computed exactly for our task (a plant
+    fails unpaid) or the published constant (which pays a plant in the Office)."""
+
+
+@dataclass(frozen=True)
 class Config:
     """A training run."""
 
@@ -248,3 +262,5 @@ class Config:
     """Safety values."""
     train: TrainConfig = field(default_factory=TrainConfig)
     """Budget and outputs."""
+    benchmark: BenchmarkConfig = field(default_factory=BenchmarkConfig)
+    """A peer benchmark's metric."""

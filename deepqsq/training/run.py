@@ -217,6 +217,8 @@ def train(
         raise
     summary = summarize(prep, tr.progress, evaluation=evaluation)
     pmax_per_state = summary.pop("_pmax_per_state")
+    if config.benchmark.metric == "rm":
+        _write_benchmark_metric(prep, tr.progress, out, summary)
     if config.train.plots:
         summary["plots"] = write_all(
             out,
@@ -232,6 +234,33 @@ def train(
     for cb in callbacks:
         cb.on_training_end(summary)
     return summary
+
+
+def _write_benchmark_metric(prep: Prepared, progress, out: Path, summary: dict[str, Any]) -> None:
+    """``benchmark.metric: rm``: ``normalized.csv`` (tick, run, value) and the summary's
+    ``normalized_reward``, ``steps_to_normalized``, ``median_steps_to_normalized`` and
+    ``normalized_optimal``.
+    """
+    from deepqsq.benchmarks.rm_metric import benchmark_metric
+    from deepqsq.envspec import exact_model
+    from deepqsq.io import csv_text, write_text_atomic
+
+    m = benchmark_metric(
+        prep.config, prep.model if prep.model is not None else exact_model(prep.env), progress.episode_log
+    )
+    tick = m["setting"]["total_steps"] / m["setting"]["ticks"]
+    rows = [
+        [int(round((i + 1) * tick)), run, v]
+        for run, c in enumerate(m["curves"])
+        for i, v in enumerate(c)
+        if v is not None
+    ]
+    write_text_atomic(out / "normalized.csv", csv_text(("env_steps", "run", "normalized_reward"), rows))
+    summary["normalized_optimal"] = m["optimal"]
+    summary["normalized_setting"] = m["setting"]
+    summary["normalized_reward"] = m["normalized_reward"]
+    summary["steps_to_normalized"] = m["steps_to_normalized"]
+    summary["median_steps_to_normalized"] = m["median_steps_to_normalized"]
 
 
 def config_from_checkpoint(blob: dict) -> Config:
