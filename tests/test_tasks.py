@@ -24,35 +24,55 @@ def _office_props() -> tuple[str, ...]:
     return tuple(sorted(OBJECTS))
 
 
-def _letters(props) -> list[frozenset[str]]:
-    """One proposition or none per step: the alphabet of the grid worlds."""
+def _letters(props, several: bool) -> list[frozenset[str]]:
+    """The env's alphabet: one proposition or none per step in the grid worlds; any
+    set of colours in the Water world (several balls can be touched at once)."""
+    if several:
+        return [frozenset(c) for r in range(len(props) + 1) for c in itertools.combinations(props, r)]
     return [frozenset(), *(frozenset([p]) for p in props)]
 
 
-def _alphabet_formula(props) -> str:
+def _alphabet_formula(props, several: bool) -> str:
     pairs = [f"!({p} & {q})" for p, q in itertools.combinations(props, 2)]
-    return "G(" + " & ".join(pairs) + ")" if pairs else "1"
+    return "G(" + " & ".join(pairs) + ")" if pairs and not several else "1"
 
 
 def _machine_and_props(spec):
     rm = RewardMachine.parse(spec.machine, dict(spec.rename))
     props = _office_props() if spec.env.endswith("OfficeWorld-v0") else tuple(sorted(rm.propositions))
-    return rm, props
+    return rm, props, spec.env.endswith("WaterWorld-v0")
 
 
-def _equivalent(rm: RewardMachine, props, formula: str) -> bool:
-    a = rm.automaton(props, _letters(props))
-    b = spot.translate(f"({formula}) & {_alphabet_formula(props)}")
+def _equivalent(rm: RewardMachine, props, formula: str, several: bool) -> bool:
+    a = rm.automaton(props, _letters(props, several))
+    b = spot.translate(f"({formula}) & {_alphabet_formula(props, several)}")
     return spot.are_equivalent(a, b)
 
 
 @pytest.mark.parametrize("name", [n for n, t in TASKS.items() if t.machine is not None])
 def test_the_formula_has_the_machines_language(name):
     spec = get_task(name)
-    rm, props = _machine_and_props(spec)
+    rm, props, several = _machine_and_props(spec)
     used = {str(ap) for ap in spot.atomic_prop_collect(spot.formula(spec.formula))}
     assert used <= set(props) and rm.propositions <= set(props)
-    assert _equivalent(rm, props, spec.formula), name
+    assert _equivalent(rm, props, spec.formula, several), name
+
+
+@pytest.mark.parametrize("name", [n for n, t in TASKS.items() if t.machine is not None])
+def test_the_formula_derived_from_a_machine_has_its_language(name):
+    from deepqsq.tasks.reward_machine import machine_to_ltl
+
+    rm, props, several = _machine_and_props(get_task(name))
+    assert _equivalent(rm, props, machine_to_ltl(rm), several), name
+
+
+def test_a_machine_with_a_cycle_has_no_derived_formula():
+    from deepqsq.tasks.reward_machine import machine_to_ltl
+
+    edges = [(0, 1, "a", 0), (1, 0, "b", 0), (1, 2, "c", 1)]
+    text = "0\n[2]\n" + "\n".join(f"({u},{v},'{f}',ConstantRewardFunction({r}))" for u, v, f, r in edges)
+    with pytest.raises(ValueError, match="a cycle through state 0"):
+        machine_to_ltl(RewardMachine.parse(text))
 
 
 @pytest.mark.parametrize(
@@ -62,11 +82,13 @@ def test_the_formula_has_the_machines_language(name):
         ("office/t1", "!plant U (coffee & (!plant U office)) | !plant U office"),
         ("craft/t6", "F(a & F(b & F(d & F c))) | F(a & F(d & F(b & F c)))"),  # one order missing
         ("craft/t10", "F(a & F(c & F(f & F(b & F h)))) | F(f & F(a & F(c & F(h & F b))))"),
+        ("water/t4", "F(a & X F b) & F(c & X F d)"),  # wrong where two colours are touched at once
+        ("water/t10", "F(d & X F(e & X F f))"),  # other colours allowed
     ],
 )
 def test_a_wrong_formula_is_told_apart(name, wrong):
-    rm, props = _machine_and_props(get_task(name))
-    assert not _equivalent(rm, props, wrong)
+    rm, props, several = _machine_and_props(get_task(name))
+    assert not _equivalent(rm, props, wrong, several)
 
 
 def test_the_machine_semantics_by_hand():

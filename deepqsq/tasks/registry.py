@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 from deepqsq.errors import ConfigError
 from deepqsq.tasks import machines
+from deepqsq.tasks.reward_machine import RewardMachine, machine_to_ltl
 
 OFFICE_LETTERS = {"e": "mail", "f": "coffee", "g": "office", "n": "plant"}
 """Office: the published letters and our proposition names (``a`` - ``d`` are kept)."""
@@ -67,6 +68,31 @@ def _avoid(props: tuple[str, ...], avoid: str) -> str:
 
 _OFFICE = "deepqsq/OfficeWorld-v0"
 _CRAFT = "deepqsq/CraftWorld-v0"
+_WATER = "deepqsq/WaterWorld-v0"
+_COLOURS = "abcdef"
+
+
+def _alone(p: str) -> str:
+    """``p`` and no other colour (the Water world reports several at once)."""
+    return "(" + " & ".join(c if c == p else f"!{c}" for c in _COLOURS) + ")"
+
+
+_NONE = "(" + " & ".join(f"!{c}" for c in _COLOURS) + ")"
+
+
+def _strict(*props: str) -> str:
+    """The colours alone in this order, and nothing else touched in between."""
+    out = _alone(props[-1])
+    for p in reversed(props[:-1]):
+        out = f"{_alone(p)} & X({_NONE} U ({out}))"
+    return f"{_NONE} U ({out})"
+
+
+def _derived(name: str) -> str:
+    """The formula derived from the published machine (:func:`machine_to_ltl`)."""
+    return machine_to_ltl(RewardMachine.parse(machines.WATER[name]))
+
+
 _ORENAME = tuple(OFFICE_LETTERS.items())
 
 _ENTRIES = [
@@ -147,6 +173,59 @@ _ENTRIES = [
         _orders(("a", "c", "f", "b", "h"), ("a", "f", "c", "b", "h"), ("f", "a", "c", "b", "h")),
         "a then c, and f at any point of that, then b, then h (the single task)",
         machines.CRAFT["t10"],
+    ),
+]
+
+_THEN = "F({} & X F {})"
+_ENTRIES += [
+    TaskSpec("water/t1", _WATER, _THEN.format("a", "b"), "red, then green", machines.WATER["t1"]),
+    TaskSpec("water/t2", _WATER, _THEN.format("c", "d"), "blue, then yellow", machines.WATER["t2"]),
+    TaskSpec("water/t3", _WATER, _THEN.format("e", "f"), "cyan, then magenta", machines.WATER["t3"]),
+    TaskSpec(
+        "water/t4",
+        _WATER,
+        _derived("t4"),
+        "red then green, and blue then yellow, interleaved in any way (formula derived from the machine: "
+        "colours touched at once count in the machine's order)",
+        machines.WATER["t4"],
+    ),
+    TaskSpec(
+        "water/t5",
+        _WATER,
+        _derived("t5"),
+        "blue then yellow, and cyan then magenta, interleaved (derived from the machine)",
+        machines.WATER["t5"],
+    ),
+    TaskSpec(
+        "water/t6",
+        _WATER,
+        _derived("t6"),
+        "red then green, and cyan then magenta, interleaved (derived from the machine)",
+        machines.WATER["t6"],
+    ),
+    TaskSpec(
+        "water/t7",
+        _WATER,
+        _derived("t7"),
+        "red then green, blue then yellow, and cyan then magenta, interleaved (derived from the machine)",
+        machines.WATER["t7"],
+    ),
+    TaskSpec(
+        "water/t8",
+        _WATER,
+        _derived("t8"),
+        "red, green, blue in order, and yellow, cyan, magenta in order, interleaved (derived from the machine)",
+        machines.WATER["t8"],
+    ),
+    TaskSpec(
+        "water/t9", _WATER, _strict("a", "b", "c"), "red, green, blue, touching nothing else", machines.WATER["t9"]
+    ),
+    TaskSpec(
+        "water/t10",
+        _WATER,
+        _strict("d", "e", "f"),
+        "yellow, cyan, magenta, touching nothing else (the single task)",
+        machines.WATER["t10"],
     ),
 ]
 

@@ -177,6 +177,58 @@ class RewardMachine:
         return aut
 
 
+def _spot_condition(formula: str) -> str:
+    """A published edge formula in Spot syntax (``|`` of ``&`` of literals)."""
+    clauses = []
+    for clause in formula.split("|"):
+        lits = [lit.strip().replace("True", "1").replace("False", "0") for lit in clause.split("&")]
+        clauses.append("(" + " & ".join(lits) + ")")
+    return "(" + " | ".join(clauses) + ")"
+
+
+def machine_to_ltl(rm: RewardMachine) -> str:
+    """An LTL formula with the machine's language, derived edge by edge.
+
+    For a machine whose edges other than self-loops form no cycle (every published
+    task): the formula of state ``u`` is ``L_u U (C_1 & X phi(v_1) | ... )`` where
+    ``L_u`` is the condition of ``u``'s self-loop and ``C_i`` that of its edge to
+    ``v_i``, each restricted to the letters for which it is the first edge in file
+    order that holds (so simultaneous propositions go where the machine sends them);
+    an edge into a terminal state is ``C_i`` alone when it pays, absent otherwise.
+
+    Raises:
+        ValueError: The machine has a cycle through two or more states.
+
+    """
+    memo: dict[int, str] = {}
+    visiting: set[int] = set()
+
+    def phi(u: int) -> str:
+        if u in memo:
+            return memo[u]
+        if u in visiting:
+            raise ValueError(f"reward machine: a cycle through state {u}; no formula is derived")
+        visiting.add(u)
+        earlier: list[str] = []
+        loop, exits = "0", []
+        for e in (e for e in rm.edges if e.src == u):
+            cond = _spot_condition(e.formula)
+            first = cond if not earlier else f"({cond} & !({' | '.join(earlier)}))"
+            earlier.append(cond)
+            if e.dst == u:
+                loop = first
+            elif e.dst in rm.terminal:
+                if e.reward > 0:
+                    exits.append(first)
+            else:
+                exits.append(f"({first} & X({phi(e.dst)}))")
+        visiting.discard(u)
+        memo[u] = f"({loop}) U ({' | '.join(exits) or '0'})"
+        return memo[u]
+
+    return phi(rm.initial)
+
+
 def holds(formula: str, letter: frozenset[str]) -> bool:
     """Whether a published edge formula holds for the set of true propositions."""
     for clause in formula.split("|"):
