@@ -16,8 +16,11 @@ Ids (namespace ``deepqsq``, version 0):
   (12 × 9, rooms and doors; tasks ``office/t1`` ... ``office/t4`` of the registry).
 * ``deepqsq/CraftWorld-v0``: the Craft world of the same benchmark (41 × 41, kwargs
   ``map`` 0-10 or ``layout``; tasks ``craft/t1`` ... ``craft/t10``).
+* ``deepqsq/WaterWorld-v0``: the Water world of the same benchmark (continuous, 12
+  balls, kwargs ``map`` 0-10 or ``state``; tasks ``water/t1`` ... ``water/t10``; no
+  native vector version yet).
 
-Every id has a native vector version: ``gymnasium.make_vec(id, num_envs=n)``.
+Every id but ``deepqsq/WaterWorld-v0`` has a native vector version: ``gymnasium.make_vec(id, num_envs=n)``.
 ``gymnasium.make("envs:deepqsq/GridWorld-v0", ...)`` imports this package on the fly;
 deepqsq itself finds it through the ``deepqsq.envs`` entry point of the project's
 ``pyproject.toml`` (:func:`register_all`), without importing it by name. The
@@ -44,6 +47,7 @@ _ENVS = {
     "deepqsq/ContinuousNav-v0": ("envs.nav.env:ContinuousNavEnv", "envs.nav.env:ContinuousNavVectorEnv"),
     "deepqsq/OfficeWorld-v0": ("envs.rm.office:office_world", "envs.rm.office:office_world_vector"),
     "deepqsq/CraftWorld-v0": ("envs.rm.craft:craft_world", "envs.rm.craft:craft_world_vector"),
+    "deepqsq/WaterWorld-v0": ("envs.rm.water:WaterWorldEnv", None),
 }
 
 

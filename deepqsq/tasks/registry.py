@@ -17,7 +17,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from deepqsq.errors import ConfigError
-from deepqsq.tasks import machines
+from deepqsq.tasks.machines import CRAFT, OFFICE, WATER
 from deepqsq.tasks.reward_machine import RewardMachine, machine_to_ltl
 
 OFFICE_LETTERS = {"e": "mail", "f": "coffee", "g": "office", "n": "plant"}
@@ -90,7 +90,7 @@ def _strict(*props: str) -> str:
 
 def _derived(name: str) -> str:
     """The formula derived from the published machine (:func:`machine_to_ltl`)."""
-    return machine_to_ltl(RewardMachine.parse(machines.WATER[name]))
+    return machine_to_ltl(RewardMachine.parse(WATER[name]))
 
 
 _ORENAME = tuple(OFFICE_LETTERS.items())
@@ -101,7 +101,7 @@ _ENTRIES = [
         _OFFICE,
         _avoid(("coffee", "office"), "plant"),
         "coffee, then the office; never a plant on the way",
-        machines.OFFICE["t1"],
+        OFFICE["t1"],
         _ORENAME,
     ),
     TaskSpec(
@@ -109,7 +109,7 @@ _ENTRIES = [
         _OFFICE,
         _avoid(("mail", "office"), "plant"),
         "the mail, then the office; never a plant on the way",
-        machines.OFFICE["t2"],
+        OFFICE["t2"],
         _ORENAME,
     ),
     TaskSpec(
@@ -117,7 +117,7 @@ _ENTRIES = [
         _OFFICE,
         f"({_avoid(('coffee', 'mail', 'office'), 'plant')}) | ({_avoid(('mail', 'coffee', 'office'), 'plant')})",
         "coffee and the mail in either order, then the office; never a plant on the way (the single task)",
-        machines.OFFICE["t3"],
+        OFFICE["t3"],
         _ORENAME,
     ),
     TaskSpec(
@@ -125,107 +125,105 @@ _ENTRIES = [
         _OFFICE,
         _avoid(("a", "b", "c", "d"), "plant"),
         "patrol a, b, c, d in this order; never a plant on the way",
-        machines.OFFICE["t4"],
+        OFFICE["t4"],
         _ORENAME,
     ),
-    TaskSpec("craft/t1", _CRAFT, _seq("a", "b"), "a, then b", machines.CRAFT["t1"]),
-    TaskSpec("craft/t2", _CRAFT, _seq("a", "c"), "a, then c", machines.CRAFT["t2"]),
-    TaskSpec("craft/t3", _CRAFT, _seq("d", "e"), "d, then e", machines.CRAFT["t3"]),
-    TaskSpec("craft/t4", _CRAFT, _seq("d", "b"), "d, then b", machines.CRAFT["t4"]),
+    TaskSpec("craft/t1", _CRAFT, _seq("a", "b"), "a, then b", CRAFT["t1"]),
+    TaskSpec("craft/t2", _CRAFT, _seq("a", "c"), "a, then c", CRAFT["t2"]),
+    TaskSpec("craft/t3", _CRAFT, _seq("d", "e"), "d, then e", CRAFT["t3"]),
+    TaskSpec("craft/t4", _CRAFT, _seq("d", "b"), "d, then b", CRAFT["t4"]),
     TaskSpec(
         "craft/t5",
         _CRAFT,
         _orders(("a", "f", "e"), ("f", "a", "e")),
         "a and f in either order, then e",
-        machines.CRAFT["t5"],
+        CRAFT["t5"],
     ),
     TaskSpec(
         "craft/t6",
         _CRAFT,
         _orders(("a", "b", "d", "c"), ("a", "d", "b", "c"), ("d", "a", "b", "c")),
         "a then b, and d at any point of that, then c",
-        machines.CRAFT["t6"],
+        CRAFT["t6"],
     ),
     TaskSpec(
         "craft/t7",
         _CRAFT,
         _orders(("a", "c", "f", "b"), ("a", "f", "c", "b"), ("f", "a", "c", "b")),
         "a then c, and f at any point of that, then b",
-        machines.CRAFT["t7"],
+        CRAFT["t7"],
     ),
     TaskSpec(
         "craft/t8",
         _CRAFT,
         _orders(("a", "f", "c"), ("f", "a", "c")),
         "a and f in either order, then c",
-        machines.CRAFT["t8"],
+        CRAFT["t8"],
     ),
     TaskSpec(
         "craft/t9",
         _CRAFT,
         _orders(("a", "f", "e", "g"), ("f", "a", "e", "g")),
         "a and f in either order, then e, then g",
-        machines.CRAFT["t9"],
+        CRAFT["t9"],
     ),
     TaskSpec(
         "craft/t10",
         _CRAFT,
         _orders(("a", "c", "f", "b", "h"), ("a", "f", "c", "b", "h"), ("f", "a", "c", "b", "h")),
         "a then c, and f at any point of that, then b, then h (the single task)",
-        machines.CRAFT["t10"],
+        CRAFT["t10"],
     ),
 ]
 
 _THEN = "F({} & X F {})"
 _ENTRIES += [
-    TaskSpec("water/t1", _WATER, _THEN.format("a", "b"), "red, then green", machines.WATER["t1"]),
-    TaskSpec("water/t2", _WATER, _THEN.format("c", "d"), "blue, then yellow", machines.WATER["t2"]),
-    TaskSpec("water/t3", _WATER, _THEN.format("e", "f"), "cyan, then magenta", machines.WATER["t3"]),
+    TaskSpec("water/t1", _WATER, _THEN.format("a", "b"), "red, then green", WATER["t1"]),
+    TaskSpec("water/t2", _WATER, _THEN.format("c", "d"), "blue, then yellow", WATER["t2"]),
+    TaskSpec("water/t3", _WATER, _THEN.format("e", "f"), "cyan, then magenta", WATER["t3"]),
     TaskSpec(
         "water/t4",
         _WATER,
         _derived("t4"),
         "red then green, and blue then yellow, interleaved in any way (formula derived from the machine: "
         "colours touched at once count in the machine's order)",
-        machines.WATER["t4"],
+        WATER["t4"],
     ),
     TaskSpec(
         "water/t5",
         _WATER,
         _derived("t5"),
         "blue then yellow, and cyan then magenta, interleaved (derived from the machine)",
-        machines.WATER["t5"],
+        WATER["t5"],
     ),
     TaskSpec(
         "water/t6",
         _WATER,
         _derived("t6"),
         "red then green, and cyan then magenta, interleaved (derived from the machine)",
-        machines.WATER["t6"],
+        WATER["t6"],
     ),
     TaskSpec(
         "water/t7",
         _WATER,
         _derived("t7"),
         "red then green, blue then yellow, and cyan then magenta, interleaved (derived from the machine)",
-        machines.WATER["t7"],
+        WATER["t7"],
     ),
     TaskSpec(
         "water/t8",
         _WATER,
         _derived("t8"),
         "red, green, blue in order, and yellow, cyan, magenta in order, interleaved (derived from the machine)",
-        machines.WATER["t8"],
+        WATER["t8"],
     ),
-    TaskSpec(
-        "water/t9", _WATER, _strict("a", "b", "c"), "red, green, blue, touching nothing else", machines.WATER["t9"]
-    ),
+    TaskSpec("water/t9", _WATER, _strict("a", "b", "c"), "red, green, blue, touching nothing else", WATER["t9"]),
     TaskSpec(
         "water/t10",
         _WATER,
         _strict("d", "e", "f"),
         "yellow, cyan, magenta, touching nothing else (the single task)",
-        machines.WATER["t10"],
+        WATER["t10"],
     ),
 ]
 
