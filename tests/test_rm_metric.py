@@ -159,3 +159,17 @@ def test_bad_benchmark_settings_are_one_line_errors(tmp_path, capsys, extra, fra
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and fragment in err, err
     assert not (tmp_path / "o").exists()
+
+
+def test_the_craft_benchmark_config_runs_and_reports_the_metric(tmp_path):
+    import json
+
+    from deepqsq.config import load_config
+    from deepqsq.training.run import train
+
+    over = ["train.runs=1", "train.episodes=2", "train.steps_per_episode=2000", "env.kwargs={map: 4}"]
+    train(load_config("configs/benchmarks/craft_t10.yaml", over), tmp_path / "run", progress=False)
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["normalized_optimal"] == pytest.approx(OPTIMAL["craft"]["M4"][9], rel=2e-3)
+    assert summary["normalized_setting"] == {"window": 100, "total_steps": 4000, "ticks": 200}
+    assert (tmp_path / "run" / "episodes.csv").exists() and len(summary["normalized_reward"]) == 1
