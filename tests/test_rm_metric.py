@@ -173,3 +173,12 @@ def test_the_craft_benchmark_config_runs_and_reports_the_metric(tmp_path):
     assert summary["normalized_optimal"] == pytest.approx(OPTIMAL["craft"]["M4"][9], rel=2e-3)
     assert summary["normalized_setting"] == {"window": 100, "total_steps": 4000, "ticks": 200}
     assert (tmp_path / "run" / "episodes.csv").exists() and len(summary["normalized_reward"]) == 1
+
+
+def test_the_interquartile_mean_and_its_interval():
+    pytest.importorskip("rliable")
+    from deepqsq.benchmarks.rm_metric import iqm_interval
+
+    iqm, low, high = iqm_interval([[1.0, 2.0, 3.0, 4.0], [5.0, 6.0, 7.0, 8.0]], reps=500)
+    assert iqm == pytest.approx(4.5)  # the mean of the middle half of 1..8
+    assert low <= iqm <= high and high - low > 0

@@ -317,3 +317,34 @@ def benchmark_metric(config, model, episode_rows) -> dict:
         "summary_rows": percentiles(curves, setting),
         "median_steps_to_normalized": {str(lv): first_reaching(percentiles(curves, setting), lv) for lv in (0.9, 0.95)},
     }
+
+
+def iqm_interval(finals: Sequence[Sequence[float]], seed: int = 0, reps: int = 2000):
+    """Interquartile mean of the runs' final values and its 95% stratified bootstrap
+    interval (rliable; the strata are the groups of ``finals``, e.g. maps), or None when
+    rliable is not installed (``pip install "deepqsq[bench]"``).
+
+    Args:
+        finals: One sequence of final values per stratum (shorter ones are repeated to
+            the longest, as rliable needs a full runs x strata matrix).
+        seed: The bootstrap's random state.
+        reps: Bootstrap replications.
+
+    Returns:
+        ``(iqm, low, high)`` or None.
+
+    """
+    try:
+        from rliable import library as rly
+        from rliable import metrics
+    except ImportError:
+        return None
+    width = max(len(f) for f in finals)
+    scores = np.stack([np.resize(np.asarray(f, dtype=float), width) for f in finals], axis=1)
+    point, interval = rly.get_interval_estimates(
+        {"ours": scores},
+        lambda x: np.array([metrics.aggregate_iqm(x)]),
+        reps=reps,
+        random_state=np.random.RandomState(seed),
+    )
+    return float(point["ours"][0]), float(interval["ours"][0, 0]), float(interval["ours"][1, 0])
