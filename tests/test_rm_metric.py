@@ -182,3 +182,21 @@ def test_the_interquartile_mean_and_its_interval():
     iqm, low, high = iqm_interval([[1.0, 2.0, 3.0, 4.0], [5.0, 6.0, 7.0, 8.0]], reps=500)
     assert iqm == pytest.approx(4.5)  # the mean of the middle half of 1..8
     assert low <= iqm <= high and high - low > 0
+
+
+def test_the_published_curves_give_the_published_thresholds():
+    from pathlib import Path
+
+    import deepqsq.benchmarks as bench
+
+    folder = Path(bench.__file__).parent / "published"
+    want = {
+        "office-single-crm": 22_000,
+        "office-single-ql": 50_000,
+        "craft-single-crm": 770_000,
+        "water-single-crm": 860_000,
+    }
+    for name, steps in want.items():
+        rows = read_summary((folder / f"{name}.txt").read_text())
+        assert first_reaching(rows, 0.95) == steps, name
+    assert first_reaching(read_summary((folder / "craft-single-hrm.txt").read_text()), 0.95) is None

@@ -341,10 +341,14 @@ def iqm_interval(finals: Sequence[Sequence[float]], seed: int = 0, reps: int = 2
         return None
     width = max(len(f) for f in finals)
     scores = np.stack([np.resize(np.asarray(f, dtype=float), width) for f in finals], axis=1)
-    point, interval = rly.get_interval_estimates(
-        {"ours": scores},
-        lambda x: np.array([metrics.aggregate_iqm(x)]),
-        reps=reps,
-        random_state=np.random.RandomState(seed),
-    )
+    import warnings
+
+    with warnings.catch_warnings():  # arch's notice about its random_state argument
+        warnings.simplefilter("ignore", FutureWarning)
+        point, interval = rly.get_interval_estimates(
+            {"ours": scores},
+            lambda x: np.array([metrics.aggregate_iqm(x)]),
+            reps=reps,
+            random_state=np.random.RandomState(seed),
+        )
     return float(point["ours"][0]), float(interval["ours"][0, 0]), float(interval["ours"][1, 0])
