@@ -188,7 +188,7 @@ class SafetyConfig:
     (the running average of the statuses seen there: Eq. 17, or Eq. 21 under noisy
     labels) in place of the safety network's output; the network still answers for the
     cells never entered. Keeps ``Q_s`` from drifting where the network forgets cells the
-    policy no longer visits (docs/exploration.md, "Deep planning at 100 × 100")."""
+    policy no longer visits (docs/deep.md, "Observed statuses")."""
 
 
 @dataclass(frozen=True)
