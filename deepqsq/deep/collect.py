@@ -69,7 +69,7 @@ def collect_step(run: DeepRun, selector, param: float, table: np.ndarray, beta: 
     move = out.valid & ~out.epsilon
     if run.plan is not None:
         run.plan.see(env.state[rows])
-    if run.safety is not None:
+    if run.safety is not None and run.safety.observed:  # grids only (safety.observed)
         run.safety.see(env.state[rows], ~env.unsafe()[rows])
     _store(run, obs[rows], actions[rows], out, rows, prod.observe()[rows], prod.action_mask()[rows], move[rows], before)
     if counterfactual:

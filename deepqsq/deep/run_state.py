@@ -144,7 +144,7 @@ class DeepRun:
         self.violated[:] = False
         if self.plan is not None:
             self.plan.see(self.env.state)
-        if self.safety is not None:
+        if self.safety is not None and self.safety.observed:
             self.safety.see(self.env.state, ~self.env.unsafe())
         q = self.scores(self.product.observe())
         self.acc[VALUE] = float(np.where(self.product.action_mask(), q, -np.inf).max(axis=1).mean())
