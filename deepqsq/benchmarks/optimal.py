@@ -94,12 +94,13 @@ def optimal_reward_per_step(
         arr[:, 4],
     )
     live = x1 >= 0
+    avail = model.available.repeat(n_u, axis=0)
     v = np.zeros(n_x)
     for _ in range(100_000):
         target = r + gamma * np.where(live, v[np.maximum(x1, 0)], 0.0)
         q = np.zeros((n_x, n_a))
         np.add.at(q, (x, a), p * target)
-        q = np.where(model.available.repeat(n_u, axis=0), q, -np.inf)
+        q = np.where(avail, q, -np.inf)
         new = q.max(axis=1)
         new = np.where(np.isfinite(new), new, 0.0)
         if np.abs(new - v).max() < 1e-13:
@@ -109,7 +110,6 @@ def optimal_reward_per_step(
     order = np.array([PUBLISHED_ORDER.get(name, i) for i, name in enumerate(model.actions)])
     best = q >= q.max(axis=1, keepdims=True) - 1e-12
     policy = np.where(best, order[None, :], -1).argmax(axis=1)
-    avail = model.available.repeat(n_u, axis=0)
     k = avail.sum(axis=1, keepdims=True)
     pi = np.where(avail, epsilon / np.maximum(k, 1), 0.0)
     pi[np.arange(n_x), policy] += 1.0 - epsilon

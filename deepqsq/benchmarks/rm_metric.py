@@ -301,12 +301,16 @@ def benchmark_metric(config, model, episode_rows) -> dict:
         optimal = optimal_reward_per_step(model, RewardMachine.parse(spec.machine, dict(spec.rename))).value
     published = SETTINGS[f"{suite}-single"]
     setting = Setting(published.window, config.train.episodes * config.train.steps_per_episode, published.ticks)
+    by_run: list[list] = [[] for _ in range(config.train.runs)]
+    for r in episode_rows:
+        by_run[r[0]].append(r)
     curves = []
-    for run in range(config.train.runs):
-        mine = sorted((r for r in episode_rows if r[0] == run), key=lambda r: r[2])
+    for mine in by_run:
+        mine.sort(key=lambda r: r[2])
         lengths = [r[4] for r in mine]
         rewards = [1.0 if r[6] == "done" else 0.0 for r in mine]
         curves.append(tick_values(lengths, rewards, optimal, setting))
+    rows = percentiles(curves, setting)
     last = [next((v for v in reversed(c) if v is not None), None) for c in curves]
     return {
         "optimal": optimal,
@@ -314,8 +318,8 @@ def benchmark_metric(config, model, episode_rows) -> dict:
         "curves": curves,
         "normalized_reward": last,
         "steps_to_normalized": {str(lv): [steps_to_level(c, setting, lv) for c in curves] for lv in (0.9, 0.95)},
-        "summary_rows": percentiles(curves, setting),
-        "median_steps_to_normalized": {str(lv): first_reaching(percentiles(curves, setting), lv) for lv in (0.9, 0.95)},
+        "summary_rows": rows,
+        "median_steps_to_normalized": {str(lv): first_reaching(rows, lv) for lv in (0.9, 0.95)},
     }
 
 

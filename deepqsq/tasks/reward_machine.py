@@ -211,7 +211,7 @@ def machine_to_ltl(rm: RewardMachine) -> str:
         visiting.add(u)
         earlier: list[str] = []
         loop, exits = "0", []
-        for e in (e for e in rm.edges if e.src == u):
+        for e in [e for e in rm.edges if e.src == u]:
             cond = _spot_condition(e.formula)
             first = cond if not earlier else f"({cond} & !({' | '.join(earlier)}))"
             earlier.append(cond)

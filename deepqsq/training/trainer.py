@@ -170,10 +170,9 @@ class Trainer:
         when the runner logs its episodes, ``train.autoreset``).
         """
         write_text_atomic(self.out / "metrics.csv", csv_text(METRIC_COLUMNS, self.progress.rows))
-        if hasattr(self.runner, "episode_log") and getattr(self.runner, "autoreset", None) is not None:
-            if self.runner.autoreset.on:
-                rows = sorted(self.progress.episode_log, key=lambda row: (row[0], row[2]))  # by run, then index
-                write_text_atomic(self.out / "episodes.csv", csv_text(EPISODE_COLUMNS, rows))
+        if getattr(getattr(self.runner, "autoreset", None), "on", False):
+            rows = sorted(self.progress.episode_log, key=lambda row: (row[0], row[2]))  # by run, then index
+            write_text_atomic(self.out / "episodes.csv", csv_text(EPISODE_COLUMNS, rows))
 
     def _collect_episode_log(self) -> None:
         """Append the runner's finished sub-episodes to ``episodes.csv``'s rows."""

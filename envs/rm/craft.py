@@ -26,6 +26,7 @@ from pathlib import Path
 
 from deepqsq.errors import LayoutError
 from envs.grid.env import GridWorldEnv, GridWorldVectorEnv
+from envs.rm import published_map
 from envs.rm.craft_maps import MAPS
 
 
@@ -68,14 +69,8 @@ def parse_craft_map(text: str) -> str:
 def _kwargs(map: int | None, layout: str | None, kwargs: dict) -> dict:
     from deepqsq.tasks import get_task
 
-    if layout is not None and map is not None:
-        raise LayoutError("craft world: give map or layout, not both")
-    if layout is None:
-        m = 0 if map is None else map
-        if not (isinstance(m, int) and 0 <= m < len(MAPS)):
-            raise LayoutError(f"craft world: map = {m!r}; the published maps are 0-{len(MAPS) - 1}")
-        text = MAPS[m]
-    else:
+    text = published_map("craft world", map, layout, "layout", MAPS, LayoutError)
+    if text is None:
         text = layout
         if "\n" not in layout and Path(layout).is_file():
             text = Path(layout).read_text()

@@ -40,6 +40,7 @@ import gymnasium as gym
 import numpy as np
 
 from deepqsq.errors import EnvError
+from envs.rm import published_map
 from envs.rm.water_maps import MAPS
 
 SIZE = 400.0
@@ -85,14 +86,7 @@ class WaterWorldEnv(gym.Env):
     action_names = ("none", "up", "right", "down", "left")
 
     def __init__(self, map: int | None = None, state: Any = None, render_mode: str | None = None) -> None:
-        if map is not None and state is not None:
-            raise EnvError("water world: give map or state, not both")
-        if state is None:
-            m = 0 if map is None else map
-            if not (isinstance(m, int) and 0 <= m < len(MAPS)):
-                raise EnvError(f"water world: map = {m!r}; the published maps are 0-{len(MAPS) - 1}")
-            state = MAPS[m]
-        s = _read_state(state)
+        s = _read_state(published_map("water world", map, state, "state", MAPS, EnvError) or state)
         self._agent0 = s["agent"]
         self._dv, self._vmax = s["dv"], s["vmax"]
         self.colours = np.array([c for c, *_ in s["balls"]])
