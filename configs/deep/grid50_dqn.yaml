@@ -6,7 +6,9 @@
 # (agent.planning_sweeps, warm-started); the run acts by the planned values on the
 # cells it has entered and every update also fits the network to them
 # (docs/exploration.md, "Deep planning"). Without planning the same settings reach
-# 0.1-34% of the best expected rounds on layout 0 (docs/results.md). Other layouts:
+# 0.1-34% of the best expected rounds on layout 0 (docs/results.md). One update every
+# 2 vector steps (dqn.train_freq: 2) keeps the run under 10 minutes on 2 cores (about
+# 5.5); the plan, not the update count, is what finds the task. Other layouts:
 # --set env.kwargs.seed=1 (or 2).
 env:
   id: deepqsq/LargeSlipperyGrid-v0
@@ -32,7 +34,7 @@ dqn:
   batch_size: 128
   buffer_size: 300000
   learning_starts: 2000
-  train_freq: 1
+  train_freq: 2
   gradient_steps: 1
   target_update: soft
   tau: 0.005

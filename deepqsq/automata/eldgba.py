@@ -221,6 +221,30 @@ class ELDGBA:
         sets = [f"F{j + 1}" for j in range(self.n_sets) if (int(self.frontier[e]) >> j) & 1]
         return f"{self.ldgba.state_names[int(self.q[e])]}|T={{{','.join(sets)}}}"
 
+    def describe(self, e: int) -> str:
+        """State ``e`` in plain words, for readers who have not met the automaton.
+
+        ``"safety violated"`` and ``"task failed"`` for the two kinds of sink;
+        ``"task done"`` where every letter keeps the run in every accepting set;
+        ``"not committed: an ε-move picks the goal"`` for a state of ``Q_N`` from
+        which ε-moves lead on; otherwise ``"to visit: ..."``, the accepting sets still
+        to visit in this round (the frontier), each named by
+        :meth:`~deepqsq.automata.ldgba.LDGBA.set_words` from the automaton state.
+        """
+        q = int(self.q[e])
+        if self.violation[e]:
+            return "safety violated"
+        if self.sink[e]:
+            return "task failed"
+        every = self.ldgba.accepting_sets.all(axis=0)
+        if every[q] and every[self.ldgba.delta[q]].all():
+            return "task done"
+        if self.eps_available[e].any():
+            return "not committed: an ε-move picks the goal"
+        words = self.ldgba.set_words(q)
+        todo = [words[j] for j in range(self.n_sets) if (int(self.frontier[e]) >> j) & 1]
+        return "to visit: " + ", ".join(todo)
+
 
 def _quotient(arrays: dict[str, np.ndarray], kind: np.ndarray) -> dict[str, np.ndarray]:
     """Merge bisimilar states (partition refinement); state 0 stays the initial one.

@@ -100,6 +100,31 @@ class LDGBA:
         """The propositions that hold in ``letter``."""
         return tuple(p for i, p in enumerate(self.aps) if (letter >> i) & 1)
 
+    def set_words(self, q: int) -> tuple[str, ...]:
+        """A name per accepting set as seen from state ``q``, for plots and summaries.
+
+        ``F_{j+1}`` is named by the propositions that hold on *every* letter that
+        enters it from a state reachable from ``q`` (e.g. ``goal1``, or ``a`` for the
+        ``FG a`` component of ``FG a | FG b``), joined by ``&``; ``F{j+1}`` where no
+        proposition is common to those letters (or none enters it).
+        """
+        reach = np.zeros(self.n_states, dtype=np.bool_)
+        reach[q] = True
+        frontier = [q]
+        while frontier:
+            nxt = np.unique(self.delta[frontier].ravel())
+            new = nxt[~reach[nxt]]
+            reach[new] = True
+            frontier = list(new)
+        names = []
+        for j in range(self.n_sets):
+            enter = self.accepting_sets[j][self.delta[reach & ~self.sink]]  # (n_reach, n_letters)
+            letters = np.flatnonzero(enter.any(axis=0))
+            common = np.bitwise_and.reduce(letters) if len(letters) else 0
+            props = self.letter_labels(int(common))
+            names.append(" & ".join(props) if props else f"F{j + 1}")
+        return tuple(names)
+
     def set_mask(self) -> np.ndarray:
         """int64 ``(n_states,)``: bit ``j`` set iff the state is in ``F_{j+1}``."""
         weights = (1 << np.arange(self.n_sets, dtype=np.int64))[:, None]

@@ -19,7 +19,7 @@ import copy
 import torch
 from torch import nn
 
-from deepqsq.deep.networks import MLP
+from deepqsq.deep.networks import MLP, adam
 from deepqsq.deep.replay import Batch
 
 
@@ -85,7 +85,7 @@ class DQN:
         self.device = device
         self.q = MLP(obs_dim, hidden, n_actions).to(device)
         self.target = copy.deepcopy(self.q).requires_grad_(False)
-        self.opt = torch.optim.Adam(self.q.parameters(), lr=lr, foreach=True)
+        self.opt = adam(self.q.parameters(), lr, device)
         self.loss_fn = nn.HuberLoss(delta=huber_delta)
         self.grad_clip = grad_clip
         self.target_update = target_update

@@ -27,7 +27,7 @@ import dataclasses
 
 import torch
 
-from deepqsq.deep.networks import MLP
+from deepqsq.deep.networks import MLP, adam
 from deepqsq.deep.replay import Batch
 
 EMBEDDING = 64
@@ -52,7 +52,7 @@ class RND:
         self.columns = columns
         self.target = MLP(n_in, hidden, EMBEDDING).to(device).requires_grad_(False)
         self.predictor = MLP(n_in, hidden, EMBEDDING).to(device)
-        self.opt = torch.optim.Adam(self.predictor.parameters(), lr=lr, foreach=True)
+        self.opt = adam(self.predictor.parameters(), lr, device)
         # Running moments of the squared error (Chan et al.'s parallel update).
         self.count, self.mean, self.m2 = 0, 0.0, 0.0
 

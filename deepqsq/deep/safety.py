@@ -26,7 +26,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from deepqsq.deep.networks import CategoricalTransition, MixtureTransition, SafetyNet
+from deepqsq.deep.networks import CategoricalTransition, MixtureTransition, SafetyNet, adam
 from deepqsq.deep.replay import Batch
 from deepqsq.product.batch_env import STAY_UP_DOWN_LEFT_RIGHT
 from deepqsq.safety.base import SafetyTables
@@ -69,7 +69,7 @@ class LearnedSafety:
             self.p = CategoricalTransition(d, a, hidden, len(STAY_UP_DOWN_LEFT_RIGHT)).to(device)
         else:
             self.p = MixtureTransition(d, a, hidden, components).to(device)
-        self.opt = torch.optim.Adam([*self.u.parameters(), *self.p.parameters()], lr=lr, foreach=True)
+        self.opt = adam([*self.u.parameters(), *self.p.parameters()], lr, device)
         self.samples = samples
         self.refresh_interval = refresh_interval
         self.generator = torch.Generator().manual_seed(seed + 104729)

@@ -81,6 +81,13 @@ def _heat(ax, geo, values: np.ndarray, title: str, vmin=0.0, vmax=1.0, annotate=
     ax.set_yticks([])
 
 
+VALUE_MAP_LEGEND = (
+    "Panels: stage of the task (goals still to visit); colour, number: learned value U(s), about the chance "
+    "of success (exact: Pmax); arrows: greedy move; ε: commit to a goal; *: absorbing"
+)
+"""The one-line legend under the value maps."""
+
+
 def value_maps(geo, model, runner, task, pmax_per_state: np.ndarray | None, path: Path) -> None:
     """Fig. 7 / 9a / 10 analogue for run 0 (``geo``: the grid's :class:`~deepqsq.contract.GridGeometry`)."""
     plt = _plt()
@@ -93,9 +100,11 @@ def value_maps(geo, model, runner, task, pmax_per_state: np.ndarray | None, path
     rows = (panels + cols - 1) // cols
     fig, axes = plt.subplots(rows, cols, figsize=(3.2 * cols, 3.0 * rows), squeeze=False)
     n_env = model.n_actions
+    words = [auto.describe(e) for e in live]
     for i, e in enumerate(live):
         ax = axes.flat[i]
-        _heat(ax, geo, values[:, e], f"U(s, {auto.name(e)})")
+        title = words[i] if words.count(words[i]) == 1 else f"{words[i]} [{auto.name(e)}]"
+        _heat(ax, geo, values[:, e], title)
         best = greedy[:, e]
         for s, (r, c) in enumerate(geo.cells):
             if geo.absorbing[r, c]:
@@ -107,10 +116,12 @@ def value_maps(geo, model, runner, task, pmax_per_state: np.ndarray | None, path
                 dx, dy = ARROWS[a]
                 ax.arrow(c - dx / 2, r - dy / 2, dx, dy, head_width=0.15, color="r", length_includes_head=True)
     if pmax_per_state is not None:
-        _heat(axes.flat[len(live)], geo, pmax_per_state, "exact Pmax(s)")
+        _heat(axes.flat[len(live)], geo, pmax_per_state, "exact Pmax(s): best chance")
     for ax in axes.flat[panels:]:
         ax.axis("off")
     fig.suptitle(f"learned values and greedy policy (run 0): {task.ldgba.formula}", fontsize=9)
+    fig.text(0.5, 0.005, VALUE_MAP_LEGEND, ha="center", va="bottom", fontsize=7, wrap=True)
+    fig.tight_layout(rect=(0, 0.05, 1, 0.95))
     _save(fig, path)
 
 

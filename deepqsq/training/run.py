@@ -307,7 +307,57 @@ def format_summary(summary: dict[str, Any]) -> str:
                 f"{name} policy within H={h['horizon']} steps: P(no violation) {h['p_no_violation']:.4f}, "
                 f"E[rounds] {h['expected_rounds']:.3f}, P(round before violation) {h['p_round_before_violation']:.4f}"
             )
+    words = plain_words(summary)
+    if words:
+        lines.append("In plain words: " + " ".join(words))
     return "\n".join(lines)
+
+
+VALUES_CLOSE = 0.05
+"""The value error below which the summary says the learned values match Pmax."""
+
+
+def plain_words(summary: dict[str, Any]) -> list[str]:
+    """What the summary's numbers mean, in a few sentences for a newcomer.
+
+    The learned policy is the greedy one (``argmax_u Q``, the policy Algorithm 1
+    learns); it is called optimal in a run when its exact satisfaction probability is
+    within the evaluation's precision (at least 1e-6) of Pmax. Where the summary has
+    horizon metrics (tasks with rounds, or Pmax = 0) the sentence is about expected
+    rounds against the best possible.
+    """
+    lines = []
+    if "pmax" in summary and not summary.get("pmax_is_zero"):
+        pmax, err = summary["pmax"], summary["value_error_max"]
+        if err <= VALUES_CLOSE:
+            lines.append(f"The learned values match the exact Pmax within {err:.3f} in every start cell.")
+        else:
+            lines.append(
+                f"The learned values are off the exact Pmax by up to {err:.2f} (they have not converged; "
+                "the policy they rank can still be optimal)."
+            )
+        sats = summary["policy_satisfaction"]
+        tol = [max(1e-6, p) for p in summary.get("policy_satisfaction_precision", [0.0] * len(sats))]
+        optimal = sum(pmax - v <= t for v, t in zip(sats, tol, strict=True))
+        worst = pmax - min(sats)
+        if optimal == len(sats):
+            lines.append(f"The learned policy is optimal in every run: it meets the task with probability {pmax:.4f}.")
+        else:
+            lines.append(
+                f"The learned policy is optimal in {optimal} of {len(sats)} runs; the worst meets the task with "
+                f"probability {min(sats):.4f}, {worst:.4f} below Pmax {pmax:.4f}."
+            )
+    elif summary.get("pmax_is_zero"):
+        lines.append("Pmax is 0: every policy fails this task eventually; the numbers above count finite episodes.")
+    best = summary.get("max_expected_rounds")
+    h = summary.get("horizon_metrics_mean")
+    if best and h is not None:
+        lines.append(
+            f"Within {h['horizon']} steps the learned policy completes {h['expected_rounds']:.2f} rounds of the task "
+            f"on average (runs' mean), {h['expected_rounds'] / best:.1%} of the best possible {best:.2f}, and stays "
+            f"safe with probability {h['p_no_violation']:.3f}."
+        )
+    return lines
 
 
 def dumps(summary: dict[str, Any]) -> str:
