@@ -271,3 +271,29 @@ def test_schedules():
     ex = Schedule("exponential", 1.0, 0.01, 3)
     assert ex(2) == pytest.approx(0.1)
     assert Schedule("constant", 0.3)(99) == 0.3
+
+
+def test_local_safety_updates_reach_the_tables_the_agent_acts_with():
+    """``safety.update: local`` inside the training kernel: on the deterministic grid
+    every tried pair's ``Q_s`` equals the global recomputation from the same counts
+    (one successor, whose status is observed in the step that tries the pair), and
+    untried pairs stay 0. (The kernel once wrote through a named tuple inside its
+    parallel loop and every write was lost: ``Q_s`` stayed 0.)
+    """
+    from deepqsq.config.loader import load_config
+    from deepqsq.safety.tabular import SafetyArrays, recompute
+    from deepqsq.training.run import prepare
+
+    cfg = load_config(None, ["safety.update=local", "train.runs=2", "train.episodes=5", "train.steps_per_episode=100"])
+    runner = prepare(cfg).runner
+    for episode in range(1, 6):
+        runner.begin_episode(episode)
+        runner.advance(100)
+        runner.end_episode()
+    S = runner.safety
+    own = SafetyArrays(*(a.copy() for a in S))
+    recompute(own, runner.safety_params, runner.model.available)
+    tried = S.nsa > 0
+    assert tried.sum() > 20 and (S.qs[tried] > 0).any()
+    np.testing.assert_array_equal(S.qs[tried], own.qs[tried])
+    assert not S.qs[~tried].any()

@@ -235,7 +235,8 @@ class ShapingCheck:
     @property
     def paper_invariant(self) -> bool:
         """The paper's shaping left the optimal policy's satisfaction (and the horizon
-        metrics, when computed) unchanged, within the precision."""
+        metrics, when computed) unchanged, within the precision.
+        """
         tol = 2 * self.precision + 1e-9
         same = abs(self.satisfaction["paper"] - self.satisfaction["unshaped"]) <= tol
         for m in (self.rounds, self.p_no_violation):

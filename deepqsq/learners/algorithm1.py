@@ -40,11 +40,11 @@ from deepqsq.safety.tabular import (
     SafetyArrays,
     SafetyParams,
     TabularSafety,
+    local_values,
     new_arrays,
     observe_status,
     observe_transition,
     recompute,
-    update_local,
 )
 
 RESET_UNIFORMS = 2
@@ -256,7 +256,8 @@ def run_steps(
     # Named-tuple fields are read once here: numba runs the loop much faster on
     # plain local arrays than on repeated field accesses.
     q, count, lr_mode, alpha = Q.q, Q.count, Q.lr_mode, Q.alpha
-    us, ns, qs, succ, cnt, nsa = S.us, S.ns, S.qs, S.succ, S.cnt, S.nsa
+    us, ns, qs, succ, cnt, nsa, vs, w_h = S.us, S.ns, S.qs, S.succ, S.cnt, S.nsa, S.vs, S.w
+    mode, horizon = SP.mode, SP.horizon
     safety_on, beta, noisy, label_noise, local = SP.enabled, SP.beta, SP.noisy, SP.label_noise, SP.local
     available, eps_next, unsafe, violation = T.available, T.eps_next, T.unsafe, T.violation
     shaping, terminal_e = T.shaping, T.terminal
@@ -309,7 +310,7 @@ def run_steps(
                 noise_u = u[r, t, col_noise] if col_noise >= 0 else 1.0
                 observe_status(us, ns, noisy, label_noise, r, s1, unsafe[s1], noise_u)
                 if local:
-                    update_local(S, SP, r, s, a, available)
+                    local_values(succ, cnt, nsa, us, vs, qs, w_h, mode, horizon, r, s, a, available)
             if bonus_on:
                 moved = not is_eps
                 bonus_update(

@@ -200,15 +200,23 @@ def recompute(S: SafetyArrays, P: SafetyParams, available: np.ndarray) -> None:
 @njit(cache=True, inline="always")
 def update_local(S: SafetyArrays, P: SafetyParams, r: int, s: int, a: int, available: np.ndarray) -> None:
     """After a step from ``(s, a)``: refresh ``V_s(s)`` and ``Q_s(s, a)`` (local update)."""
-    succ, cnt, nsa, us = S.succ, S.cnt, S.nsa, S.us
-    S.vs[r, s] = state_value(succ, cnt, nsa, us, r, s, available)
-    if P.mode == ONE_STEP:
+    local_values(S.succ, S.cnt, S.nsa, S.us, S.vs, S.qs, S.w, P.mode, P.horizon, r, s, a, available)
+
+
+@njit(cache=True, inline="always")
+def local_values(succ, cnt, nsa, us, vs, qs, w, mode: int, horizon: int, r: int, s: int, a: int, available) -> None:
+    """:func:`update_local` on the arrays themselves. The training kernel calls this
+    form: inside its parallel loop, writes through the fields of a named tuple were
+    lost (the local update never reached ``Q_s``), writes to plain arrays are not.
+    """
+    vs[r, s] = state_value(succ, cnt, nsa, us, r, s, available)
+    if mode == ONE_STEP:
         values = us[r]
-    elif P.mode == EQ20:
-        values = S.vs[r]
+    elif mode == EQ20:
+        values = vs[r]
     else:
-        values = S.w[r] if P.horizon > 1 else us[r]
-    S.qs[r, s, a] = expected(succ, cnt, nsa, r, s, a, values)
+        values = w[r] if horizon > 1 else us[r]
+    qs[r, s, a] = expected(succ, cnt, nsa, r, s, a, values)
 
 
 class TabularSafety:
