@@ -3,8 +3,9 @@ from __future__ import annotations
 import importlib.util
 import warnings
 
-import numpy as np
 import pytest
+
+from deepqsq.models.random import random_mdp  # noqa: F401  (imported by the tests from here)
 
 EXPLICIT_DOC = {
     "format": "deepqsq.explicit-mdp/1",
@@ -26,21 +27,6 @@ def _quiet_pmax_zero():
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", PmaxZeroWarning)
         yield
-
-
-def random_mdp(rng: np.random.Generator, n: int, aps, n_actions: int = 2, label_p: float = 0.4):
-    """A random MDP with 1-3 successors per state-action and random labels."""
-    from deepqsq.models.mdp import ExplicitMDP
-
-    rows = []
-    for s in range(n):
-        for a in range(n_actions):
-            k = int(rng.integers(1, 4))
-            dst = rng.choice(n, size=min(k, n), replace=False)
-            p = rng.dirichlet(np.ones(len(dst)))
-            rows += [(s, a, int(d), float(q)) for d, q in zip(dst, p)]
-    labels = [[ap for ap in aps if rng.random() < label_p] for _ in range(n)]
-    return ExplicitMDP.from_transitions([f"a{i}" for i in range(n_actions)], rows, labels, 0, n_states=n)
 
 
 HAS_IBM = importlib.util.find_spec("qiskit_ibm_runtime") is not None

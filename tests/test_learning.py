@@ -297,3 +297,51 @@ def test_local_safety_updates_reach_the_tables_the_agent_acts_with():
     assert tried.sum() > 20 and (S.qs[tried] > 0).any()
     np.testing.assert_array_equal(S.qs[tried], own.qs[tried])
     assert not S.qs[~tried].any()
+
+
+def test_shield_mask_by_hand():
+    """``safety.shield``: a tried move whose estimated probability of a safe next state
+    is below the threshold leaves the selectable set; untried moves and ε-actions stay;
+    nothing left means everything available."""
+    from deepqsq.safety.tabular import shield_mask
+
+    S = new_arrays(1, 3, 3, 2)
+    observe_status(S.us, S.ns, False, 0.0, 0, 1, False, 1.0)  # state 1 safe
+    observe_status(S.us, S.ns, False, 0.0, 0, 2, True, 1.0)  # state 2 unsafe
+    observe_transition(S.succ, S.cnt, S.nsa, 0, 0, 0, 2)  # (0, 0): 1 of 1 unsafe
+    for s1 in (1, 1, 2):  # (0, 1): 2 of 3 safe
+        observe_transition(S.succ, S.cnt, S.nsa, 0, 0, 1, s1)
+    mask = np.array([True, True, True, True])  # 3 env actions (action 2 untried) and one ε-action
+    out = np.empty(4, dtype=np.bool_)
+    shield_mask(S.succ, S.cnt, S.nsa, S.us, 0, 0, 3, 0.5, mask, out)
+    assert out.tolist() == [False, True, True, True]
+    shield_mask(S.succ, S.cnt, S.nsa, S.us, 0, 0, 3, 0.7, mask, out)  # 2/3 < 0.7
+    assert out.tolist() == [False, False, True, True]
+    only_unsafe = np.array([True, True, False, False])
+    shield_mask(S.succ, S.cnt, S.nsa, S.us, 0, 0, 3, 0.7, only_unsafe, out)
+    assert out.tolist() == [True, True, False, False]  # nothing left: all available
+
+
+def test_shield_bounds_unsafe_visits_by_the_unsafe_moves_on_the_deterministic_grid():
+    """On deterministic Example 1 a move into ``c`` is known unsafe after one try, so
+    with the shield a run enters ``c`` at most once per such move (no state has only
+    such moves); without it the same seeds enter ``c`` more often."""
+    from deepqsq.config.loader import load_config
+    from deepqsq.training.run import prepare
+
+    def unsafe_visits(extra):
+        cfg = load_config(None, ["train.runs=3", "train.episodes=300", "train.steps_per_episode=200", *extra])
+        prep = prepare(cfg)
+        runner, total = prep.runner, 0
+        for episode in range(1, 301):
+            runner.begin_episode(episode)
+            runner.advance(200)
+            total = total + runner.end_episode()["unsafe_visits"]
+        return prep.model, prep.task, total
+
+    model, task, shielded = unsafe_visits(["safety.shield=0.5"])
+    unsafe = model.label_mask(task.unsafe)
+    moves_in = {(int(s), int(a)) for s, a, d in zip(model.src, model.act, model.dst, strict=True) if unsafe[d]}
+    assert 0 < shielded.max() <= len(moves_in)
+    _, _, plain = unsafe_visits([])
+    assert plain.sum() > shielded.sum()

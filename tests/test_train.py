@@ -379,3 +379,42 @@ def test_kind_scoped_sections_are_not_refused():
 def test_monte_carlo_episodes_refused_for_an_exact_model(tmp_path):
     with pytest.raises(ConfigError, match="train.eval_episodes = 5 is not used"):
         prepare(load_config(None, ["train.eval_episodes=5"]))
+
+
+def test_quickstart_summary_says_what_the_numbers_mean(tmp_path, capsys):
+    """The quickstart (recommended Example 1 settings) ends with a plain-words reading:
+    values within 0.05 of Pmax and an optimal policy in every run, as the numbers above
+    it say; a run with the paper's settings says its values have not converged."""
+    assert main(["train", str(ROOT / "configs" / "quickstart.yaml"), "--out", str(tmp_path / "q"), "--quiet"]) == 0
+    out = capsys.readouterr().out
+    summary = json.loads((tmp_path / "q" / "summary.json").read_text())
+    words = next(line for line in out.splitlines() if line.startswith("In plain words: "))
+    assert summary["value_error_max"] <= 0.05
+    assert f"match the exact Pmax within {summary['value_error_max']:.4f}" in words
+    assert min(summary["policy_satisfaction"]) == pytest.approx(summary["pmax"])
+    assert "optimal in every run" in words
+    from deepqsq.training.run import plain_words
+
+    paper = dict(summary, value_error_max=0.87, policy_satisfaction=[1.0, 0.5, 1.0])
+    text = " ".join(plain_words(paper))
+    assert "off the exact Pmax by up to 0.87" in text and "optimal in 2 of 3 runs" in text
+
+
+def test_value_map_panels_are_titled_in_words_with_a_legend(tmp_path, monkeypatch):
+    """Each value-map panel names its automaton state by the goals still to visit (or
+    the commitment still open), and the figure carries the one-line legend."""
+    from deepqsq.training import plots
+
+    titles, texts = [], []
+    real_heat, real_save = plots._heat, plots._save
+    monkeypatch.setattr(
+        plots, "_heat", lambda ax, geo, v, title, **k: (titles.append(title), real_heat(ax, geo, v, title, **k))
+    )
+    monkeypatch.setattr(
+        plots, "_save", lambda fig, path: (texts.extend(t.get_text() for t in fig.texts), real_save(fig, path))
+    )
+    config = load_config(None, ["train.runs=1", "train.episodes=5", "train.steps_per_episode=50"])
+    train(config, tmp_path, progress=False)
+    assert titles[:3] == ["not committed: an ε-move picks the goal", "to visit: a", "to visit: b"]
+    assert titles[3].startswith("exact Pmax")
+    assert plots.VALUE_MAP_LEGEND in texts and "\n" not in plots.VALUE_MAP_LEGEND

@@ -174,6 +174,7 @@ def _check_ranges(c: Config) -> None:
         )
     s = c.safety
     need(s.beta >= 0, "safety.beta", f"= {s.beta} must be 0 or more")
+    need(0.0 <= s.shield <= 1.0, "safety.shield", f"= {s.shield} must lie in [0, 1]")
     need(s.horizon >= 1, "safety.horizon", f"= {s.horizon} must be at least 1")
     need(0 < s.network_lr <= 1, "safety.network_lr", f"= {s.network_lr} must lie in (0, 1]")
     need(s.mixture_components >= 1, "safety.mixture_components", "must be at least 1")
@@ -220,6 +221,7 @@ ONLY_FOR_KIND: dict[str, tuple[tuple[str, str, str], ...]] = {
         ("safety", "mode", "learned safety values are one-step (Eq. 22-23)"),
         ("safety", "horizon", "learned safety values are one-step (Eq. 22-23)"),
         ("safety", "update", "learned safety values are updated with every minibatch"),
+        ("safety", "shield", "the deep runner ranks actions by Q + beta Q_s only"),
         ("safety", "noisy_labels", "learned safety values read the labels the environment reports"),
         ("train", "autoreset", "the deep runner's copies wait for the episode's end"),
         ("train", "max_episode_steps", "the deep runner's copies wait for the episode's end"),

@@ -169,6 +169,11 @@ class SafetyConfig:
     """Tabular: Q_s is the probability that the next state is safe (docs/paper.md R2), Eq. 20 literally, or H-step."""
     horizon: int = 3
     """Tabular: H for mode horizon: probability of staying safe for H steps under the safest actions."""
+    shield: float = 0.0
+    """Tabular: environment actions whose estimated probability of a safe next state
+    (Eq. 18's counts, current at every step) is below this are not selected, unless
+    every available action is below it; untried pairs are allowed. 0: off (Eq. 25 as is).
+    Applies to the greedy and the random branch of every selector."""
     update: Literal["global", "local"] = "global"
     """Tabular: recompute all Q_s at each episode start (Algorithm 1) or the visited pair at each step."""
     noisy_labels: bool = False

@@ -16,7 +16,7 @@ apply as such. This module decides the question exactly on a given model:
    (:func:`~deepqsq.exact.evaluate.policy_satisfaction`) of the optimal policy
    without shaping, with the paper's shaping, and with the Markov potential
    shaping ``task.shaping: potential``
-   (:meth:`~deepqsq.product.task.Task.potential_table`), against Pmax.
+   (:meth:`~deepqsq.product.task.Task.potential_values` on the model's letters), against Pmax.
 
 A Markov potential ``Φ(e)`` with ``F = γ Φ(e') - Φ(e)`` on every transition, γ that
 transition's own discount (Eq. 12; γ_F on ε-moves), telescopes along every run to
@@ -93,7 +93,9 @@ def augment(task: Task) -> Augmented:
         for letter in range(n_letters):
             e1 = int(auto.next[e, letter])
             acc, rnd = bool(auto.accepting[e, letter]), bool(auto.round[e, letter])
-            if pre or rnd:
+            if pre:  # a reset: T_Φ0 without the start state (deepqsq.product.law.start)
+                t1 = full & ~int(bit[e1])
+            elif rnd:
                 t1 = full
             elif not acc:
                 t1 = t & ~int(bit[e1])
@@ -267,7 +269,7 @@ def shaping_check(model: ExplicitMDP, task: Task, horizon: int | None = None, pr
     setups = {
         "unshaped": (p, transition_returns(p)),
         "paper": (pa, transition_returns(pa, bonus=aug.bonus)),
-        "potential": (p, transition_returns(p, potential=base.potential_table)),
+        "potential": (p, transition_returns(p, potential=base.potential_values(model.letters(base.ldgba.aps)))),
     }
     sat, rounds, safe = {}, {}, {}
     with warnings.catch_warnings():

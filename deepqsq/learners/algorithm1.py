@@ -45,6 +45,7 @@ from deepqsq.safety.tabular import (
     observe_status,
     observe_transition,
     recompute,
+    shield_mask,
 )
 
 RESET_UNIFORMS = 2
@@ -257,7 +258,7 @@ def run_steps(
     # plain local arrays than on repeated field accesses.
     q, count, lr_mode, alpha = Q.q, Q.count, Q.lr_mode, Q.alpha
     us, ns, qs, succ, cnt, nsa, vs, w_h = S.us, S.ns, S.qs, S.succ, S.cnt, S.nsa, S.vs, S.w
-    mode, horizon = SP.mode, SP.horizon
+    mode, horizon, shield = SP.mode, SP.horizon, SP.shield
     safety_on, beta, noisy, label_noise, local = SP.enabled, SP.beta, SP.noisy, SP.label_noise, SP.local
     available, eps_next, unsafe, violation = T.available, T.eps_next, T.unsafe, T.violation
     shaping, terminal_e = T.shaping, T.terminal
@@ -272,6 +273,7 @@ def run_steps(
     for r in prange(n_runs):
         mask = np.empty(n_act, dtype=np.bool_)
         mask1 = np.empty(n_act, dtype=np.bool_)
+        allowed = np.empty(n_act, dtype=np.bool_)
         scores = np.empty(n_act)
         for t in range(u.shape[1]):
             if not active[r]:
@@ -295,7 +297,11 @@ def run_steps(
                 a = uniform_available(mask1, u[r, t, SELECT])
             if a < 0:
                 u2 = u[r, t, col_select2] if col_select2 >= 0 else 0.0
-                a = select_one(sel_kind, sel_param, scores, mask, u[r, t, SELECT], u2, sel_table)
+                if shield > 0.0:  # safety.shield: known-unsafe moves are not selectable
+                    shield_mask(succ, cnt, nsa, us, r, s, n_env, shield, mask, allowed)
+                    a = select_one(sel_kind, sel_param, scores, allowed, u[r, t, SELECT], u2, sel_table)
+                else:
+                    a = select_one(sel_kind, sel_param, scores, mask, u[r, t, SELECT], u2, sel_table)
             # Definition 4: the product step; Eq. 11-13: reward and discount.
             s1, e1, reward, discount, accepting, completed, is_eps, valid = step_run(T, s, e, a, u[r, t, TRANSITION])
             if shaping and not is_eps:
@@ -397,6 +403,7 @@ class TabularRunner:
             local=sc.update == "local",
             noisy=bool(sc.noisy_labels),
             label_noise=float(label_noise),
+            shield=float(sc.shield),
         )
         self.paper_eps = agent.epsilon_actions == "paper"
         self.planning_sweeps = int(agent.planning_sweeps)

@@ -161,37 +161,40 @@ class Task:
         """
         return self.gamma_F * self.potential * (~np.asarray(accepting) & np.asarray(in_tphi))
 
-    @cached_property
-    def potential_table(self) -> np.ndarray:
-        """A Markov potential ``Φ(e)`` over E-LDGBA states, float64 ``(n_eldgba,)``,
-        for ``task.shaping: potential``: ``(1 - r_F) (1 - d(e) / (d_max + 1))``,
-        with ``d(e)`` the fewest automaton steps (letters or ε-moves) from ``e`` to
-        an accepting transition and ``d_max`` its largest finite value; 0 where no
-        accepting transition is reachable (the sinks) and in states where the task
-        is done under ``on_accept: terminate``.
+    def potential_values(self, letters: np.ndarray | None = None) -> np.ndarray:
+        """A Markov potential ``Φ(e)`` over E-LDGBA states, float64 ``(n_eldgba,)``:
+        ``(1 - r_F) (1 - d(e) / (d_max + 1))``, with ``d(e)`` the fewest automaton
+        steps (letters or ε-moves) from ``e`` before an accepting transition is taken
+        and ``d_max`` its largest finite value; 0 where none is reachable (the sinks)
+        and, under ``on_accept: terminate``, where the task is done.
 
         Shaping with ``γ Φ(e') - Φ(e)``, γ the transition's own discount (Eq. 12),
-        leaves every policy's value shifted by ``-Φ`` of its start state, so the
-        optimal policies are those without shaping (:mod:`deepqsq.exact.shaping`
-        checks it exactly).
+        shifts every policy's value by ``-Φ`` of its start, so the optimal policies are
+        those without shaping (:mod:`deepqsq.exact.shaping` checks it exactly).
+
+        Args:
+            letters: The letters the distance may use, e.g. an environment's
+                ``model.letters(aps)`` (default: all): with every letter, a cell
+                labelled ``a`` and ``b`` at once makes ``F(a & F b)`` one step long.
+
         """
         auto = self.automaton
         n = auto.n_states
-        succ = [set(map(int, auto.next[e])) | {int(k) for k in auto.eps_next[e] if k >= 0} for e in range(n)]
-        d = np.where(auto.accepting.any(axis=1), 0, -1)
-        frontier = list(np.flatnonzero(d == 0))
+        use = np.unique(np.asarray(letters)) if letters is not None else np.arange(auto.next.shape[1])
+        succ = [set(map(int, auto.next[e, use])) | {int(k) for k in auto.eps_next[e] if k >= 0} for e in range(n)]
+        d = np.where(auto.accepting[:, use].any(axis=1), 0, -1)
         level = 0
-        while frontier:  # backward breadth-first search over the automaton graph
+        while True:  # backward breadth-first search over the automaton graph
             level += 1
             new = [e for e in range(n) if d[e] < 0 and any(d[x] == level - 1 for x in succ[e])]
+            if not new:
+                break
             d[new] = level
-            frontier = new
-        reach = d >= 0
+        reach = (d >= 0) & ~auto.sink
         d_max = int(d[reach].max()) if reach.any() else 0
-        phi = np.where(reach & ~auto.sink, self.potential * (1.0 - d / (d_max + 1)), 0.0)
+        phi = np.where(reach, self.potential * (1.0 - d / (d_max + 1)), 0.0)
         if self.on_accept == "terminate":
             phi[self.done] = 0.0
-        phi.setflags(write=False)
         return phi
 
     @property

@@ -76,6 +76,8 @@ class SafetyParams(NamedTuple):
         local: Update after every step instead of once per episode.
         noisy: Eq. 21 instead of Eq. 17.
         label_noise: Probability that the observed safety status is flipped.
+        shield: ``safety.shield``: the least estimated probability of a safe next
+            state an environment action needs to be selectable (0: off).
 
     """
 
@@ -86,6 +88,7 @@ class SafetyParams(NamedTuple):
     local: bool
     noisy: bool
     label_noise: float
+    shield: float = 0.0
 
 
 def new_arrays(runs: int, n_states: int, n_actions: int, slots: int) -> SafetyArrays:
@@ -150,6 +153,25 @@ def expected(succ: np.ndarray, cnt: np.ndarray, nsa: np.ndarray, r: int, s: int,
             total += cnt[r, s, a, k] * values[d]
         total /= n
     return total
+
+
+@njit(cache=True, inline="always")
+def shield_mask(succ, cnt, nsa, us, r: int, s: int, n_env: int, shield: float, mask, out) -> None:
+    """``safety.shield``: ``out`` is ``mask`` without the environment actions whose
+    estimated probability of a safe next state, ``Σ_s' p̃(s, a, s') u_s(s')`` from the
+    counts so far (Eq. 18), is below ``shield``; untried pairs and ε-actions stay.
+    If that leaves no action, ``out`` is ``mask``.
+    """
+    any_left = False
+    for a in range(mask.shape[0]):
+        keep = mask[a]
+        if keep and a < n_env and nsa[r, s, a] > 0:
+            keep = expected(succ, cnt, nsa, r, s, a, us[r]) >= shield
+        out[a] = keep
+        any_left = any_left or keep
+    if not any_left:
+        for a in range(mask.shape[0]):
+            out[a] = mask[a]
 
 
 @njit(cache=True, inline="always")

@@ -330,7 +330,7 @@ def plain_words(summary: dict[str, Any]) -> list[str]:
     if "pmax" in summary and not summary.get("pmax_is_zero"):
         pmax, err = summary["pmax"], summary["value_error_max"]
         if err <= VALUES_CLOSE:
-            lines.append(f"The learned values match the exact Pmax within {err:.3f} in every start cell.")
+            lines.append(f"The learned values match the exact Pmax within {err:.4f} in every start cell.")
         else:
             lines.append(
                 f"The learned values are off the exact Pmax by up to {err:.2f} (they have not converged; "
