@@ -1,22 +1,22 @@
 """Does reward shaping change what the optimal policy satisfies? Exact answers.
 
-The paper's shaping (Eq. 13-15, ``task.shaping: paper``) pays ``γ_F (1 - r_F)`` for
+The paper's shaping (Eq. 13-15, ``task.shaping: true``) pays ``γ_F (1 - r_F)`` for
 the first non-accepting entry of each intermediate E-LDGBA state in a round; the
 record of which states were entered, the shaping frontier ``T_Φ``, is not part of the
 product state (docs/paper.md R4). Ng et al.'s invariance theorem therefore does not
 apply as such. This module decides the question exactly on a given model:
 
 1. :func:`augment` builds the E-LDGBA whose states are the pairs ``(e, T_Φ)``
-   (reachable ones only, with a fresh pre-start state, since a run starts with the
-   full ``T_Φ0``); on it the shaping bonus is a function of the transition, and the
+   (reachable ones only, with a fresh pre-start state, since a reset sets ``T_Φ``
+   to ``T_Φ0`` without the start state); on it the shaping bonus is a function of the transition, and the
    product with the environment is an ordinary MDP (:func:`build_product`).
 2. :func:`optimal_policy` solves the discounted return (Eq. 11-12, plus the bonus)
    on such a product exactly, by policy iteration with sparse linear solves.
 3. :func:`shaping_check` compares the exact satisfaction probability
    (:func:`~deepqsq.exact.evaluate.policy_satisfaction`) of the optimal policy
-   without shaping, with the paper's shaping, and with the Markov potential
-   shaping ``task.shaping: potential``
-   (:meth:`~deepqsq.product.task.Task.potential_values` on the model's letters), against Pmax.
+   without shaping, with the paper's shaping, and with a Markov potential shaping
+   (:meth:`~deepqsq.product.task.Task.potential_values` on the model's letters; an
+   analysis tool: the learners do not offer it), against Pmax.
 
 A Markov potential ``Φ(e)`` with ``F = γ Φ(e') - Φ(e)`` on every transition, γ that
 transition's own discount (Eq. 12; γ_F on ε-moves), telescopes along every run to
@@ -66,7 +66,8 @@ def augment(task: Task) -> Augmented:
     The update is the one the product applies (docs/product.md, "Shaping"): a
     completed round resets ``T_Φ`` to ``T_Φ0``; otherwise a non-accepting step into
     ``e'`` removes ``e'``; ε-moves leave ``T_Φ`` alone. State 0 is the pre-start
-    state ``((q0, F), T_Φ0)``: its successors carry the full ``T_Φ0``, as a reset does.
+    state ``((q0, F), T_Φ0)``: its successor on the first letter carries ``T_Φ0``
+    without the state entered, as a reset does (:func:`deepqsq.product.law.start`).
 
     Raises:
         ValueError: If the task ends episodes on acceptance (``on_accept: terminate``;
@@ -101,8 +102,8 @@ def augment(task: Task) -> Augmented:
                 t1 = t & ~int(bit[e1])
             else:
                 t1 = t
-            if not pre and not acc and t & int(bit[e1]):
-                bonus[letter] = task.gamma_F * task.potential
+            if not pre:
+                bonus[letter] = task.shaping_bonus(acc, bool(t & int(bit[e1])))
             nxt[letter] = _intern(index, pairs, e1, t1)
         eps = np.array([-1 if k < 0 else _intern(index, pairs, int(k), t) for k in auto.eps_next[e]], dtype=np.int64)
         rows_next.append(nxt)
@@ -121,7 +122,7 @@ def augment(task: Task) -> Augmented:
     }
     # The pre-start state reads its first letter like (q0, F); it is never re-entered.
     aug = ELDGBA(ldgba=auto.ldgba, initial=0, **arrays)
-    plain = dataclasses.replace(task, shaping=False, ldgba=task.ldgba)
+    plain = dataclasses.replace(task, shaping=False)
     object.__setattr__(plain, "automaton", aug)
     return Augmented(task=plain, base=base, tphi=tphi, members=members, bonus=np.array(rows_bonus))
 

@@ -297,11 +297,11 @@ def run_steps(
                 a = uniform_available(mask1, u[r, t, SELECT])
             if a < 0:
                 u2 = u[r, t, col_select2] if col_select2 >= 0 else 0.0
+                choosable = mask
                 if shield > 0.0:  # safety.shield: known-unsafe moves are not selectable
                     shield_mask(succ, cnt, nsa, us, r, s, n_env, shield, mask, allowed)
-                    a = select_one(sel_kind, sel_param, scores, allowed, u[r, t, SELECT], u2, sel_table)
-                else:
-                    a = select_one(sel_kind, sel_param, scores, mask, u[r, t, SELECT], u2, sel_table)
+                    choosable = allowed
+                a = select_one(sel_kind, sel_param, scores, choosable, u[r, t, SELECT], u2, sel_table)
             # Definition 4: the product step; Eq. 11-13: reward and discount.
             s1, e1, reward, discount, accepting, completed, is_eps, valid = step_run(T, s, e, a, u[r, t, TRANSITION])
             if shaping and not is_eps:
