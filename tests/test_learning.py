@@ -303,7 +303,7 @@ def test_shield_mask_by_hand():
     """``safety.shield``: a tried move whose estimated probability of a safe next state
     is below the threshold leaves the selectable set; untried moves and ε-actions stay;
     nothing left means everything available."""
-    from deepqsq.safety.tabular import shield_mask
+    from deepqsq.safety.tabular import shield_mask, shield_quantile
 
     S = new_arrays(1, 3, 3, 2)
     observe_status(S.us, S.ns, False, 0.0, 0, 1, False, 1.0)  # state 1 safe
@@ -313,13 +313,46 @@ def test_shield_mask_by_hand():
         observe_transition(S.succ, S.cnt, S.nsa, 0, 0, 1, s1)
     mask = np.array([True, True, True, True])  # 3 env actions (action 2 untried) and one ε-action
     out = np.empty(4, dtype=np.bool_)
-    shield_mask(S.succ, S.cnt, S.nsa, S.us, 0, 0, 3, 0.5, mask, out)
+    shield_mask(S.succ, S.cnt, S.nsa, S.us, 0, 0, 3, 0.5, 0.0, mask, out)
     assert out.tolist() == [False, True, True, True]
-    shield_mask(S.succ, S.cnt, S.nsa, S.us, 0, 0, 3, 0.7, mask, out)  # 2/3 < 0.7
+    shield_mask(S.succ, S.cnt, S.nsa, S.us, 0, 0, 3, 0.7, 0.0, mask, out)  # 2/3 < 0.7
     assert out.tolist() == [False, False, True, True]
     only_unsafe = np.array([True, True, False, False])
-    shield_mask(S.succ, S.cnt, S.nsa, S.us, 0, 0, 3, 0.7, only_unsafe, out)
+    shield_mask(S.succ, S.cnt, S.nsa, S.us, 0, 0, 3, 0.7, 0.0, only_unsafe, out)
     assert out.tolist() == [True, True, False, False]  # nothing left: all available
+    # safety.shield_confidence: 1 unsafe try out of 1 is not yet evidence at 90%
+    # at threshold 0.5 (Wilson upper bound of 0/1 at z = 1.2816: 0.6216), but is at 0.7;
+    # 2/3 (upper bound 0.8942) stays at 0.7, where the point estimate blocked it.
+    z = shield_quantile(0.9)
+    shield_mask(S.succ, S.cnt, S.nsa, S.us, 0, 0, 3, 0.5, z, mask, out)
+    assert out.tolist() == [True, True, True, True]
+    shield_mask(S.succ, S.cnt, S.nsa, S.us, 0, 0, 3, 0.7, z, mask, out)
+    assert out.tolist() == [False, True, True, True]
+    for _ in range(5):  # (0, 0): 0 of 6 safe: upper bound 0.2150 < 0.5
+        observe_transition(S.succ, S.cnt, S.nsa, 0, 0, 0, 2)
+    shield_mask(S.succ, S.cnt, S.nsa, S.us, 0, 0, 3, 0.5, z, mask, out)
+    assert out.tolist() == [False, True, True, True]
+
+
+def test_wilson_upper_bound_against_the_closed_form():
+    """The bound the shield uses, against the Wilson score interval computed by hand
+    and a Monte Carlo coverage check: at 95% one-sided the upper bound lies above the
+    true proportion in about 95% of samples (Wilson's coverage is approximate for few
+    tries: 0.90 for p = 0.8 in 3, which is why the shield's docs call it a heuristic)."""
+    from deepqsq.safety.tabular import shield_quantile, wilson_upper
+
+    z = shield_quantile(0.95)
+    assert abs(z - 1.6448536) < 1e-6
+    # 1 of 3: (1/3 + z^2/6 + z sqrt(2/27 + z^2/36)) / (1 + z^2/3)
+    p, n = 1 / 3, 3
+    want = (p + z * z / (2 * n) + z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n))) / (1 + z * z / n)
+    assert abs(wilson_upper(p, n, z) - want) < 1e-12
+    assert wilson_upper(0.25, 4, 0.0) == 0.25
+    rng = np.random.default_rng(0)
+    for true_p, n in ((0.2, 5), (0.5, 20), (0.8, 30)):
+        hits = rng.binomial(n, true_p, size=20000)
+        covered = np.mean([wilson_upper(h / n, n, z) >= true_p for h in hits])
+        assert covered >= 0.93, (true_p, n, covered)
 
 
 def test_shield_bounds_unsafe_visits_by_the_unsafe_moves_on_the_deterministic_grid():
@@ -345,3 +378,24 @@ def test_shield_bounds_unsafe_visits_by_the_unsafe_moves_on_the_deterministic_gr
     assert 0 < shielded.max() <= len(moves_in)
     _, _, plain = unsafe_visits([])
     assert plain.sum() > shielded.sum()
+
+
+def test_optimistic_values_leave_the_rejecting_sink_at_zero():
+    """``agent.q_init`` starts every pair optimistic except in the automaton's rejecting
+    sinks and done states, whose value is 0 under every policy (the exact evaluator
+    agrees); an optimistic sink would draw runs into violations."""
+    from deepqsq.config.loader import load_config
+    from deepqsq.exact import build_product, pmax
+    from deepqsq.training.run import prepare
+
+    config = load_config("configs/recommended/example1_stoch.yaml", ["train.runs=1"])
+    prep = prepare(config)
+    runner, task = prep.runner, prep.runner.task
+    sink = task.automaton.sink | task.terminal
+    assert sink.any() and (~sink).any()
+    q = runner.q.q[0]
+    assert np.all(q[:, sink, :] == 0.0) and np.all(q[:, ~sink, :] == 1.0)
+    product = build_product(prep.model, task)
+    res = pmax(prep.model, task, product=product, warn=False)
+    in_sink = sink[product.eldgba]
+    assert in_sink.any() and np.all(res.values[in_sink] == 0.0)

@@ -175,6 +175,7 @@ def _check_ranges(c: Config) -> None:
     s = c.safety
     need(s.beta >= 0, "safety.beta", f"= {s.beta} must be 0 or more")
     need(0.0 <= s.shield <= 1.0, "safety.shield", f"= {s.shield} must lie in [0, 1]")
+    need(0.0 <= s.shield_confidence < 1.0, "safety.shield_confidence", f"= {s.shield_confidence} must lie in [0, 1)")
     need(s.horizon >= 1, "safety.horizon", f"= {s.horizon} must be at least 1")
     need(0 < s.network_lr <= 1, "safety.network_lr", f"= {s.network_lr} must lie in (0, 1]")
     need(s.mixture_components >= 1, "safety.mixture_components", "must be at least 1")
@@ -191,9 +192,20 @@ def _check_ranges(c: Config) -> None:
         )
         suite = (c.task.name or "").split("/")[0]
         need(
-            suite in ("office", "craft"),
+            suite in ("office", "craft", "water"),
             "benchmark.metric",
-            f"= rm needs a task of the registry's office or craft suite (task.name), not {c.task.name!r}",
+            f"= rm needs a task of the registry's office, craft or water suite (task.name), not {c.task.name!r}",
+        )
+        need(
+            suite != "water" or c.benchmark.optimal == "best",
+            "benchmark.optimal",
+            f"= {c.benchmark.optimal}: the Water world has no model and no published constant; "
+            "set benchmark.optimal=best",
+        )
+        need(
+            suite == "water" or c.benchmark.optimal != "best",
+            "benchmark.optimal",
+            "= best is the Water world's normalisation; Office and Craft take exact or published",
         )
     d = c.dqn
     need(len(d.hidden) >= 1, "dqn.hidden", "needs at least one layer")
@@ -222,9 +234,8 @@ ONLY_FOR_KIND: dict[str, tuple[tuple[str, str, str], ...]] = {
         ("safety", "horizon", "learned safety values are one-step (Eq. 22-23)"),
         ("safety", "update", "learned safety values are updated with every minibatch"),
         ("safety", "shield", "the deep runner ranks actions by Q + beta Q_s only"),
+        ("safety", "shield_confidence", "the deep runner has no shield"),
         ("safety", "noisy_labels", "learned safety values read the labels the environment reports"),
-        ("train", "autoreset", "the deep runner's copies wait for the episode's end"),
-        ("train", "max_episode_steps", "the deep runner's copies wait for the episode's end"),
     ),
     "dqn": (
         ("safety", "network_hidden", "tabular safety values come from transition counts"),

@@ -71,7 +71,9 @@ class AgentConfig:
     planned values (docs/exploration.md)."""
     q_init: float = 0.0
     """Tabular: the initial Q of every pair (Algorithm 1: 0). Above the largest value a
-    policy can reach (1 with the default reward) it is optimism: untried pairs look best."""
+    policy can reach (1 with the default reward) it is optimism: untried pairs look best.
+    Pairs in a rejecting sink of the automaton, or where the task is done, start at 0:
+    their value is known."""
 
 
 @dataclass(frozen=True)
@@ -174,6 +176,12 @@ class SafetyConfig:
     (Eq. 18's counts, current at every step) is below this are not selected, unless
     every available action is below it; untried pairs are allowed. 0: off (Eq. 25 as is).
     Applies to the greedy and the random branch of every selector."""
+    shield_confidence: float = 0.0
+    """Tabular, with safety.shield: block an action only when, at this one-sided
+    confidence level in [0, 1), its probability of a safe next state is below the
+    threshold (the Wilson upper bound from its tries is below safety.shield), so a move
+    that slipped into danger in a few unlucky tries is tried again. 0: the point
+    estimate (a single try can block a move for good)."""
     update: Literal["global", "local"] = "global"
     """Tabular: recompute all Q_s at each episode start (Algorithm 1) or the visited pair at each step."""
     noisy_labels: bool = False
@@ -213,13 +221,14 @@ class TrainConfig:
     plots: bool = True
     """Write the PNG figures."""
     autoreset: bool = False
-    """Tabular: a run whose episode ends early (a terminal step: task.on_accept or
-    task.on_violation terminate, or max_episode_steps) starts a new one at once, within
-    the same ``steps_per_episode`` block; every such episode goes to ``episodes.csv``.
-    The budget is then ``episodes x steps_per_episode`` steps, as in benchmarks that count
-    steps (the Reward Machines suite)."""
+    """A run (tabular) or copy (dqn) whose episode ends early (a terminal step:
+    task.on_accept or task.on_violation terminate, or max_episode_steps; dqn also an
+    environment's time limit) starts a new one at once, within the same
+    ``steps_per_episode`` block; every such episode goes to ``episodes.csv``. The budget
+    is then ``episodes x steps_per_episode`` steps per run (dqn: times ``dqn.n_envs``
+    env copies), as in benchmarks that count steps (the Reward Machines suite)."""
     max_episode_steps: int = 0
-    """Tabular, with train.autoreset: cut an episode after this many product steps (0: no limit)."""
+    """With train.autoreset: cut an episode after this many product steps (0: no limit)."""
     eval_every: int = 0
     """Evaluate the greedy policies every this many episodes (0: only at the end) into
     ``evaluations.csv``: exact satisfaction for environments with a model, Monte Carlo
@@ -237,12 +246,15 @@ class BenchmarkConfig:
 
     metric: Literal["none", "rm"] = "none"
     """rm: the Reward Machines benchmark's normalised reward per step, computed from
-    ``episodes.csv`` (needs train.autoreset and a task of the registry's office or craft
-    suite) into ``normalized.csv`` and the summary (``normalized_reward``,
+    ``episodes.csv`` (needs train.autoreset and a task of the registry's office, craft or
+    water suite) into ``normalized.csv`` and the summary (``normalized_reward``,
     ``steps_to_normalized``)."""
-    optimal: Literal["exact", "published"] = "exact"
+    optimal: Literal["exact", "published", "best"] = "exact"
     """The optimal reward per step divided by: computed exactly for our task (a plant
-    fails unpaid) or the published constant (which pays a plant in the Office)."""
+    fails unpaid; needs an exact model), the published constant (which pays a plant in
+    the Office; Office and Craft), or best: the best reward per step of any episode of
+    the directory's runs (what the published Water export divides by, over its agents;
+    the Water world has no model)."""
 
 
 @dataclass(frozen=True)

@@ -46,6 +46,7 @@ from deepqsq.safety.tabular import (
     observe_transition,
     recompute,
     shield_mask,
+    shield_quantile,
 )
 
 RESET_UNIFORMS = 2
@@ -258,7 +259,7 @@ def run_steps(
     # plain local arrays than on repeated field accesses.
     q, count, lr_mode, alpha = Q.q, Q.count, Q.lr_mode, Q.alpha
     us, ns, qs, succ, cnt, nsa, vs, w_h = S.us, S.ns, S.qs, S.succ, S.cnt, S.nsa, S.vs, S.w
-    mode, horizon, shield = SP.mode, SP.horizon, SP.shield
+    mode, horizon, shield, shield_z = SP.mode, SP.horizon, SP.shield, SP.shield_z
     safety_on, beta, noisy, label_noise, local = SP.enabled, SP.beta, SP.noisy, SP.label_noise, SP.local
     available, eps_next, unsafe, violation = T.available, T.eps_next, T.unsafe, T.violation
     shaping, terminal_e = T.shaping, T.terminal
@@ -299,7 +300,7 @@ def run_steps(
                 u2 = u[r, t, col_select2] if col_select2 >= 0 else 0.0
                 choosable = mask
                 if shield > 0.0:  # safety.shield: known-unsafe moves are not selectable
-                    shield_mask(succ, cnt, nsa, us, r, s, n_env, shield, mask, allowed)
+                    shield_mask(succ, cnt, nsa, us, r, s, n_env, shield, shield_z, mask, allowed)
                     choosable = allowed
                 a = select_one(sel_kind, sel_param, scores, choosable, u[r, t, SELECT], u2, sel_table)
             # Definition 4: the product step; Eq. 11-13: reward and discount.
@@ -388,7 +389,14 @@ class TabularRunner:
         n_u = model.n_actions + task.automaton.n_eps
         agent = config.agent
         self.q = new_table(
-            runs, model.n_states, n_e, n_u, LEARNING_RATES[agent.learning_rate], agent.alpha, agent.q_init
+            runs,
+            model.n_states,
+            n_e,
+            n_u,
+            LEARNING_RATES[agent.learning_rate],
+            agent.alpha,
+            agent.q_init,
+            known_zero=self.tables.sink | self.tables.terminal,
         )
         self.bonus = bonus_params(config)
         self.q_int = new_intrinsic(runs, model.n_states, n_e, n_u, self.bonus)
@@ -404,6 +412,7 @@ class TabularRunner:
             noisy=bool(sc.noisy_labels),
             label_noise=float(label_noise),
             shield=float(sc.shield),
+            shield_z=shield_quantile(sc.shield_confidence),
         )
         self.paper_eps = agent.epsilon_actions == "paper"
         self.planning_sweeps = int(agent.planning_sweeps)

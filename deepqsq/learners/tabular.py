@@ -41,11 +41,29 @@ class QTable(NamedTuple):
 
 
 def new_table(
-    runs: int, n_states: int, n_eldgba: int, n_actions: int, lr_mode: int, alpha: float, q_init: float = 0.0
+    runs: int,
+    n_states: int,
+    n_eldgba: int,
+    n_actions: int,
+    lr_mode: int,
+    alpha: float,
+    q_init: float = 0.0,
+    known_zero: np.ndarray | None = None,
 ) -> QTable:
-    """Tables with every ``Q`` at ``q_init`` and every count zero (Algorithm 1 lines 6-9: ``q_init = 0``)."""
+    """Tables with every ``Q`` at ``q_init`` and every count zero (Algorithm 1 lines 6-9: ``q_init = 0``).
+
+    Args:
+        known_zero: bool ``(n_eldgba,)``: automaton states whose value is 0 whatever the
+            policy (a rejecting sink: no accepting transition is reachable; a state where
+            the task is done and the episode ends); they start at 0, not ``q_init``, so
+            optimism never draws a run into a violation.
+
+    """
     shape = (runs, n_states, n_eldgba, n_actions)
-    return QTable(np.full(shape, float(q_init)), np.zeros(shape, dtype=np.int64), lr_mode, float(alpha))
+    q = np.full(shape, float(q_init))
+    if known_zero is not None:
+        q[:, :, np.asarray(known_zero, dtype=bool), :] = 0.0
+    return QTable(q, np.zeros(shape, dtype=np.int64), lr_mode, float(alpha))
 
 
 @njit(cache=True, inline="always")

@@ -78,6 +78,9 @@ class SafetyParams(NamedTuple):
         label_noise: Probability that the observed safety status is flipped.
         shield: ``safety.shield``: the least estimated probability of a safe next
             state an environment action needs to be selectable (0: off).
+        shield_z: The normal quantile of ``safety.shield_confidence`` (0: the point
+            estimate): an action is blocked only when the Wilson upper bound of its
+            probability of a safe next state is below ``shield``.
 
     """
 
@@ -89,6 +92,7 @@ class SafetyParams(NamedTuple):
     noisy: bool
     label_noise: float
     shield: float = 0.0
+    shield_z: float = 0.0
 
 
 def new_arrays(runs: int, n_states: int, n_actions: int, slots: int) -> SafetyArrays:
@@ -155,18 +159,41 @@ def expected(succ: np.ndarray, cnt: np.ndarray, nsa: np.ndarray, r: int, s: int,
     return total
 
 
+def shield_quantile(confidence: float) -> float:
+    """The normal quantile ``z`` of a one-sided confidence level (0 for 0)."""
+    from statistics import NormalDist
+
+    return NormalDist().inv_cdf(confidence) if confidence > 0.0 else 0.0
+
+
 @njit(cache=True, inline="always")
-def shield_mask(succ, cnt, nsa, us, r: int, s: int, n_env: int, shield: float, mask, out) -> None:
+def wilson_upper(p: float, n: int, z: float) -> float:
+    """The upper end of the Wilson score interval of a proportion ``p`` seen in ``n``
+    tries at normal quantile ``z`` (``z = 0``: ``p`` itself).
+    """
+    if z <= 0.0:
+        return p
+    z2n = z * z / n
+    centre = p + 0.5 * z2n
+    spread = z * np.sqrt(max(p * (1.0 - p), 0.0) / n + 0.25 * z2n / n)
+    return (centre + spread) / (1.0 + z2n)
+
+
+@njit(cache=True, inline="always")
+def shield_mask(succ, cnt, nsa, us, r: int, s: int, n_env: int, shield: float, z: float, mask, out) -> None:
     """``safety.shield``: ``out`` is ``mask`` without the environment actions whose
     estimated probability of a safe next state, ``Σ_s' p̃(s, a, s') u_s(s')`` from the
-    counts so far (Eq. 18), is below ``shield``; untried pairs and ε-actions stay.
-    If that leaves no action, ``out`` is ``mask``.
+    counts so far (Eq. 18), is below ``shield`` with confidence: its Wilson upper bound
+    at quantile ``z`` (``safety.shield_confidence``; 0: the estimate itself) is below
+    ``shield``. Untried pairs and ε-actions stay. If that leaves no action, ``out`` is
+    ``mask``.
     """
     any_left = False
     for a in range(mask.shape[0]):
         keep = mask[a]
         if keep and a < n_env and nsa[r, s, a] > 0:
-            keep = expected(succ, cnt, nsa, r, s, a, us[r]) >= shield
+            p = expected(succ, cnt, nsa, r, s, a, us[r])
+            keep = wilson_upper(p, nsa[r, s, a], z) >= shield
         out[a] = keep
         any_left = any_left or keep
     if not any_left:
