@@ -17,10 +17,9 @@ Ids (namespace ``deepqsq``, version 0):
 * ``deepqsq/CraftWorld-v0``: the Craft world of the same benchmark (41 × 41, kwargs
   ``map`` 0-10 or ``layout``; tasks ``craft/t1`` ... ``craft/t10``).
 * ``deepqsq/WaterWorld-v0``: the Water world of the same benchmark (continuous, 12
-  balls, kwargs ``map`` 0-10 or ``state``; tasks ``water/t1`` ... ``water/t10``; no
-  native vector version yet).
+  balls, kwargs ``map`` 0-10 or ``state``; tasks ``water/t1`` ... ``water/t10``).
 
-Every id but ``deepqsq/WaterWorld-v0`` has a native vector version: ``gymnasium.make_vec(id, num_envs=n)``.
+Every id has a native vector version: ``gymnasium.make_vec(id, num_envs=n)``.
 ``gymnasium.make("envs:deepqsq/GridWorld-v0", ...)`` imports this package on the fly;
 deepqsq itself finds it through the ``deepqsq.envs`` entry point of the project's
 ``pyproject.toml`` (:func:`register_all`), without importing it by name. The
@@ -47,7 +46,7 @@ _ENVS = {
     "deepqsq/ContinuousNav-v0": ("envs.nav.env:ContinuousNavEnv", "envs.nav.env:ContinuousNavVectorEnv"),
     "deepqsq/OfficeWorld-v0": ("envs.rm.office:office_world", "envs.rm.office:office_world_vector"),
     "deepqsq/CraftWorld-v0": ("envs.rm.craft:craft_world", "envs.rm.craft:craft_world_vector"),
-    "deepqsq/WaterWorld-v0": ("envs.rm.water:WaterWorldEnv", None),
+    "deepqsq/WaterWorld-v0": ("envs.rm.water:WaterWorldEnv", "envs.rm.water_batch:WaterWorldVectorEnv"),
 }
 
 

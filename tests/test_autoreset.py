@@ -1,6 +1,7 @@
-"""``train.autoreset``: runs restart at once after a terminal step (or
-``train.max_episode_steps``), every finished episode goes to ``episodes.csv``; counted
-against the steps taken, cut where asked, resumable bit for bit, off unchanged."""
+"""``train.autoreset``: runs (tabular) and env copies (dqn) restart at once after a
+terminal step (or ``train.max_episode_steps``), every finished episode goes to
+``episodes.csv``; counted against the steps taken, cut where asked, resumable bit for
+bit, off unchanged."""
 
 from __future__ import annotations
 
@@ -35,13 +36,28 @@ OFFICE = [
 ]
 
 
+DQN = [o for o in OFFICE if not o.startswith(("agent.learning_rate", "agent.alpha", "agent.q_init"))] + [
+    "agent.kind=dqn",
+    "train.steps_per_episode=150",
+    "dqn.n_envs=3",
+    "dqn.hidden=[32]",
+    "dqn.batch_size=32",
+    "dqn.learning_starts=64",
+]
+COPIES = {"tabular": 1, "dqn": 3}
+"""Env copies per run: a dqn run's block takes ``steps_per_episode`` steps of each copy."""
+KINDS = {"tabular": OFFICE, "dqn": DQN}
+
+
 def _rows(path):
     with open(path) as f:
         return list(csv.DictReader(f))
 
 
-def test_every_step_belongs_to_a_logged_episode_or_the_running_one(tmp_path):
-    config = load_config(None, OFFICE)
+@pytest.mark.parametrize("kind", ["tabular", "dqn"])
+def test_every_step_belongs_to_a_logged_episode_or_the_running_one(tmp_path, kind):
+    config = load_config(None, KINDS[kind])
+    copies, block = COPIES[kind], config.train.steps_per_episode
     train(config, tmp_path / "run", progress=False)
     episodes = _rows(tmp_path / "run" / "episodes.csv")
     metrics = _rows(tmp_path / "run" / "metrics.csv")
@@ -49,23 +65,25 @@ def test_every_step_belongs_to_a_logged_episode_or_the_running_one(tmp_path):
         mine = [e for e in episodes if e["run"] == run]
         assert [int(e["index"]) for e in mine] == list(range(len(mine)))
         total = sum(int(m["env_steps"]) for m in metrics if m["run"] == run)
-        assert total == 6 * 500  # the runs never wait: every step of every block is taken
+        assert total == 6 * block * copies  # the runs never wait: every step of every block is taken
         logged = sum(int(e["env_steps"]) for e in mine)
-        assert 0 <= total - logged < 100 and int(mine[-1]["env_steps_total"]) == logged
+        assert 0 <= total - logged < 100 * copies and int(mine[-1]["env_steps_total"]) == logged
         for e in mine:
             steps, outcome, reward = int(e["steps"]), e["outcome"], float(e["reward"])
             assert 1 <= steps <= 100
             assert (reward > 0) == (outcome == "done")  # the completing step is the only one paid (t1)
             assert outcome != "cut" or steps == 100  # cut only at the limit (a plant may end step 100)
-        assert {e["outcome"] for e in mine} == {"done", "failed", "cut"}
+        assert {"failed", "cut"} <= {e["outcome"] for e in mine}
+        assert kind == "dqn" or "done" in {e["outcome"] for e in mine}  # a tiny network may not finish t1
     # the per-block returns are the logged rewards of the block (plus the running episode's)
     for m in metrics:
         logged = sum(float(e["reward"]) for e in episodes if e["run"] == m["run"] and e["block"] == m["episode"])
         assert float(m["return"]) >= logged - 1e-12
 
 
-def test_resume_gives_the_same_episode_log(tmp_path, monkeypatch):
-    config = load_config(None, OFFICE)
+@pytest.mark.parametrize("kind", ["tabular", "dqn"])
+def test_resume_gives_the_same_episode_log(tmp_path, monkeypatch, kind):
+    config = load_config(None, KINDS[kind])
     train(config, tmp_path / "full", progress=False)
     monkeypatch.setattr(trainer_mod, "CHUNK", 70)
     calls = {"n": 0}
@@ -108,8 +126,9 @@ def test_off_writes_no_episode_log_and_waits_after_a_terminal_step(tmp_path):
         (["--set", "train.max_episode_steps=10"], "train.max_episode_steps = 10 cuts the episodes of train.autoreset"),
         (["--set", "train.autoreset=true", "--set", "train.max_episode_steps=-1"], "train.max_episode_steps = -1"),
         (
-            ["--set", "agent.kind=dqn", "--set", "train.autoreset=true"],
-            "train.autoreset = True is not used by agent.kind: dqn",
+            ["--set", "task.name=water/t10", "--set", "env.id=deepqsq/WaterWorld-v0", "--set", "agent.kind=dqn"]
+            + ["--set", "safety.enabled=false", "--set", "train.autoreset=true", "--set", "benchmark.metric=rm"],
+            "benchmark.optimal = exact: the Water world has no model",
         ),
     ],
 )

@@ -148,7 +148,7 @@ def test_the_office_benchmark_config_runs_and_reports_the_metric(tmp_path):
         (["--set", "benchmark.metric=rm"], "benchmark.metric = rm reads the episode log of train.autoreset"),
         (
             ["--set", "benchmark.metric=rm", "--set", "train.autoreset=true"],
-            "benchmark.metric = rm needs a task of the registry's office or craft suite",
+            "benchmark.metric = rm needs a task of the registry's office, craft or water suite",
         ),
     ],
 )
@@ -200,3 +200,45 @@ def test_the_published_curves_give_the_published_thresholds():
         rows = read_summary((folder / f"{name}.txt").read_text())
         assert first_reaching(rows, 0.95) == steps, name
     assert first_reaching(read_summary((folder / "craft-single-hrm.txt").read_text()), 0.95) is None
+
+
+def test_the_water_normaliser_is_the_best_completed_episode_and_the_deep_budget_counts_copies():
+    """``benchmark.optimal: best`` divides by 1 / the shortest completed episode of the
+    directory's runs (the published Water export's best reward per step); a run with no
+    completion divides by 1 (every value 0); a dqn run's budget is episodes x
+    steps_per_episode x dqn.n_envs env steps."""
+    from deepqsq.benchmarks.rm_metric import best_reward_per_step, budget_steps
+    from deepqsq.config import load_config
+
+    runs = [
+        [[0, 1, 0, 40, 40, 0.0, "failed", 40], [0, 1, 1, 120, 120, 0.99, "done", 160]],
+        [[1, 1, 0, 90, 90, 0.99, "done", 90], [1, 2, 1, 600, 600, 0.0, "cut", 690]],
+    ]
+    assert best_reward_per_step(runs) == pytest.approx(1 / 90)
+    assert best_reward_per_step([[r for r in runs[0] if r[6] != "done"]]) == 1.0
+    water = load_config("configs/benchmarks/water_t10.yaml")
+    assert budget_steps(water) == 100 * 625 * 32 == 2_000_000
+    assert budget_steps(load_config("configs/benchmarks/craft_t10.yaml")) == 2_000_000
+
+
+def test_the_water_benchmark_config_runs_and_reports_the_metric(tmp_path):
+    """A tiny budget of ``configs/benchmarks/water_t10.yaml``: deep autoreset fills
+    episodes.csv, the metric divides by the best completed episode (or 1 if none) and
+    the summary holds the interface keys."""
+    import csv
+    import json
+
+    from deepqsq.config import load_config
+    from deepqsq.training.run import train
+
+    over = ["train.episodes=2", "train.steps_per_episode=40", "dqn.n_envs=4", "dqn.learning_starts=64"]
+    over += ["dqn.batch_size=32", "train.eval_episodes=5"]
+    train(load_config("configs/benchmarks/water_t10.yaml", over), tmp_path / "run", progress=False)
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["normalized_setting"] == {"window": 100, "total_steps": 320, "ticks": 200}
+    assert len(summary["normalized_reward"]) == 1 and set(summary["steps_to_normalized"]) == {"0.9", "0.95"}
+    with open(tmp_path / "run" / "episodes.csv") as f:
+        episodes = list(csv.DictReader(f))
+    assert episodes and all(e["outcome"] in ("done", "failed", "cut") for e in episodes)
+    done = [int(e["env_steps"]) for e in episodes if e["outcome"] == "done"]
+    assert summary["normalized_optimal"] == pytest.approx(1 / min(done) if done else 1.0)

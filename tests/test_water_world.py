@@ -109,3 +109,45 @@ def test_check_env_and_the_default_task():
     env = gym.make("deepqsq/WaterWorld-v0", map=2)
     check_env(env.unwrapped)
     assert env.unwrapped.default_formula == get_task("water/t10").formula
+
+
+def test_the_array_copies_and_the_vector_env_follow_the_single_env():
+    """Deep mode's batched copies and ``gymnasium.make_vec`` step the same physics as
+    the single env: same observations and events under the same random actions on a
+    published map (600 steps, every colour met), and the vector env truncates at
+    ``max_episode_steps`` and resets on the next step."""
+    from deepqsq.tasks import get_task
+    from envs.rm.water_batch import WaterBatchEnv
+
+    single = gym.make("deepqsq/WaterWorld-v0", map=4).unwrapped
+    task_aps = ("a", "b", "c", "d", "e", "f")
+    batch = single.batched(task_aps, ("f",), 3)
+    assert isinstance(batch, WaterBatchEnv) and batch.feature_dim == 52
+    vec = gym.make_vec("deepqsq/WaterWorld-v0", num_envs=3, vectorization_mode="vector_entry_point", map=4)
+    rng = np.random.default_rng(0)
+    obs, _ = single.reset(seed=0)
+    batch.reset(np.arange(3), rng)
+    vobs, _ = vec.reset(seed=0)
+    assert np.array_equal(batch.features()[1], obs) and np.array_equal(vobs[2], obs)
+    fired = set()
+    for _ in range(600):
+        a = int(rng.integers(5))
+        obs, _, _, _, info = single.step(a)
+        actions = np.array([0, a, 0])
+        batch.step(actions, np.array([1]), rng)  # only row 1 moves
+        vobs, _, _, trunc, vinfo = vec.step(np.array([a, a, a]))
+        want = sum(1 << "abcdef".index(c) for c in info["labels"])
+        fired.update(info["labels"])
+        assert np.array_equal(batch.features()[1], obs) and np.array_equal(vobs[0], obs)
+        assert batch.letters()[1] == want and vinfo["label_mask"][0] == want
+        assert batch.unsafe()[1] == ("f" in info["labels"])
+        assert not trunc.any()
+    assert len(fired) >= 3  # the random walk met several colours
+    assert np.array_equal(batch.features()[0], batch.features()[2])  # rows 0 and 2 never moved
+    assert get_task("water/t10").formula == single.default_formula
+    capped = gym.make_vec("deepqsq/WaterWorld-v0", num_envs=2, vectorization_mode="vector_entry_point", map=0)
+    capped.unwrapped.max_episode_steps = 3
+    start, _ = capped.reset(seed=0)
+    steps = [capped.step(np.array([2, 2])) for _ in range(4)]
+    assert [s[3].tolist() for s in steps] == [[False, False], [False, False], [True, True], [False, False]]
+    assert not np.array_equal(steps[2][0], start) and np.array_equal(steps[3][0], start)  # reset on step 4

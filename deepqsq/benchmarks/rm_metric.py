@@ -269,6 +269,23 @@ def read_summary(text: str) -> list[tuple[float, float, float, float]]:
     return rows
 
 
+def budget_steps(config) -> int:
+    """A run's env step budget under ``train.autoreset``: ``episodes x steps_per_episode``
+    (the deep learner's copies: times ``dqn.n_envs``).
+    """
+    steps = config.train.episodes * config.train.steps_per_episode
+    return steps * config.dqn.n_envs if config.agent.kind == "dqn" else steps
+
+
+def best_reward_per_step(runs: Sequence[Sequence[Sequence]]) -> float:
+    """The best reward per step (1 / length of a completed episode) over every logged
+    episode of every run (rows of ``episodes.csv``): the Water export's normaliser; 1
+    when no episode completed the task (every value is then 0).
+    """
+    lengths = [r[4] for rows in runs for r in rows if r[6] == "done" and r[4] > 0]
+    return 1.0 / min(lengths) if lengths else 1.0
+
+
 def benchmark_metric(config, model, episode_rows) -> dict:
     """``benchmark.metric: rm`` for a finished run directory's episode log.
 
@@ -291,22 +308,25 @@ def benchmark_metric(config, model, episode_rows) -> dict:
     spec = get_task(config.task.name)
     suite, task = spec.name.split("/")
     published_map = "M1" if suite == "office" else f"M{config.env.kwargs.get('map', 0)}"
+    by_run: list[list] = [[] for _ in range(config.train.runs)]
+    for r in episode_rows:
+        by_run[r[0]].append(r)
+    for mine in by_run:
+        mine.sort(key=lambda r: r[2])
     if config.benchmark.optimal == "published":
-        if published_map not in OPTIMAL[suite]:
+        if suite not in OPTIMAL or published_map not in OPTIMAL[suite]:
             raise ValueError(f"benchmark.optimal = published: no published constant for {suite} map {published_map}")
         optimal = OPTIMAL[suite][published_map][int(task[1:]) - 1]
+    elif config.benchmark.optimal == "best":
+        optimal = best_reward_per_step(by_run)
     else:
         from deepqsq.benchmarks.optimal import optimal_reward_per_step
 
         optimal = optimal_reward_per_step(model, RewardMachine.parse(spec.machine, dict(spec.rename))).value
     published = SETTINGS[f"{suite}-single"]
-    setting = Setting(published.window, config.train.episodes * config.train.steps_per_episode, published.ticks)
-    by_run: list[list] = [[] for _ in range(config.train.runs)]
-    for r in episode_rows:
-        by_run[r[0]].append(r)
+    setting = Setting(published.window, budget_steps(config), published.ticks)
     curves = []
     for mine in by_run:
-        mine.sort(key=lambda r: r[2])
         lengths = [r[4] for r in mine]
         rewards = [1.0 if r[6] == "done" else 0.0 for r in mine]
         curves.append(tick_values(lengths, rewards, optimal, setting))

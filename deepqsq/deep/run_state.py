@@ -95,6 +95,9 @@ class DeepRun:
         self.violated = np.zeros(d.n_envs, dtype=bool)
         self.env_steps = 0
         self.vector_steps = 0
+        # train.autoreset: each copy's running episode (product steps, env steps, reward)
+        self.ep = np.zeros((d.n_envs, 3))
+        self.started = False
 
     def _network(self, d, device: torch.device, seed: int) -> DQN:
         """A Double DQN over this run's product with the ``dqn`` section's settings."""
@@ -135,19 +138,29 @@ class DeepRun:
         """``Q_int`` of the novelty value for network inputs ``obs`` (``bonus.kind: rnd``)."""
         return self.q_int.values(torch.as_tensor(obs, device=self.q_int.device)).cpu().numpy()
 
-    def reset(self) -> None:
-        """Start an episode: every copy anew, accumulators cleared."""
-        self.product.reset(np.arange(self.env.n), self.rng)
-        self.active[:] = True
+    def reset(self, keep_going: bool = False) -> None:
+        """Start an episode: every copy anew, accumulators cleared. ``keep_going``
+        (``train.autoreset`` after the first episode): the copies go on where they are
+        (each restarts by itself when its own episode ends); only the sums restart.
+        """
         self.acc[:] = 0.0
         self.disc[:] = 1.0
-        self.violated[:] = False
-        if self.plan is not None:
-            self.plan.see(self.env.state)
-        if self.safety is not None and self.safety.observed:
-            self.safety.see(self.env.state, ~self.env.unsafe())
+        if not keep_going:
+            self.restart_rows(np.arange(self.env.n))
+            self.violated[:] = False
+            self.started = True
         q = self.scores(self.product.observe())
         self.acc[VALUE] = float(np.where(self.product.action_mask(), q, -np.inf).max(axis=1).mean())
+
+    def restart_rows(self, rows: np.ndarray) -> None:
+        """Start the copies ``rows`` anew (a fresh start state; their episode sums at 0)."""
+        self.product.reset(rows, self.rng)
+        self.active[rows] = True
+        self.ep[rows] = 0.0
+        if self.plan is not None:
+            self.plan.see(self.env.state[rows])
+        if self.safety is not None and self.safety.observed:
+            self.safety.see(self.env.state[rows], ~self.env.unsafe()[rows])
 
     def state_dict(self) -> dict:
         """Everything needed to continue exactly."""
@@ -166,6 +179,7 @@ class DeepRun:
             "disc": self.disc.copy(),
             "violated": self.violated.copy(),
             "counters": (self.env_steps, self.vector_steps),
+            "episodes": (self.ep.copy(), self.started),
         }
 
     def load_state_dict(self, s: dict) -> None:
@@ -188,6 +202,7 @@ class DeepRun:
         self.disc[...] = s["disc"]
         self.violated[...] = s["violated"]
         self.env_steps, self.vector_steps = s["counters"]
+        self.ep[...], self.started = s["episodes"]
 
 
 def episode_stats(runs: list[DeepRun], explore: float) -> dict[str, np.ndarray]:

@@ -6,7 +6,13 @@ replay buffer, optional :class:`~deepqsq.deep.safety.LearnedSafety` and its own
 random generator (:class:`~deepqsq.deep.run_state.DeepRun`). The trainer drives all
 runs through episodes of ``steps_per_episode`` vector steps, like the tabular
 learner: all copies reset together at an episode start, a copy that terminates
-waits for the next episode.
+waits for the next episode. With ``train.autoreset`` a copy whose episode ends (a
+terminal step, a time limit of the environment, or ``train.max_episode_steps``
+product steps) starts a new one at once, the finished one goes to the episode log
+(``episodes.csv``: :meth:`DQNRunner.episode_log`), and the copies go on across
+training episodes, which then only mark where the sums, schedules and evaluations
+fall (the benchmark's step budget: ``episodes x steps_per_episode x dqn.n_envs``
+env steps per run).
 
 The pieces, one file each (as Stable-Baselines3 splits DQN):
 
@@ -21,6 +27,8 @@ The pieces, one file each (as Stable-Baselines3 splits DQN):
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 import torch
 
@@ -28,6 +36,7 @@ from deepqsq.deep.collect import collect_step
 from deepqsq.deep.run_state import DeepRun, episode_stats
 from deepqsq.deep.update import maybe_update
 from deepqsq.explore.selectors import Selector, select_batch
+from deepqsq.learners.algorithm1 import OUTCOMES
 from deepqsq.learners.scoring import eq25_scores
 
 
@@ -55,6 +64,8 @@ class DQNRunner:
         self._param = selector.parameter(1)
         self._table = selector.table(self._param, self.n_actions)
         self.live_e = np.flatnonzero(~task.automaton.sink & ~task.terminal)
+        self.autoreset = DeepAutoReset(bool(config.train.autoreset), int(config.train.max_episode_steps))
+        self._log: list[tuple[int, int, int, float, str]] = []
 
     # ------------------------------------------------------------ training
     def warm_up(self) -> None:
@@ -75,29 +86,61 @@ class DQNRunner:
         for run in self.state:
             if run.plan is not None and run.safety.trained:
                 run.plan.replan(run.safety.transition_probs())
-            run.reset()
+            run.reset(keep_going=self.autoreset.on and run.started)
 
     def advance(self, steps: int) -> None:
         for _ in range(steps):
-            for run in self.state:
-                self._step(run)
+            for index, run in enumerate(self.state):
+                self._step(index, run)
 
-    def _step(self, run: DeepRun) -> None:
-        """One vector step of a run, then the updates due."""
+    def _step(self, index: int, run: DeepRun) -> None:
+        """One vector step of a run, the updates due, and (``train.autoreset``) the
+        restart of the copies whose episode ended.
+        """
         cfg = self.config.dqn
-        collect_step(
+        out, rows = collect_step(
             run, self.selector, self._param, self._table, self.beta, self.live_e, self.config.agent.counterfactual
         )
         maybe_update(run, cfg, self.device)
+        if self.autoreset.on:
+            self._restart_ended(index, run, out, rows)
+
+    def _restart_ended(self, index: int, run: DeepRun, out, rows: np.ndarray) -> None:
+        """Log and restart the copies of ``run`` whose episode ended with this step."""
+        ep = run.ep
+        ep[rows, 0] += 1
+        ep[rows, 1] += (out.valid & ~out.epsilon)[rows]
+        ep[rows, 2] += out.reward[rows]
+        ended = out.terminated | out.truncated
+        if self.autoreset.max_steps:
+            ended |= ep[:, 0] >= self.autoreset.max_steps
+        ended = np.flatnonzero(ended & np.isin(np.arange(len(ended)), rows))
+        if not len(ended):
+            return
+        done = self.task.done[run.product.e[ended]]
+        for row, is_done in zip(ended, done, strict=True):
+            outcome = 1 if is_done else (2 if out.terminated[row] else 0)
+            self._log.append((index, int(ep[row, 0]), int(ep[row, 1]), float(ep[row, 2]), OUTCOMES[outcome]))
+        run.restart_rows(ended)
+
+    def episode_log(self) -> list[tuple[int, int, int, float, str]]:
+        """The episodes finished since the last call (``train.autoreset``), in the order
+        each run finished them: ``(run, product steps, env steps, reward, outcome)``,
+        the outcome one of ``cut`` (``train.max_episode_steps`` or the environment's time
+        limit), ``done`` (the task done) or ``failed`` (another terminal step).
+        """
+        taken, self._log = self._log, []
+        return taken
 
     def end_episode(self) -> dict[str, np.ndarray]:
         return episode_stats(self.state, self._param)
 
     def state_dict(self) -> dict:
-        return {"param": self._param, "runs": [r.state_dict() for r in self.state]}
+        return {"param": self._param, "runs": [r.state_dict() for r in self.state], "log": list(self._log)}
 
     def load_state_dict(self, d: dict) -> None:
         self._param = d["param"]
+        self._log = list(d.get("log", []))
         self._table = self.selector.table(self._param, self.n_actions)
         for r, s in zip(self.state, d["runs"], strict=True):
             r.load_state_dict(s)
@@ -125,6 +168,19 @@ class DQNRunner:
             return q
         qs, u = r.safety.values(product.env, generator)
         return eq25_scores(q, qs, u, self.beta)
+
+
+class DeepAutoReset(NamedTuple):
+    """``train.autoreset`` for the deep runner.
+
+    Attributes:
+        on: Enabled (otherwise a copy that terminates waits for the next episode).
+        max_steps: Product steps after which a copy's episode is cut (0: no limit).
+
+    """
+
+    on: bool
+    max_steps: int
 
 
 def _device(name: str) -> torch.device:

@@ -78,43 +78,55 @@ def _read_state(state) -> dict:
     return {"agent": agent, "dv": dv, "vmax": vmax, "balls": balls}
 
 
-class WaterWorldEnv(gym.Env):
-    """The Water world (single run); see the module docstring."""
+class WaterArrays:
+    """The physics of ``n`` copies of one map, as arrays (the one implementation: the
+    single env is ``n = 1``, deep mode's copies and the vector env are more rows).
 
-    metadata = {"render_modes": []}
-    label_names = tuple(COLOURS)
-    action_names = ("none", "up", "right", "down", "left")
+    Args:
+        s: A map as :func:`_read_state` returns it.
+        n: Copies.
 
-    def __init__(self, map: int | None = None, state: Any = None, render_mode: str | None = None) -> None:
-        s = _read_state(published_map("water world", map, state, "state", MAPS, EnvError) or state)
-        self._agent0 = s["agent"]
-        self._dv, self._vmax = s["dv"], s["vmax"]
+    Attributes:
+        agent_pos, agent_vel: float ``(n, 2)``.
+        pos, vel: float ``(n, B, 2)``: the balls.
+        touched: bool ``(n, B)``: the balls the agent touched after the previous step.
+
+    """
+
+    def __init__(self, s: dict, n: int) -> None:
+        self.map = s
+        self.n = int(n)
+        self.dv, self.vmax = s["dv"], s["vmax"]
+        pos, vel, r = s["agent"]
+        self._agent0 = (np.asarray(pos, float), np.asarray(vel, float))
+        self.agent_radius = float(r)
         self.colours = np.array([c for c, *_ in s["balls"]])
-        self._pos0 = np.array([p for _, p, _, _ in s["balls"]])
-        self._vel0 = np.array([v for _, _, v, _ in s["balls"]])
-        self.radius = np.array([r for *_, r in s["balls"]])
-        n = len(self.colours)
-        self.observation_space = gym.spaces.Box(-2.0, 2.0, shape=(4 + 4 * n,), dtype=np.float32)
-        self.action_space = gym.spaces.Discrete(5)
-        self.render_mode = render_mode
-        from deepqsq.tasks import get_task
+        self.colour_index = np.array([COLOURS.index(c) for c in self.colours], dtype=np.int64)
+        self._pos0 = np.array([p for _, p, _, _ in s["balls"]], dtype=float)
+        self._vel0 = np.array([v for _, _, v, _ in s["balls"]], dtype=float)
+        self.radius = np.array([r for *_, r in s["balls"]], dtype=float)
+        b = len(self.colours)
+        self.feature_dim = 4 + 4 * b
+        self.agent_pos = np.zeros((self.n, 2))
+        self.agent_vel = np.zeros((self.n, 2))
+        self.pos = np.zeros((self.n, b, 2))
+        self.vel = np.zeros((self.n, b, 2))
+        self.touched = np.zeros((self.n, b), dtype=bool)
+        self.reset(np.arange(self.n))
 
-        self.default_formula = get_task("water/t10").formula
+    def resized(self, n: int) -> WaterArrays:
+        """``n`` fresh copies of the same map."""
+        return WaterArrays(self.map, n)
 
-    # ------------------------------------------------------------ dynamics
-    def _touching(self) -> np.ndarray:
-        d = np.linalg.norm(self.pos - self.agent_pos, axis=1)
+    def _touching(self, rows: np.ndarray) -> np.ndarray:
+        d = np.linalg.norm(self.pos[rows] - self.agent_pos[rows, None, :], axis=2)
         return d <= self.radius + self.agent_radius
 
-    def _features(self) -> np.ndarray:
-        out = np.empty(self.observation_space.shape, dtype=np.float32)
-        out[0:2] = self.agent_pos / SIZE
-        out[2:4] = self.agent_vel / self._vmax
-        rel = np.concatenate(
-            [(self.pos - self.agent_pos) / SIZE, (self.vel - self.agent_vel) / (BALL_SPEED + self._vmax)], 1
-        )
-        out[4:] = rel.reshape(-1)
-        return out
+    def reset(self, rows: np.ndarray) -> None:
+        """Put ``rows`` back in the map's start state."""
+        self.agent_pos[rows], self.agent_vel[rows] = self._agent0
+        self.pos[rows], self.vel[rows] = self._pos0, self._vel0
+        self.touched[rows] = self._touching(rows)
 
     @staticmethod
     def _bounce(pos: np.ndarray, vel: np.ndarray, radius) -> None:
@@ -123,27 +135,110 @@ class WaterWorldEnv(gym.Env):
             pos[..., k] = np.where(low, radius, np.where(high, SIZE - radius, pos[..., k]))
             vel[..., k] = np.where(low | high, -vel[..., k], vel[..., k])
 
+    def step(self, actions: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """One step of ``rows`` with ``actions`` (one per row, 0-4); returns bool
+        ``(len(rows), B)``: the balls whose contact fires now (read before the move).
+        """
+        now = self._touching(rows)
+        fired = now & ~self.touched[rows]
+        self.touched[rows] = now
+        vel = np.clip(self.agent_vel[rows] + self.dv * DIRECTIONS[actions], -self.vmax, self.vmax)
+        apos = self.agent_pos[rows] + DT * vel
+        self._bounce(apos, vel, self.agent_radius)
+        self.agent_pos[rows], self.agent_vel[rows] = apos, vel
+        pos = self.pos[rows] + DT * self.vel[rows]
+        bvel = self.vel[rows]
+        self._bounce(pos, bvel, self.radius)
+        self.pos[rows], self.vel[rows] = pos, bvel
+        return fired
+
+    def features(self) -> np.ndarray:
+        """float32 ``(n, 4 + 4B)``: the published observation of every copy."""
+        n = self.n
+        out = np.empty((n, self.feature_dim), dtype=np.float32)
+        out[:, 0:2] = self.agent_pos / SIZE
+        out[:, 2:4] = self.agent_vel / self.vmax
+        rel_pos = (self.pos - self.agent_pos[:, None, :]) / SIZE
+        rel_vel = (self.vel - self.agent_vel[:, None, :]) / (BALL_SPEED + self.vmax)
+        out[:, 4:] = np.concatenate([rel_pos, rel_vel], axis=2).reshape(n, -1)
+        return out
+
+    def colour_masks(self, fired: np.ndarray) -> np.ndarray:
+        """int64 ``(rows,)``: the fired colours as bit masks over :data:`COLOURS`."""
+        bits = np.left_shift(1, self.colour_index)
+        return np.bitwise_or.reduce(np.where(fired, bits, 0), axis=1).astype(np.int64)
+
+    def snapshot(self) -> dict:
+        return {k: getattr(self, k).copy() for k in ("agent_pos", "agent_vel", "pos", "vel", "touched")}
+
+    def restore(self, snap: dict) -> None:
+        for k, v in snap.items():
+            getattr(self, k)[...] = v
+
+
+def colour_labels(mask: int) -> tuple[str, ...]:
+    """The colours of a bit mask over :data:`COLOURS`, in order."""
+    return tuple(c for i, c in enumerate(COLOURS) if (mask >> i) & 1)
+
+
+class WaterWorldEnv(gym.Env):
+    """The Water world (single run); see the module docstring.
+
+    Implements the deepqsq environment contract (:mod:`deepqsq.contract`): no exact
+    model, no grid, array copies for deep mode (:class:`envs.rm.water_batch.WaterBatchEnv`).
+    """
+
+    metadata = {"render_modes": []}
+    label_names = tuple(COLOURS)
+    action_names = ("none", "up", "right", "down", "left")
+    label_noise: float = 0.0
+
+    def __init__(self, map: int | None = None, state: Any = None, render_mode: str | None = None) -> None:
+        self.world = WaterArrays(
+            _read_state(published_map("water world", map, state, "state", MAPS, EnvError) or state), 1
+        )
+        self.colours = self.world.colours
+        self.radius = self.world.radius
+        self.agent_radius = self.world.agent_radius
+        self.observation_space = gym.spaces.Box(-2.0, 2.0, shape=(self.world.feature_dim,), dtype=np.float32)
+        self.action_space = gym.spaces.Discrete(5)
+        self.render_mode = render_mode
+        from deepqsq.tasks import get_task
+
+        self.default_formula = get_task("water/t10").formula
+
+    def exact_model(self):
+        """None: the world is continuous (satisfaction is estimated by Monte Carlo)."""
+        return None
+
+    def grid_geometry(self):
+        """None: not a grid."""
+        return None
+
+    def batched(self, aps, unsafe, n: int):
+        """``n`` copies of the world stepped as arrays."""
+        from envs.rm.water_batch import WaterBatchEnv
+
+        return WaterBatchEnv(self.world.resized(n), aps, unsafe)
+
+    # The state of the one copy (read by tests and renderers).
+    agent_pos = property(lambda self: self.world.agent_pos[0])
+    agent_vel = property(lambda self: self.world.agent_vel[0])
+    pos = property(lambda self: self.world.pos[0])
+    vel = property(lambda self: self.world.vel[0])
+
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
-        pos, vel, r = self._agent0
-        self.agent_pos, self.agent_vel, self.agent_radius = pos.copy(), vel.copy(), r
-        self.pos, self.vel = self._pos0.copy(), self._vel0.copy()
-        self._touched = self._touching()
-        return self._features(), {"labels": ()}
+        self.world.reset(np.arange(1))
+        return self.world.features()[0], {"labels": ()}
 
     def step(self, action):
         a = int(action)
         if not 0 <= a < 5:
             raise ValueError(f"action {action!r} is not in 0-4")
-        now = self._touching()
-        labels = tuple(sorted(set(self.colours[now & ~self._touched].tolist())))
-        self._touched = now
-        self.agent_vel = np.clip(self.agent_vel + self._dv * DIRECTIONS[a], -self._vmax, self._vmax)
-        self.agent_pos = self.agent_pos + DT * self.agent_vel
-        self.pos = self.pos + DT * self.vel
-        self._bounce(self.agent_pos, self.agent_vel, self.agent_radius)
-        self._bounce(self.pos, self.vel, self.radius)
-        return self._features(), 0.0, False, False, {"labels": labels}
+        fired = self.world.step(np.array([a]), np.arange(1))
+        labels = colour_labels(int(self.world.colour_masks(fired)[0]))
+        return self.world.features()[0], 0.0, False, False, {"labels": labels}
 
 
 def water_world(**kwargs) -> WaterWorldEnv:

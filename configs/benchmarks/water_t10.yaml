@@ -1,0 +1,54 @@
+# The Reward Machines benchmark's Water single task (water/t10: yellow, then cyan, then
+# magenta, touching no other colour on the way) on map 1, as the benchmark runs it:
+# 2,000,000 env steps per run, a new episode as soon as one ends (done, a wrong colour,
+# or 600 steps), and the benchmark's metric (the last 100 episodes' reward per step over
+# the best one, at 200 ticks) into normalized.csv and summary.json (normalized_reward,
+# steps_to_normalized). The Water world has no model: the metric divides by the best
+# reward per step any episode of the directory's runs reached (the published export
+# divides by the best of its agents' episodes), benchmark.optimal: best.
+# The learner: Double DQN over the product with the benchmark's discount 0.9, 32 copies
+# of the world stepped as arrays, counterfactual experiences over the automaton states
+# (what CRM does with the machine), ε from 1 to 0.01 over the first 10% of the budget
+# (the published setting). The benchmark trains on maps 1-10 with 2 runs each:
+# --set env.kwargs.map=N --set train.seed=S (docs/reward_machines.md).
+env:
+  id: deepqsq/WaterWorld-v0
+  kwargs: {map: 1}
+task:
+  name: water/t10
+  r_F: 0.9
+  gamma_F: 0.9
+  on_accept: terminate
+  on_violation: terminate
+agent:
+  kind: dqn
+  counterfactual: true
+explore:
+  kind: egreedy
+  schedule: linear
+  start: 1.0
+  end: 0.01
+  decay_episodes: 10
+dqn:
+  hidden: [256, 256]
+  lr: 0.0001
+  batch_size: 256
+  buffer_size: 200000
+  learning_starts: 1000
+  train_freq: 1
+  target_update: soft
+  tau: 0.005
+  n_envs: 32
+safety:
+  enabled: false
+train:
+  runs: 1
+  episodes: 100
+  steps_per_episode: 625
+  autoreset: true
+  max_episode_steps: 600
+  seed: 0
+  plots: false
+benchmark:
+  metric: rm
+  optimal: best
