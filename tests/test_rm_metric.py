@@ -242,3 +242,51 @@ def test_the_water_benchmark_config_runs_and_reports_the_metric(tmp_path):
     assert episodes and all(e["outcome"] in ("done", "failed", "cut") for e in episodes)
     done = [int(e["env_steps"]) for e in episodes if e["outcome"] == "done"]
     assert summary["normalized_optimal"] == pytest.approx(1 / min(done) if done else 1.0)
+
+
+def test_the_report_pools_a_comparison_by_learner_and_renormalizes_water(tmp_path):
+    """:mod:`deepqsq.benchmarks.report`: a compare directory's variants ``"<learner> /
+    M<map>"`` pool by learner (strata: maps); Water curves are redrawn over the best
+    episode of the map across every learner; the script prints the table and exits 2
+    with one line on a directory without the metric."""
+    import shutil
+    import subprocess
+    import sys
+
+    from deepqsq.benchmarks import report
+    from deepqsq.benchmarks.rm_metric import Setting
+    from deepqsq.config import load_config
+    from deepqsq.training.run import train
+
+    over = ["train.runs=1", "train.episodes=4", "train.steps_per_episode=500"]
+    train(load_config("configs/benchmarks/office_t3.yaml", over), tmp_path / "one", progress=False)
+    cmp = tmp_path / "cmp"
+    names = ["A / M1", "A / M2", "B / M1"]
+    for slug in ("a-m1", "a-m2", "b-m1"):
+        for k in range(2):
+            shutil.copytree(tmp_path / "one", cmp / "runs" / slug / f"run-{k}")
+    (cmp / "spec.yaml").write_text("variants:\n" + "".join(f"  - name: {n}\n    set: []\n" for n in names))
+    groups = report.load_comparison(cmp)
+    assert sorted(groups) == ["A", "B"] and len(groups["A"]) == 4 and len(groups["B"]) == 2
+    res = report.summarize("A", groups["A"])
+    assert res.rows and all(r[1] == r[2] == r[3] for r in res.rows)  # four copies of one run
+    text = report.table([res], {})
+    assert text.splitlines()[2].startswith("| A | 4 |")
+
+    setting = Setting(2, 400, 4)
+    a = report.RunLog(tmp_path, 0, 1, setting, [], [50, 100, 100, 100], [0.0, 1.0, 1.0, 1.0])
+    b = report.RunLog(tmp_path, 0, 1, setting, [], [80, 80, 80, 80, 80], [1.0, 1.0, 1.0, 1.0, 1.0])
+    best = report.renormalize_best({"a": [a], "b": [b]})
+    assert best == {1: pytest.approx(1 / 80)}
+    # a's completions (1/100 per step) over b's best (1/80): 0.8 once the window holds them
+    assert a.final == pytest.approx(0.8) and b.final == pytest.approx(1.0)
+
+    script = ["scripts/rm_benchmark.py", "--compare", str(cmp), "--suite", "office-single"]
+    out = subprocess.run([sys.executable, *script], capture_output=True, text=True, check=True).stdout
+    assert "| A | 4 |" in out and "| B | 2 |" in out and "published CRM" in out
+    bad = subprocess.run(
+        [sys.executable, "scripts/rm_benchmark.py", str(tmp_path), "--suite", "office-single"],
+        capture_output=True,
+        text=True,
+    )
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "no benchmark metric" in bad.stderr

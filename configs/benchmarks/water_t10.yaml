@@ -16,7 +16,7 @@ env:
   kwargs: {map: 1}
 task:
   name: water/t10
-  r_F: 0.9
+  r_F: 0.01
   gamma_F: 0.9
   on_accept: terminate
   on_violation: terminate
@@ -31,7 +31,7 @@ explore:
   decay_episodes: 10
 dqn:
   hidden: [256, 256]
-  lr: 0.0001
+  lr: 0.0002
   batch_size: 256
   buffer_size: 200000
   learning_starts: 1000

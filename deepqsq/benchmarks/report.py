@@ -1,0 +1,277 @@
+"""Our Reward Machines benchmark runs against the published curves: tables, figures and
+aggregate statistics (what ``scripts/rm_benchmark.py`` prints and draws).
+
+Input: run directories trained with ``benchmark.metric: rm`` (each holds one or more
+runs: ``summary.json``, ``normalized.csv``, ``episodes.csv``, ``config.yaml``), or the
+output of ``deepqsq compare`` on a spec of ``configs/benchmarks/`` whose variants are
+named ``"<learner> / M<map>"`` (:func:`load_comparison` groups them by learner).
+
+Per learner (:class:`LearnerResult`): the median and 25th / 75th percentile curves over
+its runs (maps × seeds, as the published summaries pool them), where the median first
+reaches 0.9 and 0.95, the final percentiles, and the interquartile mean of the final
+values with a 95% stratified bootstrap interval (rliable; strata: maps). Performance
+profiles (rliable: the fraction of runs whose final value exceeds ``τ``, with
+bootstrap bands) compare learners run for run.
+
+The Water world has no model: each curve divides by the best reward per step of an
+episode, and :func:`renormalize_best` makes that the best over every run of the map
+across all learners given, as the published export takes the best over its agents.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from deepqsq.benchmarks.rm_metric import (
+    Setting,
+    first_reaching,
+    iqm_interval,
+    percentiles,
+    read_summary,
+    tick_values,
+)
+
+AGENTS = ("ql", "ql-rs", "hrm", "crm")
+"""The published agents (``<suite>-<agent>.txt`` in the published folder)."""
+
+
+@dataclass
+class RunLog:
+    """One run: its map, budget, curve and episode log."""
+
+    directory: Path
+    run: int
+    map: int
+    setting: Setting
+    curve: list[float | None]
+    lengths: list[int] = field(default_factory=list)
+    """Env steps of each logged episode, in order."""
+    rewards: list[float] = field(default_factory=list)
+    """1 for a completed episode, else 0."""
+
+    @property
+    def final(self) -> float:
+        """The last filled tick (0 when none is)."""
+        return next((v for v in reversed(self.curve) if v is not None), 0.0)
+
+
+def load_runs(directory: str | Path) -> list[RunLog]:
+    """Every run of one run directory (``benchmark.metric: rm``).
+
+    Raises:
+        ValueError: When the directory holds no benchmark metric.
+
+    """
+    import yaml
+
+    d = Path(directory)
+    try:
+        summary = json.loads((d / "summary.json").read_text())
+        s = summary["normalized_setting"]
+    except (OSError, ValueError, KeyError):
+        raise ValueError(f"{d}: no benchmark metric (train with benchmark.metric: rm)") from None
+    setting = Setting(s["window"], s["total_steps"], s["ticks"])
+    config = yaml.safe_load((d / "config.yaml").read_text())
+    env_map = int((config.get("env", {}).get("kwargs") or {}).get("map", 1))
+    n = len(summary["normalized_reward"])
+    tick = setting.total_steps / setting.ticks
+    curves: list[list[float | None]] = [[None] * setting.ticks for _ in range(n)]
+    with open(d / "normalized.csv") as f:
+        for row in csv.DictReader(f):
+            curves[int(row["run"])][int(round(int(row["env_steps"]) / tick)) - 1] = float(row["normalized_reward"])
+    runs = [RunLog(d, r, env_map, setting, curves[r]) for r in range(n)]
+    if (d / "episodes.csv").exists():
+        with open(d / "episodes.csv") as f:
+            rows = sorted(csv.DictReader(f), key=lambda e: (int(e["run"]), int(e["index"])))
+        for e in rows:
+            log = runs[int(e["run"])]
+            log.lengths.append(int(e["env_steps"]))
+            log.rewards.append(1.0 if e["outcome"] == "done" else 0.0)
+    return runs
+
+
+def load_comparison(out: str | Path) -> dict[str, list[RunLog]]:
+    """The runs of a ``deepqsq compare`` directory, by learner: a variant named
+    ``"<learner> / M<map>"`` joins ``<learner>``'s runs (any other name is a learner
+    of its own).
+    """
+    import yaml
+
+    from deepqsq.compare.spec import Variant
+
+    out = Path(out)
+    spec = yaml.safe_load((out / "spec.yaml").read_text())
+    groups: dict[str, list[RunLog]] = {}
+    for v in spec["variants"]:
+        name = str(v["name"])
+        learner = name.rsplit(" / ", 1)[0] if " / M" in name else name
+        variant_dir = out / "runs" / Variant(name, ()).slug
+        for run_dir in sorted(variant_dir.glob("run-*")):
+            if (run_dir / "summary.json").exists():
+                groups.setdefault(learner, []).extend(load_runs(run_dir))
+    return groups
+
+
+def renormalize_best(groups: dict[str, list[RunLog]]) -> dict[int, float]:
+    """Water: redraw every curve divided by the best reward per step (1 / the shortest
+    completed episode) over all runs of its map in ``groups``; returns the best per map.
+    """
+    best: dict[int, float] = {}
+    for runs in groups.values():
+        for r in runs:
+            done = [n for n, w in zip(r.lengths, r.rewards, strict=True) if w > 0 and n > 0]
+            if done:
+                best[r.map] = max(best.get(r.map, 0.0), 1.0 / min(done))
+    for runs in groups.values():
+        for r in runs:
+            r.curve = tick_values(r.lengths, r.rewards, best.get(r.map, 1.0), r.setting)
+    return best
+
+
+@dataclass
+class LearnerResult:
+    """One learner's pooled runs."""
+
+    name: str
+    runs: list[RunLog]
+    rows: list[tuple[float, float, float, float]]
+    """Per tick: thousands of steps, p25, median, p75."""
+
+    @property
+    def reach(self) -> dict[str, float | None]:
+        """Env steps where the median first reaches 0.9 and 0.95 (None: never)."""
+        return {str(lv): first_reaching(self.rows, lv) for lv in (0.9, 0.95)}
+
+    def finals_by_map(self) -> list[list[float]]:
+        by_map: dict[int, list[float]] = {}
+        for r in self.runs:
+            by_map.setdefault(r.map, []).append(r.final)
+        return [by_map[m] for m in sorted(by_map)]
+
+    def iqm(self):
+        """``(iqm, low, high)`` of the final values (rliable), or None without rliable."""
+        return iqm_interval(self.finals_by_map())
+
+
+def summarize(name: str, runs: Sequence[RunLog]) -> LearnerResult:
+    """Pool ``runs`` (one budget) into a :class:`LearnerResult`.
+
+    Raises:
+        ValueError: For runs with different budgets or windows, or no runs.
+
+    """
+    if not runs:
+        raise ValueError(f"{name}: no finished runs")
+    setting = runs[0].setting
+    if any(r.setting != setting for r in runs):
+        raise ValueError(f"{name}: the runs were trained with different budgets or windows")
+    return LearnerResult(name, list(runs), percentiles([r.curve for r in runs], setting))
+
+
+def published_curves(folder: str | Path, suite: str) -> dict[str, list[tuple[float, float, float, float]]]:
+    """The published summaries of ``suite`` (``office-single``, ...) found in ``folder``."""
+    out = {}
+    for agent in AGENTS:
+        path = Path(folder) / f"{suite}-{agent}.txt"
+        if path.exists():
+            out[agent] = read_summary(path.read_text())
+    return out
+
+
+def table(results: Sequence[LearnerResult], published: dict) -> str:
+    """A Markdown table: steps to 0.9 and 0.95 of the median, final percentiles, IQM."""
+
+    def fmt(v):
+        return "never" if v is None else f"{int(v):,}"
+
+    lines = [
+        "| curve | runs | median reaches 0.9 | median reaches 0.95 | final p25 / median / p75 | final IQM [95% CI] |",
+        "|---|---|---|---|---|---|",
+    ]
+    for res in results:
+        last, iqm = res.rows[-1], res.iqm()
+        ci = "" if iqm is None else f"{iqm[0]:.3f} [{iqm[1]:.3f}, {iqm[2]:.3f}]"
+        lines.append(
+            f"| {res.name} | {len(res.runs)} | {fmt(res.reach['0.9'])} | {fmt(res.reach['0.95'])} | "
+            f"{last[1]:.3f} / {last[2]:.3f} / {last[3]:.3f} | {ci} |"
+        )
+    for agent, rows in published.items():
+        r9, r95 = (first_reaching(rows, lv) for lv in (0.9, 0.95))
+        lines.append(
+            f"| published {agent.upper()} | | {fmt(r9)} | {fmt(r95)} | "
+            f"{rows[-1][1]:.3f} / {rows[-1][2]:.3f} / {rows[-1][3]:.3f} | |"
+        )
+    return "\n".join(lines)
+
+
+def plot_curves(results: Sequence[LearnerResult], published: dict, path: str | Path, title: str) -> None:
+    """Our medians with 25-75% bands over the published medians and bands, one axis."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7, 4))
+    for agent, rows in published.items():
+        x = [r[0] * 1000 for r in rows]
+        ax.plot(x, [r[2] for r in rows], lw=1.2, label=f"published {agent.upper()}")
+        ax.fill_between(x, [r[1] for r in rows], [r[3] for r in rows], alpha=0.12)
+    greys = ("black", "dimgray", "saddlebrown", "purple")
+    for i, res in enumerate(results):
+        x = [r[0] * 1000 for r in res.rows]
+        colour = greys[i % len(greys)]
+        ax.plot(x, [r[2] for r in res.rows], color=colour, lw=2, label=f"deepqsq {res.name} (median)")
+        ax.fill_between(x, [r[1] for r in res.rows], [r[3] for r in res.rows], color=colour, alpha=0.18)
+    ax.set_xlabel("env steps")
+    ax.set_ylabel("reward per step / optimal")
+    ax.set_ylim(0, 1.1)
+    ax.set_title(title)
+    ax.legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def plot_profiles(results: Sequence[LearnerResult], path: str | Path, title: str) -> bool:
+    """Performance profiles of the final values (rliable, 95% bootstrap bands); False
+    when rliable is not installed.
+    """
+    try:
+        from rliable import library as rly
+        from rliable import plot_utils
+    except ImportError:
+        return False
+    import warnings
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    taus = np.linspace(0.0, 1.1, 45)
+    scores = {}
+    for res in results:
+        per_map = res.finals_by_map()
+        width = max(len(f) for f in per_map)
+        scores[res.name] = np.stack([np.resize(np.asarray(f, float), width) for f in per_map], axis=1)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", FutureWarning)
+        profiles, cis = rly.create_performance_profile(scores, taus, reps=500)
+    fig, ax = plt.subplots(figsize=(6, 3.6))
+    plot_utils.plot_performance_profiles(
+        profiles, taus, performance_profile_cis=cis, ax=ax, xlabel=r"final reward per step / optimal ($\tau$)"
+    )
+    ax.set_title(title)
+    ax.legend([r.name for r in results], fontsize=7, loc="lower left")
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return True
