@@ -290,3 +290,21 @@ def test_the_report_pools_a_comparison_by_learner_and_renormalizes_water(tmp_pat
         text=True,
     )
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "no benchmark metric" in bad.stderr
+
+
+def test_the_craft_dqn_benchmark_config_runs_and_reports_the_metric(tmp_path):
+    """A tiny budget of ``configs/benchmarks/craft_t10_dqn.yaml`` (deep autoreset,
+    planning on the learned network): the metric divides by the exact optimum of map 1
+    and the budget counts the copies."""
+    import json
+
+    from deepqsq.config import load_config
+    from deepqsq.training.run import train
+
+    over = ["train.episodes=2", "train.steps_per_episode=30", "dqn.n_envs=4", "dqn.learning_starts=64"]
+    over += ["dqn.batch_size=32"]
+    train(load_config("configs/benchmarks/craft_t10_dqn.yaml", over), tmp_path / "run", progress=False)
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["normalized_setting"]["total_steps"] == 2 * 30 * 4
+    assert summary["normalized_optimal"] == pytest.approx(0.016092, abs=5e-6)  # docs/reward_machines.md, M1
+    assert len(summary["normalized_reward"]) == 1

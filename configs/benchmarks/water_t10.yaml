@@ -6,10 +6,13 @@
 # steps_to_normalized). The Water world has no model: the metric divides by the best
 # reward per step any episode of the directory's runs reached (the published export
 # divides by the best of its agents' episodes), benchmark.optimal: best.
-# The learner: Double DQN over the product with the benchmark's discount 0.9, 32 copies
-# of the world stepped as arrays, counterfactual experiences over the automaton states
-# (what CRM does with the machine), ε from 1 to 0.01 over the first 10% of the budget
-# (the published setting). The benchmark trains on maps 1-10 with 2 runs each:
+# The learner: Double DQN over the product with the benchmark's discount 0.9
+# (task.gamma_F) and its reward of 1 on completion (task.r_F: 0.01 pays 0.99; the
+# episode ends there, so r_F only scales the reward), 32 copies of the world stepped
+# as arrays, counterfactual experiences over the automaton states (what CRM does with
+# the machine), ε from 1 to 0.01 over the first 10% of the budget (the published
+# setting), a 2 x 256 network (the published 3 x 256 runs at a third of the speed
+# here). The benchmark trains on maps 1-10 with 2 runs each:
 # --set env.kwargs.map=N --set train.seed=S (docs/reward_machines.md).
 env:
   id: deepqsq/WaterWorld-v0
