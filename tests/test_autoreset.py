@@ -139,3 +139,17 @@ def test_bad_autoreset_settings_are_one_line_errors(tmp_path, capsys, extra, fra
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and fragment in err, err
     assert not (tmp_path / "o").exists()
+
+
+def test_a_dqn_episode_cut_after_the_task_is_done_is_logged_as_cut(tmp_path):
+    """With ``task.on_accept: continue`` (the default) the done state is not terminal:
+    a dqn copy's episode ends only at ``train.max_episode_steps`` (``cut``), also when
+    the task was done before the cut (random moves on ``F(coffee & F office)``)."""
+    drop = ("task.", "explore.start", "train.max_episode_steps", "train.episodes", "train.steps_per_episode")
+    over = [o for o in DQN if not o.startswith(drop)]
+    over += ["task.formula=F(coffee & F office)", "task.r_F=0.9", "task.gamma_F=0.9", "explore.start=1.0"]
+    over += ["train.max_episode_steps=600", "train.steps_per_episode=1200", "train.episodes=1"]
+    train(load_config(None, over), tmp_path / "run", progress=False)
+    episodes = _rows(tmp_path / "run" / "episodes.csv")
+    assert {e["outcome"] for e in episodes} == {"cut"}
+    assert any(float(e["reward"]) > 0 for e in episodes)  # some copies did the task before their cut

@@ -399,3 +399,20 @@ def test_optimistic_values_leave_the_rejecting_sink_at_zero():
     res = pmax(prep.model, task, product=product, warn=False)
     in_sink = sink[product.eldgba]
     assert in_sink.any() and np.all(res.values[in_sink] == 0.0)
+
+
+@pytest.mark.parametrize(
+    "over, fragment",
+    [
+        (["safety.shield=0.5", "safety.shield_confidence=0.3"], "must be 0 (the estimate) or lie in [0.5, 1)"),
+        (["safety.shield_confidence=0.95"], "needs safety.shield above 0"),
+        (["safety.shield=0.5", "safety.shield_confidence=1.0"], "safety.shield_confidence = 1.0"),
+    ],
+)
+def test_bad_shield_confidence_is_a_one_line_error(over, fragment):
+    from deepqsq.config.loader import load_config
+    from deepqsq.errors import ConfigError
+
+    with pytest.raises(ConfigError) as err:
+        load_config(None, over)
+    assert fragment in str(err.value) and "\n" not in str(err.value)

@@ -78,7 +78,8 @@ def load_runs(directory: str | Path) -> list[RunLog]:
         raise ValueError(f"{d}: no benchmark metric (train with benchmark.metric: rm)") from None
     setting = Setting(s["window"], s["total_steps"], s["ticks"])
     config = yaml.safe_load((d / "config.yaml").read_text())
-    env_map = int((config.get("env", {}).get("kwargs") or {}).get("map", 1))
+    kwargs = config.get("env", {}).get("kwargs") or {}
+    env_map = int(kwargs.get("map", 1 if "Office" in str(config.get("env", {}).get("id", "")) else 0))
     n = len(summary["normalized_reward"])
     tick = setting.total_steps / setting.ticks
     curves: list[list[float | None]] = [[None] * setting.ticks for _ in range(n)]
@@ -163,7 +164,8 @@ def summarize(name: str, runs: Sequence[RunLog]) -> LearnerResult:
     """Pool ``runs`` (one budget) into a :class:`LearnerResult`.
 
     Raises:
-        ValueError: For runs with different budgets or windows, or no runs.
+        ValueError: For runs with different budgets or windows, no runs, or no tick
+            every run reached.
 
     """
     if not runs:
@@ -171,7 +173,10 @@ def summarize(name: str, runs: Sequence[RunLog]) -> LearnerResult:
     setting = runs[0].setting
     if any(r.setting != setting for r in runs):
         raise ValueError(f"{name}: the runs were trained with different budgets or windows")
-    return LearnerResult(name, list(runs), percentiles([r.curve for r in runs], setting))
+    rows = percentiles([r.curve for r in runs], setting)
+    if not rows:
+        raise ValueError(f"{name}: no tick of the budget was reached by every run")
+    return LearnerResult(name, list(runs), rows)
 
 
 def published_curves(folder: str | Path, suite: str) -> dict[str, list[tuple[float, float, float, float]]]:

@@ -213,6 +213,8 @@ def tick_values(
             out[index] = sum(window) / len(window)
 
     for i, (length, reward) in enumerate(zip(lengths, rewards, strict=True)):
+        if length <= 0:  # only ε-moves, then cut: no env step to share the reward over
+            continue
         value = (reward / length) / opt[i % len(opt)]
         end = steps + length
         if end % tick == 0:

@@ -175,7 +175,16 @@ def _check_ranges(c: Config) -> None:
     s = c.safety
     need(s.beta >= 0, "safety.beta", f"= {s.beta} must be 0 or more")
     need(0.0 <= s.shield <= 1.0, "safety.shield", f"= {s.shield} must lie in [0, 1]")
-    need(0.0 <= s.shield_confidence < 1.0, "safety.shield_confidence", f"= {s.shield_confidence} must lie in [0, 1)")
+    need(
+        s.shield_confidence == 0.0 or 0.5 <= s.shield_confidence < 1.0,
+        "safety.shield_confidence",
+        f"= {s.shield_confidence} must be 0 (the estimate) or lie in [0.5, 1)",
+    )
+    need(
+        s.shield_confidence == 0.0 or s.shield > 0.0,
+        "safety.shield_confidence",
+        f"= {s.shield_confidence} needs safety.shield above 0 (the shield is off)",
+    )
     need(s.horizon >= 1, "safety.horizon", f"= {s.horizon} must be at least 1")
     need(0 < s.network_lr <= 1, "safety.network_lr", f"= {s.network_lr} must lie in (0, 1]")
     need(s.mixture_components >= 1, "safety.mixture_components", "must be at least 1")

@@ -178,7 +178,7 @@ class SafetyConfig:
     Applies to the greedy and the random branch of every selector."""
     shield_confidence: float = 0.0
     """Tabular, with safety.shield: block an action only when, at this one-sided
-    confidence level in [0, 1), its probability of a safe next state is below the
+    confidence level in [0.5, 1), its probability of a safe next state is below the
     threshold (the Wilson upper bound from its tries is below safety.shield), so a move
     that slipped into danger in a few unlucky tries is tried again. 0: the point
     estimate (a single try can block a move for good)."""

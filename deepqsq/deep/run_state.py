@@ -157,6 +157,7 @@ class DeepRun:
         self.product.reset(rows, self.rng)
         self.active[rows] = True
         self.ep[rows] = 0.0
+        self.disc[rows] = 1.0
         if self.plan is not None:
             self.plan.see(self.env.state[rows])
         if self.safety is not None and self.safety.observed:
@@ -202,7 +203,7 @@ class DeepRun:
         self.disc[...] = s["disc"]
         self.violated[...] = s["violated"]
         self.env_steps, self.vector_steps = s["counters"]
-        self.ep[...], self.started = s["episodes"]
+        self.ep[...], self.started = s.get("episodes", (0.0, True))
 
 
 def episode_stats(runs: list[DeepRun], explore: float) -> dict[str, np.ndarray]:

@@ -119,7 +119,7 @@ class DQNRunner:
             return
         done = self.task.done[run.product.e[ended]]
         for row, is_done in zip(ended, done, strict=True):
-            outcome = 1 if is_done else (2 if out.terminated[row] else 0)
+            outcome = (1 if is_done else 2) if out.terminated[row] else 0
             self._log.append((index, int(ep[row, 0]), int(ep[row, 1]), float(ep[row, 2]), OUTCOMES[outcome]))
         run.restart_rows(ended)
 

@@ -169,7 +169,8 @@ def shield_quantile(confidence: float) -> float:
 @njit(cache=True, inline="always")
 def wilson_upper(p: float, n: int, z: float) -> float:
     """The upper end of the Wilson score interval of a proportion ``p`` seen in ``n``
-    tries at normal quantile ``z`` (``z = 0``: ``p`` itself).
+    tries at normal quantile ``z`` (``z = 0``: ``p`` itself). Exact for 0/1 outcomes;
+    with fractional safety statuses (``safety.noisy_labels``) an approximation.
     """
     if z <= 0.0:
         return p

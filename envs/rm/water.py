@@ -221,11 +221,11 @@ class WaterWorldEnv(gym.Env):
 
         return WaterBatchEnv(self.world.resized(n), aps, unsafe)
 
-    # The state of the one copy (read by tests and renderers).
-    agent_pos = property(lambda self: self.world.agent_pos[0])
-    agent_vel = property(lambda self: self.world.agent_vel[0])
-    pos = property(lambda self: self.world.pos[0])
-    vel = property(lambda self: self.world.vel[0])
+    # The state of the one copy (copies; read by tests and renderers).
+    agent_pos = property(lambda self: self.world.agent_pos[0].copy())
+    agent_vel = property(lambda self: self.world.agent_vel[0].copy())
+    pos = property(lambda self: self.world.pos[0].copy())
+    vel = property(lambda self: self.world.vel[0].copy())
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
