@@ -40,6 +40,7 @@ def main() -> int:
     p.add_argument("--published", type=Path, default=PUBLISHED, help="folder with <suite>-<agent>.txt")
     p.add_argument("--figure", type=Path)
     p.add_argument("--profile", type=Path)
+    p.add_argument("--profile-at", type=int, help="env steps at which to compare the runs (default: the end)")
     p.add_argument("--title", default="")
     args = p.parse_args()
     try:
@@ -65,7 +66,7 @@ def main() -> int:
         report.plot_curves(results, published, args.figure, title)
         print(f"figure: {args.figure}")
     if args.profile:
-        if report.plot_profiles(results, args.profile, title):
+        if report.plot_profiles(results, args.profile, title, args.profile_at):
             print(f"profile: {args.profile}")
         else:
             print("profile: rliable is not installed (pip install 'deepqsq[bench]')", file=sys.stderr)

@@ -280,6 +280,8 @@ def test_the_report_pools_a_comparison_by_learner_and_renormalizes_water(tmp_pat
     assert best == {1: pytest.approx(1 / 80)}
     # a's completions (1/100 per step) over b's best (1/80): 0.8 once the window holds them
     assert a.final == pytest.approx(0.8) and b.final == pytest.approx(1.0)
+    assert a.at(None) == a.final == a.at(400) and a.at(0) == 0.0  # the profile's "value at steps"
+    assert report.summarize("b", [b]).finals_by_map(400) == [[pytest.approx(1.0)]]
 
     script = ["scripts/rm_benchmark.py", "--compare", str(cmp), "--suite", "office-single"]
     out = subprocess.run([sys.executable, *script], capture_output=True, text=True, check=True).stdout

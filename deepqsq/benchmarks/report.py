@@ -60,6 +60,15 @@ class RunLog:
         """The last filled tick (0 when none is)."""
         return next((v for v in reversed(self.curve) if v is not None), 0.0)
 
+    def at(self, steps: int | None) -> float:
+        """The curve at the last filled tick at or before ``steps`` env steps (None: the
+        final value; 0 when no tick is filled by then).
+        """
+        if steps is None:
+            return self.final
+        n = int(steps // (self.setting.total_steps / self.setting.ticks))
+        return next((v for v in reversed(self.curve[:n]) if v is not None), 0.0)
+
 
 def load_runs(directory: str | Path) -> list[RunLog]:
     """Every run of one run directory (``benchmark.metric: rm``).
@@ -149,10 +158,11 @@ class LearnerResult:
         """Env steps where the median first reaches 0.9 and 0.95 (None: never)."""
         return {str(lv): first_reaching(self.rows, lv) for lv in (0.9, 0.95)}
 
-    def finals_by_map(self) -> list[list[float]]:
+    def finals_by_map(self, steps: int | None = None) -> list[list[float]]:
+        """The runs' values at ``steps`` (None: final), one list per map."""
         by_map: dict[int, list[float]] = {}
         for r in self.runs:
-            by_map.setdefault(r.map, []).append(r.final)
+            by_map.setdefault(r.map, []).append(r.at(steps))
         return [by_map[m] for m in sorted(by_map)]
 
     def iqm(self):
@@ -244,9 +254,9 @@ def plot_curves(results: Sequence[LearnerResult], published: dict, path: str | P
     plt.close(fig)
 
 
-def plot_profiles(results: Sequence[LearnerResult], path: str | Path, title: str) -> bool:
-    """Performance profiles of the final values (rliable, 95% bootstrap bands); False
-    when rliable is not installed.
+def plot_profiles(results: Sequence[LearnerResult], path: str | Path, title: str, steps: int | None = None) -> bool:
+    """Performance profiles (rliable, 95% bootstrap bands) of the runs' values at
+    ``steps`` env steps (None: the final values); False when rliable is not installed.
     """
     try:
         from rliable import library as rly
@@ -263,18 +273,19 @@ def plot_profiles(results: Sequence[LearnerResult], path: str | Path, title: str
     taus = np.linspace(0.0, 1.1, 45)
     scores = {}
     for res in results:
-        per_map = res.finals_by_map()
+        per_map = res.finals_by_map(steps)
         width = max(len(f) for f in per_map)
         scores[res.name] = np.stack([np.resize(np.asarray(f, float), width) for f in per_map], axis=1)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", FutureWarning)
         profiles, cis = rly.create_performance_profile(scores, taus, reps=500)
     fig, ax = plt.subplots(figsize=(6, 3.6))
+    when = "final" if steps is None else f"at {steps:,} steps:"
     plot_utils.plot_performance_profiles(
-        profiles, taus, performance_profile_cis=cis, ax=ax, xlabel=r"final reward per step / optimal ($\tau$)"
+        profiles, taus, performance_profile_cis=cis, ax=ax, xlabel=rf"{when} reward per step / optimal ($\tau$)"
     )
     ax.set_title(title)
-    ax.legend([r.name for r in results], fontsize=7, loc="lower left")
+    ax.legend(ax.get_lines()[: len(results)], [r.name for r in results], fontsize=7, loc="lower left")
     fig.tight_layout()
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
