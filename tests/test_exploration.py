@@ -36,7 +36,8 @@ def test_counterfactual_update_by_hand():
     accepting set is an accepting transition of the E-LDGBA (reward 1 - r_F, discount
     r_F): from "nothing seen" (the run's own state) and from "b seen" (which completes
     the round); from "a seen" it is nothing new (reward 0, gamma_F). The sink is not
-    updated; without the option only the run's own state is."""
+    updated (it starts at 0, not q_init: its value is known); without the option only
+    the run's own state is."""
     r_F, q0 = 0.9, 0.5
     prep, runner, s0, e0 = _one_step(
         [*LINE, f"task.r_F={r_F}", "agent.counterfactual=true", f"agent.q_init={q0}"], RIGHT
@@ -50,7 +51,7 @@ def test_counterfactual_update_by_hand():
     got = {}
     for e in range(auto.n_states):
         if auto.sink[e]:
-            assert runner.q.count[0, s0, e].sum() == 0 and (runner.q.q[0, s0, e] == q0).all()
+            assert runner.q.count[0, s0, e].sum() == 0 and (runner.q.q[0, s0, e] == 0.0).all()  # known: 0
             continue
         assert runner.q.count[0, s0, e, RIGHT] == 1 and runner.q.count[0, s0, e].sum() == 1
         got[e] = runner.q.q[0, s0, e, RIGHT]

@@ -304,7 +304,7 @@ def test_the_craft_dqn_benchmark_config_runs_and_reports_the_metric(tmp_path):
     from deepqsq.training.run import train
 
     over = ["train.episodes=2", "train.steps_per_episode=30", "dqn.n_envs=4", "dqn.learning_starts=64"]
-    over += ["dqn.batch_size=32"]
+    over += ["dqn.batch_size=32", "agent.planning_sweeps=2", "safety.refresh_interval=10"]
     train(load_config("configs/benchmarks/craft_t10_dqn.yaml", over), tmp_path / "run", progress=False)
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["normalized_setting"]["total_steps"] == 2 * 30 * 4

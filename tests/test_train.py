@@ -23,9 +23,21 @@ from deepqsq.training.run import prepare, train
 from deepqsq.training.trainer import Interrupted, Trainer
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def _tabular_config(path) -> bool:
+    """A training config (not a comparison spec) of the tabular learner."""
+    import yaml
+
+    data = yaml.safe_load(path.read_text()) or {}
+    return "variants" not in data and (data.get("agent") or {}).get("kind", "tabular") == "tabular"
+
+
 CONFIGS = sorted(
-    p for p in (ROOT / "configs").rglob("*.yaml") if "deep" not in p.parts and "compare" not in p.parts
-)  # deep: test_deep.py; compare specs: test_compare.py
+    p
+    for p in (ROOT / "configs").rglob("*.yaml")
+    if "deep" not in p.parts and "compare" not in p.parts and _tabular_config(p)
+)  # deep: test_deep.py and test_rm_metric.py (the benchmark's deep configs); compare specs: test_compare.py
 TINY = ["train.episodes=4", "train.steps_per_episode=50", "train.runs=2", "train.plots=false"]
 
 

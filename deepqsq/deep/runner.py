@@ -91,11 +91,11 @@ class DQNRunner:
     def advance(self, steps: int) -> None:
         for _ in range(steps):
             for index, run in enumerate(self.state):
-                self._step(index, run)
+                self._step(run, index)
 
-    def _step(self, index: int, run: DeepRun) -> None:
-        """One vector step of a run, the updates due, and (``train.autoreset``) the
-        restart of the copies whose episode ended.
+    def _step(self, run: DeepRun, index: int = 0) -> None:
+        """One vector step of run number ``index``, the updates due, and
+        (``train.autoreset``) the restart of the copies whose episode ended.
         """
         cfg = self.config.dqn
         out, rows = collect_step(

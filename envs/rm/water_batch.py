@@ -2,7 +2,7 @@
 (:class:`WaterBatchEnv`, a :class:`deepqsq.product.batch_env.BatchEnv`) and the native
 gymnasium vector env (:class:`WaterWorldVectorEnv`, ``gymnasium.make_vec``).
 
-Both step :class:`envs.rm.water.WaterArrays`, the physics the single env steps, so a
+Both step :class:`envs.rm.water_physics.WaterArrays`, the physics the single env steps, so a
 copy here and a single env given the same actions see the same states and events
 (``tests/test_water_world.py``).
 """
@@ -18,14 +18,16 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from deepqsq.errors import EnvError
-from envs.rm.water import COLOURS, MAPS, WaterArrays, _read_state, colour_labels, published_map
+from envs.rm import published_map
+from envs.rm.water_maps import MAPS
+from envs.rm.water_physics import COLOURS, WaterArrays, colour_labels, read_state
 
 
 class WaterBatchEnv:
     """Copies of the Water world; the events of the last step are the letters.
 
     Args:
-        world: The :class:`~envs.rm.water.WaterArrays` of the copies.
+        world: The :class:`~envs.rm.water_physics.WaterArrays` of the copies.
         aps: The task's propositions; unsafe: its unsafe labels.
 
     """
@@ -93,7 +95,7 @@ class WaterWorldVectorEnv(VectorEnv):
     metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
     def __init__(self, num_envs: int = 1, max_episode_steps: int | None = None, map=None, state: Any = None, **_):
-        s = _read_state(published_map("water world", map, state, "state", MAPS, EnvError) or state)
+        s = read_state(published_map("water world", map, state, "state", MAPS, EnvError) or state)
         self.world = WaterArrays(s, int(num_envs))
         self.num_envs = int(num_envs)
         self.max_episode_steps = max_episode_steps
