@@ -310,3 +310,27 @@ def test_the_craft_dqn_benchmark_config_runs_and_reports_the_metric(tmp_path):
     assert summary["normalized_setting"]["total_steps"] == 2 * 30 * 4
     assert summary["normalized_optimal"] == pytest.approx(0.016092, abs=5e-6)  # docs/reward_machines.md, M1
     assert len(summary["normalized_reward"]) == 1
+
+
+@pytest.mark.parametrize(
+    "suite, maps, runs", [("office", {1}, 60), ("craft", set(range(1, 11)), 6), ("water", {1, 2, 3}, 2)]
+)
+def test_the_benchmark_comparison_specs_validate_and_name_their_maps(suite, maps, runs):
+    """``configs/benchmarks/<suite>_compare.yaml``: every variant's config is valid, the
+    variants are named ``"<learner> / M<map>"`` with the map they set (the report pools
+    by that name), and the runs per variant are the published ones."""
+    import yaml
+
+    from deepqsq.compare.spec import load_spec
+
+    spec = load_spec(f"configs/benchmarks/{suite}_compare.yaml")
+    tasks = spec.tasks()
+    assert spec.runs == runs and len(tasks) == runs * len(spec.variants)
+    seen = set()
+    for task in tasks:
+        config = yaml.safe_load(task.config_yaml)
+        m = (config["env"].get("kwargs") or {}).get("map", 1)
+        if " / M" in task.variant:
+            assert task.variant.endswith(f" / M{m}")
+        seen.add(m)
+    assert seen == maps
