@@ -111,10 +111,10 @@ class DQNRunner:
         ep[rows, 0] += 1
         ep[rows, 1] += (out.valid & ~out.epsilon)[rows]
         ep[rows, 2] += out.reward[rows]
-        ended = out.terminated | out.truncated
+        ends = (out.terminated | out.truncated)[rows]
         if self.autoreset.max_steps:
-            ended |= ep[:, 0] >= self.autoreset.max_steps
-        ended = np.flatnonzero(ended & np.isin(np.arange(len(ended)), rows))
+            ends |= ep[rows, 0] >= self.autoreset.max_steps
+        ended = rows[ends]
         if not len(ended):
             return
         done = self.task.done[run.product.e[ended]]

@@ -12,7 +12,12 @@ values, a description of its geometry (:attr:`BatchEnv.kind`):
   (the navigation world's ``envs.nav.batch.NavBatchEnv``);
 * ``model``: an exact model without geometry (learned safety values unavailable);
 * ``generic``: any gymnasium environment, copies stepped one by one
-  (:class:`GymBatchEnv`; learned safety values unavailable).
+  (:class:`GymBatchEnv`; learned safety values unavailable);
+* ``water``: the Water world's copies (``envs.rm.water_batch.WaterBatchEnv``).
+
+Worlds whose rows carry a bit mask of their own labels (the navigation and Water
+worlds) share :class:`LabelMaskRows`: the mask is looked up in tables built once by
+:func:`label_mask_tables`.
 """
 
 from __future__ import annotations
@@ -59,6 +64,51 @@ class BatchEnv(Protocol):
         of the wrapped environment, not a terminal state); all False for environments
         without one.
         """
+
+
+def label_mask_tables(names: Sequence[str], aps: Sequence[str], unsafe: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
+    """For every bit mask over a world's label ``names``: its letter over the task's
+    propositions ``aps`` and whether it carries an ``unsafe`` label.
+
+    Returns:
+        int64 ``(2**len(names),)`` letters and bool ``(2**len(names),)`` unsafe flags.
+
+    """
+    size = 1 << len(names)
+    letter_of = np.zeros(size, dtype=np.int64)
+    unsafe_of = np.zeros(size, dtype=bool)
+    bad = set(unsafe)
+    for m in range(size):
+        labels = {p for i, p in enumerate(names) if (m >> i) & 1}
+        letter_of[m] = sum(1 << i for i, p in enumerate(aps) if p in labels)
+        unsafe_of[m] = bool(labels & bad)
+    return letter_of, unsafe_of
+
+
+class LabelMaskRows:
+    """The label side of a :class:`BatchEnv` whose rows hold a label bit mask
+    ``_mask`` (int64 ``(n,)``), looked up in ``letter_of`` / ``unsafe_of``
+    (:func:`label_mask_tables`); every action is available (``_available``) and
+    nothing truncates.
+    """
+
+    n: int
+    letter_of: np.ndarray
+    unsafe_of: np.ndarray
+    _mask: np.ndarray
+    _available: np.ndarray
+
+    def letters(self) -> np.ndarray:
+        return self.letter_of[self._mask]
+
+    def available(self) -> np.ndarray:
+        return self._available
+
+    def unsafe(self) -> np.ndarray:
+        return self.unsafe_of[self._mask]
+
+    def truncated(self) -> np.ndarray:
+        return np.zeros(self.n, dtype=bool)
 
 
 class ModelBatchEnv:

@@ -8,8 +8,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from deepqsq.product.batch_env import LabelMaskRows, label_mask_tables
 
-class NavBatchEnv:
+
+class NavBatchEnv(LabelMaskRows):
     """Copies of the continuous navigation world; states are positions.
 
     Args:
@@ -25,15 +27,7 @@ class NavBatchEnv:
         self.n = int(n)
         self.n_actions = world.headings
         self.feature_dim = 2
-        names = world.label_names
-        # Map the world's label masks to task letters and unsafe flags, once.
-        size = 1 << len(names)
-        self.letter_of = np.zeros(size, dtype=np.int64)
-        self.unsafe_of = np.zeros(size, dtype=bool)
-        for m in range(size):
-            labels = {p for i, p in enumerate(names) if (m >> i) & 1}
-            self.letter_of[m] = sum(1 << i for i, p in enumerate(aps) if p in labels)
-            self.unsafe_of[m] = bool(labels & set(unsafe))
+        self.letter_of, self.unsafe_of = label_mask_tables(world.label_names, aps, unsafe)
         self.pos = np.zeros((self.n, 2))
         self._mask = np.zeros(self.n, dtype=np.int64)
         self._available = np.ones((self.n, self.n_actions), dtype=bool)
@@ -49,18 +43,6 @@ class NavBatchEnv:
 
     def features(self) -> np.ndarray:
         return self.pos.astype(np.float32)
-
-    def letters(self) -> np.ndarray:
-        return self.letter_of[self._mask]
-
-    def available(self) -> np.ndarray:
-        return self._available
-
-    def unsafe(self) -> np.ndarray:
-        return self.unsafe_of[self._mask]
-
-    def truncated(self) -> np.ndarray:
-        return np.zeros(self.n, dtype=bool)
 
     def unsafe_at(self, pos: np.ndarray) -> np.ndarray:
         """bool: positions that are unsafe (for Monte Carlo checks)."""

@@ -18,12 +18,13 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from deepqsq.errors import EnvError
+from deepqsq.product.batch_env import LabelMaskRows, label_mask_tables
 from envs.rm import published_map
 from envs.rm.water_maps import MAPS
-from envs.rm.water_physics import COLOURS, WaterArrays, colour_labels, read_state
+from envs.rm.water_physics import COLOURS, WaterArrays, read_state
 
 
-class WaterBatchEnv:
+class WaterBatchEnv(LabelMaskRows):
     """Copies of the Water world; the events of the last step are the letters.
 
     Args:
@@ -40,13 +41,7 @@ class WaterBatchEnv:
         self.n_actions = 5
         self.feature_dim = world.feature_dim
         self._aps, self._unsafe_labels = tuple(aps), tuple(unsafe)
-        size = 1 << len(COLOURS)  # colour bit masks -> task letters and unsafe flags, once
-        self.letter_of = np.zeros(size, dtype=np.int64)
-        self.unsafe_of = np.zeros(size, dtype=bool)
-        for m in range(size):
-            labels = set(colour_labels(m))
-            self.letter_of[m] = sum(1 << i for i, p in enumerate(aps) if p in labels)
-            self.unsafe_of[m] = bool(labels & set(unsafe))
+        self.letter_of, self.unsafe_of = label_mask_tables(COLOURS, aps, unsafe)
         self._mask = np.zeros(self.n, dtype=np.int64)
         self._available = np.ones((self.n, self.n_actions), dtype=bool)
 
@@ -61,18 +56,6 @@ class WaterBatchEnv:
 
     def features(self) -> np.ndarray:
         return self.world.features()
-
-    def letters(self) -> np.ndarray:
-        return self.letter_of[self._mask]
-
-    def available(self) -> np.ndarray:
-        return self._available
-
-    def unsafe(self) -> np.ndarray:
-        return self.unsafe_of[self._mask]
-
-    def truncated(self) -> np.ndarray:
-        return np.zeros(self.n, dtype=bool)
 
     def resized(self, n: int) -> WaterBatchEnv:
         """``n`` fresh copies of the same map."""
