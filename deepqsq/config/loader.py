@@ -231,6 +231,15 @@ def _check_ranges(c: Config) -> None:
     need(d.huber_delta > 0, "dqn.huber_delta", "must be positive")
     need(d.grad_clip >= 0, "dqn.grad_clip", "must be 0 or more")
     need(d.n_envs >= 1, "dqn.n_envs", f"= {d.n_envs} must be at least 1")
+    need(1 <= d.n_step <= 100, "dqn.n_step", f"= {d.n_step} must lie in [1, 100]")
+    if c.agent.kind == "dqn" and d.n_step > 1:
+        for ok, what in (
+            (not c.safety.enabled, "learned safety values (set safety.enabled=false)"),
+            (c.agent.planning_sweeps == 0, "planning (set agent.planning_sweeps=0)"),
+            (c.bonus.kind != "rnd", "the novelty bonus (bonus.kind: rnd)"),
+            (not c.task.shaping, "shaping (set task.shaping=false)"),
+        ):
+            need(ok, "dqn.n_step", f"= {d.n_step}: n-step transitions do not work with {what}; use dqn.n_step=1")
 
 
 ONLY_FOR_KIND: dict[str, tuple[tuple[str, str, str], ...]] = {

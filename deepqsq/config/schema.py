@@ -143,6 +143,11 @@ class DQNConfig:
     """Gradient-norm clipping (0: none)."""
     n_envs: int = 8
     """Environments per run, stepped together."""
+    n_step: int = 1
+    """Environment moves per stored transition: n-step returns along each copy's own
+    moves, relabelled over the automaton states with agent.counterfactual (1: one-step
+    Double DQN). Above 1 it needs safety.enabled=false, agent.planning_sweeps=0, no
+    bonus.kind rnd and no task.shaping."""
     device: Literal["cpu", "cuda", "auto"] = "cpu"
     """Torch device; auto uses a GPU when there is one."""
 

@@ -7,7 +7,8 @@ with learned safety values the Eq. 25 scores ``Q + beta Q_s``
 (:mod:`deepqsq.deep.novelty`); the selector (ε-greedy, Boltzmann or
 quantum: the compiled ``select_batch`` the tabular kernel also uses); the product
 step; the transitions into the replay buffer (and, with ``agent.counterfactual``, the
-relabelled ones, :mod:`deepqsq.deep.relabel`); the episode metrics.
+relabelled ones, :mod:`deepqsq.deep.relabel`; with ``dqn.n_step > 1`` the moves go
+through :class:`~deepqsq.deep.nstep.NStepQueue` instead); the episode metrics.
 
 Randomness, per step and run: two uniforms per copy for the selection, then the
 product step's draws, all from the run's own generator.
@@ -71,9 +72,16 @@ def collect_step(run: DeepRun, selector, param: float, table: np.ndarray, beta: 
         run.plan.see(env.state[rows])
     if run.safety is not None and run.safety.observed:  # grids only (safety.observed)
         run.safety.see(env.state[rows], ~env.unsafe()[rows])
-    _store(run, obs[rows], actions[rows], out, rows, prod.observe()[rows], prod.action_mask()[rows], move[rows], before)
+    queue = run.nstep
+    if queue is not None:  # dqn.n_step > 1: the moves wait for the steps after them
+        queue.record(prod, feats0, e0, actions, move & active, out.terminated | out.truncated)
+        rows1 = rows[~move[rows]]
+    else:
+        rows1 = rows
+    next_obs, next_mask = prod.observe()[rows1], prod.action_mask()[rows1]
+    _store(run, obs[rows1], actions[rows1], out, rows1, next_obs, next_mask, move[rows1], before)
     if counterfactual:
-        store_counterfactual(run.buffer, prod, live_e, feats0, e0, actions, rows, move)
+        store_counterfactual(run.buffer, prod, live_e, feats0, e0, actions, rows, move, moves=queue is None)
     _count(run, out, rows, active, move)
     return out, rows
 

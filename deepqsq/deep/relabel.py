@@ -35,6 +35,7 @@ def store_counterfactual(
     actions: np.ndarray,
     rows: np.ndarray,
     moved: np.ndarray,
+    moves: bool = True,
 ) -> None:
     """Add the relabelled transitions of one vector step to ``buffer``.
 
@@ -47,10 +48,12 @@ def store_counterfactual(
         actions: int ``(n,)``: the actions taken.
         rows: int ``(m,)``: the rows that were active.
         moved: bool ``(n,)``: the row's environment moved.
+        moves: Relabel the environment moves too (False: ``dqn.n_step > 1``, where
+            :class:`~deepqsq.deep.nstep.NStepQueue` relabels them as whole segments).
 
     """
     task, auto, env = product.task, product.auto, product.env
-    moved_rows = rows[moved[rows]]
+    moved_rows = rows[moved[rows]] if moves else rows[:0]
     if len(moved_rows):
         r = np.repeat(moved_rows, len(live_e))
         e_c = np.tile(live_e, len(moved_rows))

@@ -9,6 +9,7 @@ import torch
 
 from deepqsq.deep.dqn import DQN
 from deepqsq.deep.novelty import RND
+from deepqsq.deep.nstep import NStepQueue
 from deepqsq.deep.plan import ModelPlan
 from deepqsq.deep.replay import ReplayBuffer
 from deepqsq.deep.safety import LearnedSafety
@@ -89,6 +90,10 @@ class DeepRun:
 
             tables = product_tables(self.env.model, task)
             self.plan = ModelPlan(self.env, tables, self.product.n_actions, config.agent.planning_sweeps)
+        self.nstep = None
+        if d.n_step > 1:
+            live_e = np.flatnonzero(~task.automaton.sink & ~task.terminal)
+            self.nstep = NStepQueue(d.n_step, live_e, config.agent.counterfactual)
         self.active = np.zeros(d.n_envs, dtype=bool)
         self.acc = np.zeros(N_ACC)
         self.disc = np.ones(d.n_envs)
@@ -146,6 +151,8 @@ class DeepRun:
         self.acc[:] = 0.0
         self.disc[:] = 1.0
         if not keep_going:
+            if self.nstep is not None:
+                self.nstep.flush(self.buffer, self.product)
             self.restart_rows(np.arange(self.env.n))
             self.violated[:] = False
             self.started = True
@@ -181,6 +188,7 @@ class DeepRun:
             "violated": self.violated.copy(),
             "counters": (self.env_steps, self.vector_steps),
             "episodes": (self.ep.copy(), self.started),
+            "nstep": None if self.nstep is None else self.nstep.state_dict(),
         }
 
     def load_state_dict(self, s: dict) -> None:
@@ -204,6 +212,8 @@ class DeepRun:
         self.violated[...] = s["violated"]
         self.env_steps, self.vector_steps = s["counters"]
         self.ep[...], self.started = s.get("episodes", (0.0, True))
+        if self.nstep is not None:
+            self.nstep.load_state_dict(s["nstep"])
 
 
 def episode_stats(runs: list[DeepRun], explore: float) -> dict[str, np.ndarray]:

@@ -18,7 +18,8 @@ The pieces, one file each (as Stable-Baselines3 splits DQN):
 
 * collection, one vector step: :func:`deepqsq.deep.collect.collect_step`;
 * replay and relabelling: :class:`~deepqsq.deep.replay.ReplayBuffer`,
-  :func:`deepqsq.deep.relabel.store_counterfactual`;
+  :func:`deepqsq.deep.relabel.store_counterfactual`, n-step segments
+  (:class:`~deepqsq.deep.nstep.NStepQueue`);
 * the update schedule: :func:`deepqsq.deep.update.maybe_update`;
 * evaluation: the learner contract's three members here, everything else in
   :mod:`deepqsq.learners.evaluation`;
@@ -104,6 +105,8 @@ class DQNRunner:
         maybe_update(run, cfg, self.device)
         if self.autoreset.on:
             self._restart_ended(index, run, out, rows)
+        if run.nstep is not None:
+            run.nstep.commit(run.buffer, run.product)
 
     def _restart_ended(self, index: int, run: DeepRun, out, rows: np.ndarray) -> None:
         """Log and restart the copies of ``run`` whose episode ended with this step."""
@@ -117,6 +120,8 @@ class DQNRunner:
         ended = rows[ends]
         if not len(ended):
             return
+        if run.nstep is not None:
+            run.nstep.mark_stop(ended)
         done = self.task.done[run.product.e[ended]]
         for row, is_done in zip(ended, done, strict=True):
             outcome = (1 if is_done else 2) if out.terminated[row] else 0
