@@ -514,3 +514,31 @@ def test_monte_carlo_acts_by_q_plus_beta_qs_when_asked(monkeypatch):
     taken.clear()
     monte_carlo(runner, episodes=20, horizon=5, safe=False)
     assert (np.concatenate(taken) == net.net[-1].out_features - 1).all()
+
+
+def test_dueling_network_is_value_plus_centred_advantages():
+    from deepqsq.deep.networks import DuelingQ
+
+    torch.manual_seed(0)
+    net = DuelingQ(6, [16, 8], 5)
+    x = torch.randn(7, 6)
+    h = net.body(x)
+    v, a = net.value(h), net.advantage(h)
+    q = net(x)
+    assert torch.allclose(q, v + a - a.mean(dim=1, keepdim=True), atol=1e-6)
+    assert torch.allclose(q.mean(dim=1, keepdim=True), v, atol=1e-6)  # the advantages average to 0
+    assert (q.argmax(dim=1) == a.argmax(dim=1)).all()
+    assert [m.out_features for m in net.body.modules() if isinstance(m, torch.nn.Linear)] == [16, 8]
+
+
+def test_dqn_dueling_key_builds_and_trains_a_dueling_network(tmp_path):
+    from deepqsq.deep.networks import DuelingQ
+
+    config = load_config(ROOT / "configs" / "deep" / "grid20_dqn.yaml", [*TINY, "dqn.dueling=true"])
+    runner = prepare(config).runner
+    assert isinstance(runner.state[0].dqn.q, DuelingQ)
+    before = [p.detach().clone() for p in runner.state[0].dqn.q.parameters()]
+    runner.begin_episode(1)
+    runner.advance(40)
+    after = list(runner.state[0].dqn.q.parameters())
+    assert any(not torch.equal(b, a) for b, a in zip(before, after, strict=True))  # it learned

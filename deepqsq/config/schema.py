@@ -119,6 +119,9 @@ class DQNConfig:
 
     hidden: tuple[int, ...] = (256, 256)
     """Hidden layer sizes of the Q-network."""
+    dueling: bool = False
+    """A dueling Q-network: the hidden layers, then a state value and action advantages,
+    Q = V + A - mean(A) (the Reward Machines benchmark's DQN uses one)."""
     lr: float = 5e-4
     """Adam learning rate."""
     batch_size: int = 128

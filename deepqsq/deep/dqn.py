@@ -19,7 +19,7 @@ import copy
 import torch
 from torch import nn
 
-from deepqsq.deep.networks import MLP, adam
+from deepqsq.deep.networks import MLP, DuelingQ, adam
 from deepqsq.deep.replay import Batch
 
 
@@ -64,6 +64,7 @@ class DQN:
         tau: Polyak coefficient of soft updates.
         device: Torch device.
         seed: Initialisation seed.
+        dueling: A dueling network (:class:`~deepqsq.deep.networks.DuelingQ`).
 
     """
 
@@ -80,10 +81,11 @@ class DQN:
         tau: float,
         device: torch.device,
         seed: int,
+        dueling: bool = False,
     ) -> None:
         torch.manual_seed(seed)
         self.device = device
-        self.q = MLP(obs_dim, hidden, n_actions).to(device)
+        self.q = (DuelingQ if dueling else MLP)(obs_dim, hidden, n_actions).to(device)
         self.target = copy.deepcopy(self.q).requires_grad_(False)
         self.opt = adam(self.q.parameters(), lr, device)
         self.loss_fn = nn.HuberLoss(delta=huber_delta)

@@ -1,7 +1,8 @@
 """Networks of the deep learner (PyTorch): Q-network, safety status, transition model.
 
 * :class:`MLP`: the Q-network ``Q(x, .)`` over the product's flattened observation
-  (one output per product action) and the body of the others.
+  (one output per product action) and the body of the others; :class:`DuelingQ`, the
+  dueling form of the Q-network (``dqn.dueling``).
 * :class:`SafetyNet`: ``u(s)``, the probability that an environment state is safe
   (Eq. 17, or Eq. 21's average under noisy labels), from its features.
 * :class:`CategoricalTransition`: ``P̄(d | s, a)`` over the 5 grid displacements
@@ -50,6 +51,31 @@ class MLP(nn.Module):
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
         return self.net(x)
+
+
+class DuelingQ(nn.Module):
+    """A dueling Q-network (Wang et al. 2016): a ReLU body, then a state value ``V(x)``
+    and advantages ``A(x, u)`` combined as ``Q(x, u) = V(x) + A(x, u) - mean_u A(x, u)``
+    (``dqn.dueling``).
+
+    Args:
+        n_in: Input size.
+        hidden: Sizes of the body's hidden layers (at least one).
+        n_out: Actions.
+
+    """
+
+    def __init__(self, n_in: int, hidden: Sequence[int], n_out: int) -> None:
+        super().__init__()
+        *body, last = hidden
+        self.body = nn.Sequential(MLP(n_in, body, last), nn.ReLU())
+        self.value = nn.Linear(last, 1)
+        self.advantage = nn.Linear(last, n_out)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        h = self.body(x)
+        a = self.advantage(h)
+        return self.value(h) + a - a.mean(dim=-1, keepdim=True)
 
 
 class SafetyNet(nn.Module):

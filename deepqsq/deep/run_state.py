@@ -118,6 +118,7 @@ class DeepRun:
             d.tau,
             device,
             seed,
+            d.dueling,
         )
 
     def q(self, obs: np.ndarray) -> np.ndarray:
