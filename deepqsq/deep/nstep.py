@@ -20,9 +20,14 @@ the bootstrapped value of the state reached.
 With ``agent.counterfactual`` the same is done for every other live automaton state
 ``e``: the chain starts there and follows the same letters (counterfactual relabelling
 of the whole segment, :mod:`deepqsq.deep.relabel`). ε-moves and waits stay one-step
-transitions. The returns are uncorrected for the exploration along the segment (as
-in Rainbow's multi-step targets): a bias that shrinks with ε, and the reason ``n`` stays
-small.
+transitions.
+
+The returns are not corrected for the policy along the segment (as in Rainbow's
+multi-step targets). For the real chain the moves after the first are the behaviour
+policy's, a bias that shrinks with ε. For a relabelled chain they are the moves the
+copy chose for its *real* automaton state, not the greedy ones for ``e``: that bias
+does not shrink with ε, and since the rewards are not negative it mostly pulls the
+relabelled values down. Both are the reason ``n`` stays small (the Water config uses 3).
 """
 
 from __future__ import annotations
