@@ -42,6 +42,7 @@ def main() -> int:
     p.add_argument("--profile", type=Path)
     p.add_argument("--profile-at", type=int, help="env steps at which to compare the runs (default: the end)")
     p.add_argument("--title", default="")
+    p.add_argument("--budget", type=int, help="cut every run at this many env steps (runs trained with larger budgets)")
     args = p.parse_args()
     try:
         groups: dict[str, list] = {}
@@ -52,6 +53,8 @@ def main() -> int:
                 groups.setdefault(name, []).extend(runs)
         if not groups:
             raise ValueError("give run directories or --compare")
+        if args.budget:
+            report.truncate(groups, args.budget)
         if args.suite == "water-single":
             best = report.renormalize_best(groups)
             print("best reward per step by map (1 / shortest completed episode):", best)

@@ -334,3 +334,31 @@ def test_the_benchmark_comparison_specs_validate_and_name_their_maps(suite, maps
             assert task.variant.endswith(f" / M{m}")
         seen.add(m)
     assert seen == maps
+
+
+def test_the_report_cuts_a_longer_run_to_the_run_a_smaller_budget_makes(tmp_path):
+    """``report.truncate`` (``rm_benchmark.py --budget``): the first blocks of a 4-block
+    run, redrawn at a 2-block budget, equal the 2-block run of the same seed: same
+    episodes, same curve; a larger budget or a partial block is refused."""
+    from deepqsq.benchmarks import report
+    from deepqsq.config import load_config
+    from deepqsq.training.run import train
+
+    over = ["train.runs=2", "train.steps_per_episode=500"]
+    for blocks in (2, 4):
+        train(
+            load_config("configs/benchmarks/office_t3.yaml", [*over, f"train.episodes={blocks}"]),
+            tmp_path / f"b{blocks}",
+            progress=False,
+        )
+    short, long = report.load_runs(tmp_path / "b2"), report.load_runs(tmp_path / "b4")
+    assert long[0].setting.total_steps == 2_000 and len(long[0].lengths) > len(short[0].lengths)
+    groups = {"long": long}
+    report.truncate(groups, 1_000)
+    for a, b in zip(short, long, strict=True):
+        assert b.lengths == a.lengths and b.rewards == a.rewards and b.setting == a.setting
+        assert b.curve == pytest.approx(a.curve)
+    with pytest.raises(ValueError, match="not 3,000"):
+        report.truncate({"x": report.load_runs(tmp_path / "b4")}, 3_000)
+    with pytest.raises(ValueError, match="whole number"):
+        report.truncate({"x": report.load_runs(tmp_path / "b4")}, 1_250)

@@ -54,6 +54,12 @@ class RunLog:
     """Env steps of each logged episode, in order."""
     rewards: list[float] = field(default_factory=list)
     """1 for a completed episode, else 0."""
+    optimal: float = 1.0
+    """The reward per step the curve was divided by (``normalized_optimal``)."""
+    blocks: list[int] = field(default_factory=list)
+    """The training block (``train.episodes`` index, from 1) each episode was logged in."""
+    block_steps: int = 0
+    """Env steps per training block (0: unknown)."""
 
     @property
     def final(self) -> float:
@@ -95,13 +101,16 @@ def load_runs(directory: str | Path) -> list[RunLog]:
     with open(d / "normalized.csv") as f:
         for row in csv.DictReader(f):
             curves[int(row["run"])][int(round(int(row["env_steps"]) / tick)) - 1] = float(row["normalized_reward"])
-    runs = [RunLog(d, r, env_map, setting, curves[r]) for r in range(n)]
+    optimal = summary.get("normalized_optimal", 1.0)
+    block_steps = setting.total_steps // max(1, int(summary.get("episodes", 1)))
+    runs = [RunLog(d, r, env_map, setting, curves[r], optimal=optimal, block_steps=block_steps) for r in range(n)]
     if (d / "episodes.csv").exists():
         with open(d / "episodes.csv") as f:
             rows = sorted(csv.DictReader(f), key=lambda e: (int(e["run"]), int(e["index"])))
         for e in rows:
             log = runs[int(e["run"])]
             log.lengths.append(int(e["env_steps"]))
+            log.blocks.append(int(e["block"]))
             log.rewards.append(1.0 if e["outcome"] == "done" else 0.0)
     return runs
 
@@ -126,6 +135,35 @@ def load_comparison(out: str | Path) -> dict[str, list[RunLog]]:
             if (run_dir / "summary.json").exists():
                 groups.setdefault(learner, []).extend(load_runs(run_dir))
     return groups
+
+
+def truncate(groups: dict[str, list[RunLog]], budget: int) -> None:
+    """Redraw every run as if it had been trained for ``budget`` env steps (a whole
+    number of its training blocks): the episodes logged in those blocks, the ticks of
+    that budget, the same normaliser. A run is deterministic given its seed and the
+    exploration schedule counts blocks, so this is the log a run with that budget
+    makes (for Water, call :func:`renormalize_best` after it: the best episode is then
+    the best within the budget).
+
+    Raises:
+        ValueError: A run with a smaller budget, a budget that is not a whole number of
+            blocks, or a run without an episode log.
+
+    """
+    for runs in groups.values():
+        for r in runs:
+            if budget > r.setting.total_steps:
+                raise ValueError(f"{r.directory}: trained for {r.setting.total_steps:,} env steps, not {budget:,}")
+            if not r.lengths or not r.block_steps:
+                raise ValueError(f"{r.directory}: no episode log (episodes.csv) to cut at {budget:,} env steps")
+            if budget % r.block_steps:
+                raise ValueError(
+                    f"{r.directory}: {budget:,} env steps is not a whole number of {r.block_steps:,}-step blocks"
+                )
+            keep = sum(1 for b in r.blocks if b * r.block_steps <= budget)
+            r.lengths, r.rewards, r.blocks = r.lengths[:keep], r.rewards[:keep], r.blocks[:keep]
+            r.setting = Setting(r.setting.window, budget, r.setting.ticks)
+            r.curve = tick_values(r.lengths, r.rewards, r.optimal, r.setting)
 
 
 def renormalize_best(groups: dict[str, list[RunLog]]) -> dict[int, float]:
