@@ -39,11 +39,6 @@ import numpy as np
 from deepqsq.deep.replay import ReplayBuffer
 from deepqsq.product.vector import VectorProduct
 
-FIELDS = ("moved", "features", "e", "action", "letter", "next_features", "next_available", "stop")
-"""One queued vector step: per copy, whether its environment moved, the features before,
-the E-LDGBA state before, the action, the letter after, the features and available
-environment actions after, and whether its episode ended there."""
-
 
 class NStepQueue:
     """The last ``n`` vector steps of one run, emitted as n-step transitions.
@@ -65,6 +60,10 @@ class NStepQueue:
 
     def record(self, product: VectorProduct, features: np.ndarray, e: np.ndarray, actions, moved, stop) -> None:
         """Hold the vector step just taken (product *after* the step); :meth:`commit` queues it.
+
+        The held step is a dict of per-copy arrays: ``moved``, ``features`` and ``e``
+        (before), ``action``, ``letter``, ``next_features`` and ``next_available`` (after)
+        and ``stop`` (the episode ended there).
 
         Args:
             product: The run's product.

@@ -92,8 +92,7 @@ class DeepRun:
             self.plan = ModelPlan(self.env, tables, self.product.n_actions, config.agent.planning_sweeps)
         self.nstep = None
         if d.n_step > 1:
-            live_e = np.flatnonzero(~task.automaton.sink & ~task.terminal)
-            self.nstep = NStepQueue(d.n_step, live_e, config.agent.counterfactual)
+            self.nstep = NStepQueue(d.n_step, task.live, config.agent.counterfactual)
         self.active = np.zeros(d.n_envs, dtype=bool)
         self.acc = np.zeros(N_ACC)
         self.disc = np.ones(d.n_envs)

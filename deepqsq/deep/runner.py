@@ -64,7 +64,7 @@ class DQNRunner:
         self.n_actions = self.state[0].product.n_actions
         self._param = selector.parameter(1)
         self._table = selector.table(self._param, self.n_actions)
-        self.live_e = np.flatnonzero(~task.automaton.sink & ~task.terminal)
+        self.live_e = task.live
         self.autoreset = DeepAutoReset(bool(config.train.autoreset), int(config.train.max_episode_steps))
         self._log: list[tuple[int, int, int, float, str]] = []
 

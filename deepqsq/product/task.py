@@ -241,6 +241,15 @@ class Task:
         out.setflags(write=False)
         return out
 
+    @cached_property
+    def live(self) -> np.ndarray:
+        """int64 ``(k,)``: the E-LDGBA states that are neither rejecting sinks nor terminal
+        (where counterfactual relabelling starts).
+        """
+        out = np.flatnonzero(~self.automaton.sink & ~self.terminal)
+        out.setflags(write=False)
+        return out
+
     def check_propositions(self, produced: Sequence[str] | frozenset[str]) -> list[str]:
         """Formula propositions (and unsafe labels) that the environment never produces."""
         produced = frozenset(produced)
