@@ -142,6 +142,25 @@ def test_the_office_benchmark_config_runs_and_reports_the_metric(tmp_path):
     assert last == pytest.approx(summary["normalized_reward"])
 
 
+def test_a_falloff_task_is_normalised_by_the_published_readings_optimum(tmp_path):
+    """``office/t3-falloff`` (a plant pays, as published): the exact optimum the run
+    divides by is the published constant's, and the run's number is the task's."""
+    import json
+
+    from deepqsq.config import load_config
+    from deepqsq.training.run import train
+
+    over = ["train.episodes=2", "train.steps_per_episode=200", "task.name=office/t3-falloff"]
+    train(load_config("configs/benchmarks/office_t3.yaml", over), tmp_path / "run", progress=False)
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert summary["normalized_optimal"] == pytest.approx(OPTIMAL["office"]["M1"][2], rel=3e-3)
+    assert summary["normalized_optimal"] > 0.02228023860880931 * 1.25  # above ours: shorter completions
+    published = load_config("configs/benchmarks/office_t3.yaml", [*over, "benchmark.optimal=published"])
+    train(published, tmp_path / "pub", progress=False)
+    pub = json.loads((tmp_path / "pub" / "summary.json").read_text())
+    assert pub["normalized_optimal"] == OPTIMAL["office"]["M1"][2]
+
+
 @pytest.mark.parametrize(
     "extra, fragment",
     [

@@ -43,8 +43,8 @@ def _machine_and_props(spec):
     return rm, props, spec.env.endswith("WaterWorld-v0")
 
 
-def _equivalent(rm: RewardMachine, props, formula: str, several: bool) -> bool:
-    a = rm.automaton(props, _letters(props, several))
+def _equivalent(rm: RewardMachine, props, formula: str, several: bool, fall_off_pays: bool = False) -> bool:
+    a = rm.automaton(props, _letters(props, several), fall_off_pays)
     b = spot.translate(f"({formula}) & {_alphabet_formula(props, several)}")
     return spot.are_equivalent(a, b)
 
@@ -55,15 +55,33 @@ def test_the_formula_has_the_machines_language(name):
     rm, props, several = _machine_and_props(spec)
     used = {str(ap) for ap in spot.atomic_prop_collect(spot.formula(spec.formula))}
     assert used <= set(props) and rm.propositions <= set(props)
-    assert _equivalent(rm, props, spec.formula, several), name
+    assert _equivalent(rm, props, spec.formula, several, spec.fall_off_pays), name
 
 
 @pytest.mark.parametrize("name", [n for n, t in TASKS.items() if t.machine is not None])
 def test_the_formula_derived_from_a_machine_has_its_language(name):
     from deepqsq.tasks.reward_machine import machine_to_ltl
 
-    rm, props, several = _machine_and_props(get_task(name))
-    assert _equivalent(rm, props, machine_to_ltl(rm), several), name
+    spec = get_task(name)
+    rm, props, several = _machine_and_props(spec)
+    derived = machine_to_ltl(rm, spec.fall_off_pays)
+    assert _equivalent(rm, props, derived, several, spec.fall_off_pays), name
+
+
+@pytest.mark.parametrize("name", [n for n, t in TASKS.items() if t.machine is not None and not t.fall_off_pays])
+def test_a_falloff_task_exists_where_the_published_reading_differs(name):
+    """The ``-falloff`` variants are exactly the tasks whose language the published
+    code's reward for a fall-off changes (a plant in the Office, a wrong colour late in
+    Water t9 and t10)."""
+    spec = get_task(name)
+    rm, props, several = _machine_and_props(spec)
+    letters = _letters(props, several)
+    same = spot.are_equivalent(rm.automaton(props, letters), rm.automaton(props, letters, True))
+    assert same == (f"{name}-falloff" not in TASKS), name
+    if not same:
+        variant = get_task(f"{name}-falloff")
+        assert variant.machine == spec.machine and variant.number == spec.number
+        assert not _equivalent(rm, props, variant.formula, several)  # the readings differ
 
 
 def test_a_machine_with_a_cycle_has_no_derived_formula():
@@ -100,6 +118,9 @@ def test_the_machine_semantics_by_hand():
     assert rm.step(3, frozenset({"mail"})) == (4, 0.0, False)
     assert rm.step(4, frozenset({"office"})) == (None, 1.0, True)  # done, reward 1
     assert rm.step(4, frozenset({"plant"})) == (None, 0.0, True)  # no edge holds: ends, reward 0
+    assert rm.step(4, frozenset({"plant"}), fall_off_pays=True) == (None, 1.0, True)  # as published
+    assert rm.step(0, frozenset({"plant"}), fall_off_pays=True) == (None, 0.0, True)  # no edge into the end
+    assert rm.fall_off_reward(4) == 1.0 and rm.fall_off_reward(0) == 0.0
     assert rm.step(0, frozenset({"coffee", "mail"})) == (2, 0.0, False)  # the first edge in file order
     assert rm.propositions == {"coffee", "mail", "office", "plant"}
 

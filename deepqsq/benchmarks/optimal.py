@@ -49,14 +49,11 @@ def _chain(model: ExplicitMDP, rm: RewardMachine, fall_off_pays: bool):
     """Per (state, machine state) and action: successor index (-1 ended), reward, prob."""
     us = rm.states
     ui = {u: i for i, u in enumerate(us)}
-    pays = {e.src: e.reward for e in rm.edges if e.dst in rm.terminal and e.reward > 0}
     n_s, n_a, n_u = model.n_states, model.n_actions, len(us)
     rows = []  # (x, a, x1 or -1, reward, prob)
     for s, a, s1, p in zip(model.src, model.act, model.dst, model.prob, strict=True):
         for u in us:
-            nxt, r, done = rm.step(u, model.labels[s1])
-            if done and nxt is None and r == 0 and fall_off_pays:
-                r = pays.get(u, 0.0)  # the published code pays a fall-off the terminal edge's reward
+            nxt, r, done = rm.step(u, model.labels[s1], fall_off_pays)
             x, x1 = int(s) * n_u + ui[u], -1 if done else int(s1) * n_u + ui[nxt]
             rows.append((x, int(a), x1, float(r), float(p)))
     arr = np.array(rows, dtype=np.float64)

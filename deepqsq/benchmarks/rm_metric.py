@@ -308,7 +308,7 @@ def benchmark_metric(config, model, episode_rows) -> dict:
     from deepqsq.tasks import RewardMachine, get_task
 
     spec = get_task(config.task.name)
-    suite, task = spec.name.split("/")
+    suite = spec.name.split("/")[0]
     published_map = "M1" if suite == "office" else f"M{config.env.kwargs.get('map', 0)}"
     by_run: list[list] = [[] for _ in range(config.train.runs)]
     for r in episode_rows:
@@ -318,13 +318,14 @@ def benchmark_metric(config, model, episode_rows) -> dict:
     if config.benchmark.optimal == "published":
         if suite not in OPTIMAL or published_map not in OPTIMAL[suite]:
             raise ValueError(f"benchmark.optimal = published: no published constant for {suite} map {published_map}")
-        optimal = OPTIMAL[suite][published_map][int(task[1:]) - 1]
+        optimal = OPTIMAL[suite][published_map][spec.number - 1]
     elif config.benchmark.optimal == "best":
         optimal = best_reward_per_step(by_run)
     else:
         from deepqsq.benchmarks.optimal import optimal_reward_per_step
 
-        optimal = optimal_reward_per_step(model, RewardMachine.parse(spec.machine, dict(spec.rename))).value
+        rm = RewardMachine.parse(spec.machine, dict(spec.rename))
+        optimal = optimal_reward_per_step(model, rm, fall_off_pays=spec.fall_off_pays).value
     published = SETTINGS[f"{suite}-single"]
     setting = Setting(published.window, budget_steps(config), published.ticks)
     curves = []

@@ -2,10 +2,16 @@
 
 Each entry is a formula in Spot syntax over an environment's propositions, with where
 it comes from. The Reward Machines benchmark's tasks (``office/t1`` ... ``office/t4``,
-``craft/t1`` ... ``craft/t10``) carry their published machine too
+``craft/t1`` ... ``craft/t10``, ``water/t1`` ... ``water/t10``) carry their published machine too
 (:mod:`deepqsq.tasks.machines`), and ``tests/test_tasks.py`` proves each translation:
 the language of the machine (:meth:`~deepqsq.tasks.reward_machine.RewardMachine.automaton`)
 over the environment's letters equals the formula's, checked with Spot.
+
+Where the published code's reward for a step no edge matches (its issue 50, which we
+read as a bug: a plant or a wrong ball fails our tasks) changes a task's language, a
+``-falloff`` variant reads the machine as the published code runs it: ``office/t1-falloff``
+... ``office/t4-falloff``, ``water/t9-falloff``, ``water/t10-falloff``. The published
+curves were learned on that reading.
 
 The benchmark's tasks are co-safe: done after a finite prefix. Run them with
 ``task.on_accept: terminate`` to end an episode when the task is done, as the
@@ -35,6 +41,10 @@ class TaskSpec:
         description: What it asks, in words.
         machine: The published reward machine's text, or None.
         rename: The machine's letters that the environment names differently.
+        fall_off_pays: The machine read as the published code runs it: a step no edge
+            matches is paid the reward of the state's edge into the terminal state
+            (:meth:`~deepqsq.tasks.reward_machine.RewardMachine.fall_off_reward`). The
+            ``-falloff`` tasks; their published curves were learned on this reading.
 
     """
 
@@ -44,6 +54,12 @@ class TaskSpec:
     description: str
     machine: str | None = None
     rename: tuple[tuple[str, str], ...] = ()
+    fall_off_pays: bool = False
+
+    @property
+    def number(self) -> int:
+        """The task's number in its suite (``office/t3-falloff``: 3)."""
+        return int(self.name.split("/")[1].split("-")[0][1:])
 
 
 def _seq(*props: str) -> str:
@@ -58,9 +74,12 @@ def _orders(*orders: tuple[str, ...]) -> str:
     return " | ".join(_seq(*o) for o in orders)
 
 
-def _avoid(props: tuple[str, ...], avoid: str) -> str:
-    """``!avoid U (p1 & (!avoid U (p2 & ...)))``: in this order, never ``avoid`` before the end."""
-    out = props[-1]
+def _avoid(props: tuple[str, ...], avoid: str, falloff: bool = False) -> str:
+    """``!avoid U (p1 & (!avoid U (p2 & ...)))``: in this order, never ``avoid`` before the end.
+
+    With ``falloff`` the last step is ``F(pn | avoid)``: ``avoid`` then completes the task too.
+    """
+    out = f"F({props[-1]} | {avoid})" if falloff else props[-1]
     for p in reversed(props[:-1]):
         out = f"{p} & (!{avoid} U {out})" if " " not in out else f"{p} & (!{avoid} U ({out}))"
     return f"!{avoid} U ({out})" if " " in out else f"!{avoid} U {out}"
@@ -224,6 +243,52 @@ _ENTRIES += [
         _strict("d", "e", "f"),
         "yellow, cyan, magenta, touching nothing else (the single task)",
         WATER["t10"],
+    ),
+]
+
+
+def _falloff(name: str, formula: str, asks: str) -> TaskSpec:
+    """``name-falloff``: the task as the published code pays it (a step no edge matches,
+    from a state with an edge into the terminal state, completes it; the repository's
+    issue 50). ``tests/test_tasks.py`` proves ``formula`` has that machine's language.
+    """
+    base = next(t for t in _ENTRIES if t.name == name)
+    note = " (the published code's fall-off)"
+    return TaskSpec(f"{name}-falloff", base.env, formula, asks + note, base.machine, base.rename, fall_off_pays=True)
+
+
+_ANY = "(" + " | ".join(_COLOURS) + ")"
+_ENTRIES += [
+    _falloff(
+        "office/t1",
+        _avoid(("coffee", "office"), "plant", falloff=True),
+        "coffee, then the office or a plant; never a plant before the coffee",
+    ),
+    _falloff(
+        "office/t2",
+        _avoid(("mail", "office"), "plant", falloff=True),
+        "the mail, then the office or a plant; never a plant before the mail",
+    ),
+    _falloff(
+        "office/t3",
+        f"({_avoid(('coffee', 'mail', 'office'), 'plant', True)}) | "
+        f"({_avoid(('mail', 'coffee', 'office'), 'plant', True)})",
+        "coffee and the mail in either order, then the office or a plant; never a plant before both",
+    ),
+    _falloff(
+        "office/t4",
+        _avoid(("a", "b", "c", "d"), "plant", falloff=True),
+        "patrol a, b, c, then d or a plant; never a plant before c",
+    ),
+    _falloff(
+        "water/t9",
+        f"{_NONE} U ({_alone('a')} & X({_NONE} U ({_alone('b')} & X F{_ANY})))",
+        "red, then green, touching nothing else, then any colour",
+    ),
+    _falloff(
+        "water/t10",
+        f"{_NONE} U ({_alone('d')} & X({_NONE} U ({_alone('e')} & X F{_ANY})))",
+        "yellow, then cyan, touching nothing else, then any colour",
     ),
 ]
 

@@ -12,8 +12,9 @@ state ``u`` the machine reads the propositions true after a move (a set of lette
 takes the first edge of ``u``, in file order, whose formula holds; formulas are
 disjunctions (``|``, loosest) of conjunctions (``&``) of literals (``p``, ``!p``,
 ``True``, ``False``). If no edge holds, the machine falls into the terminal state and
-the episode ends with reward 0 (the published code then pays the reward of ``u``'s
-edge into the terminal state, its open issue 50; we read that as a bug, see
+the episode ends with reward 0. The published code then pays the reward of ``u``'s
+edge into the terminal state (its open issue 50): we read that as a bug, and
+``fall_off_pays=True`` reproduces it (the ``-falloff`` tasks of the registry; see
 docs/reward_machines.md). With one-character propositions, as published, the published
 test "the letter occurs in the label string" is membership. Edges out of terminal states are ignored.
 
@@ -119,18 +120,27 @@ class RewardMachine:
                     out.add(lit)
         return frozenset(out)
 
-    def step(self, u: int, letter: frozenset[str]) -> tuple[int | None, float, bool]:
+    def fall_off_reward(self, u: int) -> float:
+        """What the published code pays when no edge of ``u`` holds: the reward of
+        ``u``'s last edge (in file order) into a terminal state, 0 if it has none (the
+        code keeps one reward per pair of states, and every terminal state is one).
+        """
+        into = [e.reward for e in self.edges if e.src == u and e.dst in self.terminal]
+        return into[-1] if into else 0.0
+
+    def step(self, u: int, letter: frozenset[str], fall_off_pays: bool = False) -> tuple[int | None, float, bool]:
         """``(u', reward, done)`` after reading ``letter`` in state ``u``; ``u'`` is None
-        when the machine ends (a terminal state, or no edge holds: reward 0).
+        when the machine ends (a terminal state, or no edge holds: reward 0, or
+        :meth:`fall_off_reward` with ``fall_off_pays``).
         """
         for e in self.edges:
             if e.src == u and holds(e.formula, letter):
                 if e.dst in self.terminal:
                     return None, e.reward, True
                 return e.dst, e.reward, False
-        return None, 0.0, True
+        return None, self.fall_off_reward(u) if fall_off_pays else 0.0, True
 
-    def automaton(self, aps: Iterable[str], letters: Iterable[frozenset[str]]):
+    def automaton(self, aps: Iterable[str], letters: Iterable[frozenset[str]], fall_off_pays: bool = False):
         """The Spot Büchi automaton of the accepted words over ``letters``.
 
         States: the machine's non-terminal states, an accepting sink (the task done:
@@ -142,6 +152,8 @@ class RewardMachine:
             aps: The atomic propositions of the automaton (every proposition of the
                 letters and the formulas).
             letters: The alphabet: the sets of propositions the environment reports.
+            fall_off_pays: A step no edge matches is paid as the published code pays it
+                (:meth:`fall_off_reward`), so it completes the task where that is positive.
 
         """
         import buddy
@@ -168,7 +180,7 @@ class RewardMachine:
                 raise ValueError(f"letter {sorted(letter)} uses {sorted(unknown)}, not among the automaton's APs")
             aut.new_edge(done, done, cube(letter), [0])
             for u, i in index.items():
-                nxt, reward, ended = self.step(u, letter)
+                nxt, reward, ended = self.step(u, letter, fall_off_pays)
                 if not ended:
                     aut.new_edge(i, index[nxt], cube(letter))
                 elif reward > 0:
@@ -186,7 +198,7 @@ def _spot_condition(formula: str) -> str:
     return "(" + " | ".join(clauses) + ")"
 
 
-def machine_to_ltl(rm: RewardMachine) -> str:
+def machine_to_ltl(rm: RewardMachine, fall_off_pays: bool = False) -> str:
     """An LTL formula with the machine's language, derived edge by edge.
 
     For a machine whose edges other than self-loops form no cycle (every published
@@ -195,6 +207,8 @@ def machine_to_ltl(rm: RewardMachine) -> str:
     ``v_i``, each restricted to the letters for which it is the first edge in file
     order that holds (so simultaneous propositions go where the machine sends them);
     an edge into a terminal state is ``C_i`` alone when it pays, absent otherwise.
+    With ``fall_off_pays`` (the published code's reward, :meth:`RewardMachine.fall_off_reward`)
+    a state whose fall-off pays also exits on the letters no edge matches.
 
     Raises:
         ValueError: The machine has a cycle through two or more states.
@@ -222,6 +236,8 @@ def machine_to_ltl(rm: RewardMachine) -> str:
                     exits.append(first)
             else:
                 exits.append(f"({first} & X({phi(e.dst)}))")
+        if fall_off_pays and rm.fall_off_reward(u) > 0 and earlier:
+            exits.append(f"!({' | '.join(earlier)})")
         visiting.discard(u)
         memo[u] = f"({loop}) U ({' | '.join(exits) or '0'})"
         return memo[u]
