@@ -332,7 +332,8 @@ def test_the_craft_dqn_benchmark_config_runs_and_reports_the_metric(tmp_path):
 
 
 @pytest.mark.parametrize(
-    "suite, maps, runs", [("office", {1}, 60), ("craft", set(range(1, 11)), 6), ("water", {1, 2, 3}, 2)]
+    "suite, maps, runs",
+    [("office", {1}, 60), ("craft", set(range(1, 11)), 6), ("water", {1, 2, 3}, 2), ("water_falloff", {1, 2, 3}, 2)],
 )
 def test_the_benchmark_comparison_specs_validate_and_name_their_maps(suite, maps, runs):
     """``configs/benchmarks/<suite>_compare.yaml``: every variant's config is valid, the
