@@ -283,7 +283,9 @@ def plot_curves(results: Sequence[LearnerResult], published: dict, path: str | P
         ax.fill_between(x, [r[1] for r in res.rows], [r[3] for r in res.rows], color=colour, alpha=0.18)
     ax.set_xlabel("env steps")
     ax.set_ylabel("reward per step / optimal")
-    ax.set_ylim(0, 1.1)
+    top = max([1.0] + [r[3] for res in results for r in res.rows] + [r[3] for rows in published.values() for r in rows])
+    ax.set_ylim(0, max(1.1, 1.03 * top))  # values above 1 beat the normaliser (an ε-greedy optimum): keep them in view
+    ax.axhline(1.0, color="grey", lw=0.6, ls=":")
     ax.set_title(title)
     ax.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
