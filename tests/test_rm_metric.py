@@ -153,7 +153,9 @@ def test_a_falloff_task_is_normalised_by_the_published_readings_optimum(tmp_path
     over = ["train.episodes=2", "train.steps_per_episode=200", "task.name=office/t3-falloff"]
     train(load_config("configs/benchmarks/office_t3.yaml", over), tmp_path / "run", progress=False)
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
-    assert summary["normalized_optimal"] == pytest.approx(OPTIMAL["office"]["M1"][2], rel=3e-3)
+    t2, t3 = OPTIMAL["office"]["M1"][1:3]
+    assert summary["normalized_optimal"] == pytest.approx(t3, rel=1.2e-3)
+    assert abs(summary["normalized_optimal"] - t3) < abs(summary["normalized_optimal"] - t2)  # t3's, not t2's
     assert summary["normalized_optimal"] > 0.02228023860880931 * 1.25  # above ours: shorter completions
     published = load_config("configs/benchmarks/office_t3.yaml", [*over, "benchmark.optimal=published"])
     train(published, tmp_path / "pub", progress=False)

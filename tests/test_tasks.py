@@ -109,6 +109,27 @@ def test_a_wrong_formula_is_told_apart(name, wrong):
     assert not _equivalent(rm, props, wrong, several)
 
 
+def test_no_registered_machine_has_two_edges_from_a_state_into_terminal_states():
+    """Where it had, the published code would keep only the last edge's formula there
+    (one entry per pair of states, all terminal states one), and our semantics, which
+    test every edge, would differ from it."""
+    for name, spec in TASKS.items():
+        if spec.machine is None:
+            continue
+        rm = RewardMachine.parse(spec.machine, dict(spec.rename))
+        into = [e.src for e in rm.edges if e.dst in rm.terminal]
+        assert len(into) == len(set(into)), name
+
+
+def test_the_fall_off_reward_is_the_last_edge_into_a_terminal_state():
+    edges = [(0, 1, "a", 0), (0, 2, "b", 1), (0, 3, "c", 0.5), (0, 0, "!a & !b & !c & !d", 0)]
+    text = "0\n[1, 2, 3]\n" + "\n".join(f"({u},{v},'{f}',ConstantRewardFunction({r}))" for u, v, f, r in edges)
+    rm = RewardMachine.parse(text)
+    assert rm.fall_off_reward(0) == 0.5  # the last of the three, whatever the others pay
+    assert rm.step(0, frozenset({"d"}), fall_off_pays=True) == (None, 0.5, True)
+    assert rm.step(0, frozenset({"d"})) == (None, 0.0, True)
+
+
 def test_the_machine_semantics_by_hand():
     rm = RewardMachine.parse(get_task("office/t3").machine, OFFICE_LETTERS)
     assert rm.initial == 0 and rm.terminal == {1} and rm.states == (0, 2, 3, 4)
@@ -144,3 +165,23 @@ def test_a_bad_machine_is_a_one_line_error(text, fragment):
 def test_an_unknown_task_name_is_refused_with_a_hint():
     with pytest.raises(ConfigError, match=r"'office/t5' is not a registered task.*did you mean 'office/t"):
         get_task("office/t5")
+
+
+def test_the_tasks_command_lists_names_in_one_column_and_the_reading_in_json(capsys):
+    import json
+
+    from deepqsq.cli import main
+
+    assert main(["tasks", "office"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    names = [ln.split()[0] for ln in lines[::2]]
+    assert names == [n for n in TASKS if n.startswith("office/")] and "office/t3-falloff" in names
+    column = {ln.index("deepqsq/") for ln in lines[::2]}
+    assert len(column) == 1  # the environments line up after the longest name
+    assert main(["tasks", "--json", "water"]) == 0
+    rows = [json.loads(ln) for ln in capsys.readouterr().out.splitlines()]
+    assert {r["name"]: r["fall_off_pays"] for r in rows}["water/t10-falloff"] is True
+    assert {r["name"]: r["fall_off_pays"] for r in rows}["water/t10"] is False
+    assert main(["tasks", "kitchen"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "no suite 'kitchen'" in err[0]

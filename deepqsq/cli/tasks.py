@@ -27,9 +27,11 @@ def run(args: argparse.Namespace) -> int:
     if not specs:
         suites = sorted({n.split("/")[0] for n in TASKS})
         raise UsageError(f"tasks: no suite {args.suite!r}; choose one of {', '.join(suites)}")
+    width = max(len(t.name) for t in specs)
     for t in specs:
         if args.json:
-            print(json.dumps({"name": t.name, "env": t.env, "formula": t.formula, "description": t.description}))
+            fields = {"name": t.name, "env": t.env, "formula": t.formula, "description": t.description}
+            print(json.dumps({**fields, "fall_off_pays": t.fall_off_pays}))
         else:
-            print(f"{t.name:<11} {t.env:<25} {t.description}\n{'':<11} {t.formula}")
+            print(f"{t.name:<{width}} {t.env:<25} {t.description}\n{'':<{width}} {t.formula}")
     return 0

@@ -249,7 +249,7 @@ _ENTRIES += [
 
 def _falloff(name: str, formula: str, asks: str) -> TaskSpec:
     """``name-falloff``: the task as the published code pays it (a step no edge matches,
-    from a state with an edge into the terminal state, completes it; the repository's
+    from a state whose edge into the terminal state pays, completes it; the repository's
     issue 50). ``tests/test_tasks.py`` proves ``formula`` has that machine's language.
     """
     base = next(t for t in _ENTRIES if t.name == name)

@@ -124,6 +124,11 @@ class RewardMachine:
         """What the published code pays when no edge of ``u`` holds: the reward of
         ``u``'s last edge (in file order) into a terminal state, 0 if it has none (the
         code keeps one reward per pair of states, and every terminal state is one).
+
+        The same code also keeps one *formula* per such pair, so of two edges from ``u``
+        into terminal states it would test only the last. This class tests both; the two
+        agree on every registered machine, none of which has two such edges (a test
+        checks that).
         """
         into = [e.reward for e in self.edges if e.src == u and e.dst in self.terminal]
         return into[-1] if into else 0.0
