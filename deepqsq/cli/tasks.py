@@ -30,8 +30,8 @@ def run(args: argparse.Namespace) -> int:
     width = max(len(t.name) for t in specs)
     for t in specs:
         if args.json:
-            fields = {"name": t.name, "env": t.env, "formula": t.formula, "description": t.description}
-            print(json.dumps({**fields, "fall_off_pays": t.fall_off_pays}))
+            fields = ("name", "env", "formula", "description", "fall_off_pays")
+            print(json.dumps({f: getattr(t, f) for f in fields}))
         else:
             print(f"{t.name:<{width}} {t.env:<25} {t.description}\n{'':<{width}} {t.formula}")
     return 0

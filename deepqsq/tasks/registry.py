@@ -11,7 +11,7 @@ Where the published code's reward for a step no edge matches (its issue 50, whic
 read as a bug: a plant or a wrong ball fails our tasks) changes a task's language, a
 ``-falloff`` variant reads the machine as the published code runs it: ``office/t1-falloff``
 ... ``office/t4-falloff``, ``water/t9-falloff``, ``water/t10-falloff``. The published
-curves were learned on that reading.
+optimal constants were computed on that reading (docs/reward_machines.md).
 
 The benchmark's tasks are co-safe: done after a finite prefix. Run them with
 ``task.on_accept: terminate`` to end an episode when the task is done, as the
@@ -44,7 +44,7 @@ class TaskSpec:
         fall_off_pays: The machine read as the published code runs it: a step no edge
             matches is paid the reward of the state's edge into the terminal state
             (:meth:`~deepqsq.tasks.reward_machine.RewardMachine.fall_off_reward`). The
-            ``-falloff`` tasks; their published curves were learned on this reading.
+            ``-falloff`` tasks; the published optimal constants were computed on it.
 
     """
 
@@ -99,9 +99,13 @@ def _alone(p: str) -> str:
 _NONE = "(" + " & ".join(f"!{c}" for c in _COLOURS) + ")"
 
 
-def _strict(*props: str) -> str:
-    """The colours alone in this order, and nothing else touched in between."""
-    out = _alone(props[-1])
+def _strict(*props: str, then: str | None = None) -> str:
+    """The colours alone in this order, and nothing else touched in between.
+
+    ``then``, when given, must also hold where the last of them is touched (e.g.
+    ``X F(...)``: something after it).
+    """
+    out = _alone(props[-1]) if then is None else f"{_alone(props[-1])} & {then}"
     for p in reversed(props[:-1]):
         out = f"{_alone(p)} & X({_NONE} U ({out}))"
     return f"{_NONE} U ({out})"
@@ -282,12 +286,12 @@ _ENTRIES += [
     ),
     _falloff(
         "water/t9",
-        f"{_NONE} U ({_alone('a')} & X({_NONE} U ({_alone('b')} & X F{_ANY})))",
+        _strict("a", "b", then=f"X F{_ANY}"),
         "red, then green, touching nothing else, then any colour",
     ),
     _falloff(
         "water/t10",
-        f"{_NONE} U ({_alone('d')} & X({_NONE} U ({_alone('e')} & X F{_ANY})))",
+        _strict("d", "e", then=f"X F{_ANY}"),
         "yellow, then cyan, touching nothing else, then any colour",
     ),
 ]
