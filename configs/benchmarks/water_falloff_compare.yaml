@@ -1,7 +1,7 @@
 description: >-
   The Water single task as the published code pays it (water/t10-falloff: yellow, then
-  cyan, touching nothing else, then any colour), the task the published curves were
-  learned on: the same learner as water_compare.yaml (configs/benchmarks/water_t10.yaml),
+  cyan, touching nothing else, then any colour), the task we take the published
+  curves to be learned on: the same learner as water_compare.yaml (configs/benchmarks/water_t10.yaml),
   480,000 env steps per run (24 blocks of 20,000), 2 runs per map, maps 1-3. About 7.5
   minutes per run on one CPU core. python scripts/rm_benchmark.py --compare DIR --suite
   water-single divides every curve by the best episode of its map over these runs; keep
