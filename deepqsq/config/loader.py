@@ -240,6 +240,13 @@ def _check_ranges(c: Config) -> None:
             (not c.task.shaping, "shaping (set task.shaping=false)"),
         ):
             need(ok, "dqn.n_step", f"= {d.n_step}: n-step transitions do not work with {what}; use dqn.n_step=1")
+    if c.agent.kind == "dqn" and d.return_bound:
+        need(
+            not c.task.shaping,
+            "dqn.return_bound",
+            "= true: shaping rewards can be negative, so a return cut short is no lower bound "
+            "(set task.shaping=false or dqn.return_bound=false)",
+        )
 
 
 ONLY_FOR_KIND: dict[str, tuple[tuple[str, str, str], ...]] = {

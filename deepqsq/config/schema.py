@@ -151,6 +151,13 @@ class DQNConfig:
     moves, relabelled over the automaton states with agent.counterfactual (1: one-step
     Double DQN). Above 1 it needs safety.enabled=false, agent.planning_sweeps=0, no
     bonus.kind rnd and no task.shaping."""
+    return_bound: bool = False
+    """Bound each Double DQN target from below by the return the episode earned after the
+    transition, max(y, G) (optimality tightening's lower bound; relabelled moves get the
+    return of the same moves in their automaton state; ε-moves none). A sound bound on Q*
+    when the environment's moves are deterministic (the start may be random; refused on
+    an exact model whose moves are not); needs no task.shaping. The returns are written into the replay buffer
+    when each episode ends."""
     device: Literal["cpu", "cuda", "auto"] = "cpu"
     """Torch device; auto uses a GPU when there is one."""
 

@@ -68,6 +68,9 @@ def collect_step(run: DeepRun, selector, param: float, table: np.ndarray, beta: 
     out = prod.step(actions, active, run.rng)
     rows = np.flatnonzero(active)
     move = out.valid & ~out.epsilon
+    if run.bound is not None:  # dqn.return_bound: the letters the episode's returns follow
+        moved_rows = rows[move[rows]]
+        run.bound.moved(moved_rows, env.letters()[moved_rows])
     if run.plan is not None:
         run.plan.see(env.state[rows])
     if run.safety is not None and run.safety.observed:  # grids only (safety.observed)
@@ -79,9 +82,14 @@ def collect_step(run: DeepRun, selector, param: float, table: np.ndarray, beta: 
     else:
         rows1 = rows
     next_obs, next_mask = prod.observe()[rows1], prod.action_mask()[rows1]
-    _store(run, obs[rows1], actions[rows1], out, rows1, next_obs, next_mask, move[rows1], before)
+    positions = _store(run, obs[rows1], actions[rows1], out, rows1, next_obs, next_mask, move[rows1], before)
+    if run.bound is not None and queue is None:
+        moved1 = move[rows1]
+        noted = rows1[moved1]
+        run.bound.note(run.buffer, positions[moved1], noted, *run.bound.tags(noted), e0[noted])
     if counterfactual:
-        store_counterfactual(run.buffer, prod, live_e, feats0, e0, actions, rows, move, moves=queue is None)
+        bound = run.bound if queue is None else None
+        store_counterfactual(run.buffer, prod, live_e, feats0, e0, actions, rows, move, queue is None, bound)
     _count(run, out, rows, active, move)
     return out, rows
 
@@ -98,9 +106,9 @@ def _displacement(env, before: dict | None, rows: np.ndarray):
     return np.zeros((m, 2), np.float32), np.zeros(m, np.int64)
 
 
-def _store(run: DeepRun, obs, actions, out: VectorStep, rows, next_obs, next_mask, move, before) -> None:
+def _store(run: DeepRun, obs, actions, out: VectorStep, rows, next_obs, next_mask, move, before) -> np.ndarray:
     disp, disp_class = _displacement(run.env, before, rows)
-    run.buffer.add(
+    return run.buffer.add(
         obs=obs,
         action=actions,
         reward=out.reward[rows],

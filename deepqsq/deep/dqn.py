@@ -6,7 +6,10 @@ For a transition ``(x, u, R', gamma(x), x')`` of the product the target is
 
 (Double DQN: the online network picks the action, the target network values it; the
 max runs over the actions available in ``x'`` only, so ε-actions that do not exist
-there are never bootstrapped from). The loss is the Huber loss of
+there are never bootstrapped from). With ``dqn.return_bound`` the target is
+``max(y, G)``, ``G`` the return the episode earned after the transition, a lower bound
+on ``Q*`` in a deterministic product (:mod:`deepqsq.deep.bound`; ``-inf``, no bound,
+elsewhere). The loss is the Huber loss of
 ``Q_online(x, u) - y``, minimised with Adam; the target network follows the online
 one by hard copies every ``target_update_interval`` updates or by Polyak averaging
 with ``tau``.
@@ -119,6 +122,7 @@ class DQN:
                 batch.discount,
                 batch.terminal,
             )
+            targets = torch.maximum(targets, batch.bound)
         q = self.q(batch.obs).gather(1, batch.action.unsqueeze(1)).squeeze(1)
         loss = self.loss_fn(q, targets)
         if planned is not None:

@@ -117,7 +117,8 @@ def intrinsic_batch(
     batch: Batch, r_int: torch.Tensor, scale: float, gamma: float, eps_from: int | None = None
 ) -> Batch:
     """The batch ``Q_int`` learns from: reward ``scale * r_int(x')``, discount ``gamma``
-    on every transition, never terminal (the other fields unchanged).
+    on every transition, never terminal, no bound from the task's returns (the other
+    fields unchanged).
 
     Args:
         batch: A replayed batch.
@@ -136,4 +137,5 @@ def intrinsic_batch(
         reward=r.to(batch.reward.dtype),
         discount=torch.full_like(batch.discount, gamma),
         terminal=torch.zeros_like(batch.terminal),
+        bound=torch.full_like(batch.bound, float("-inf")),
     )

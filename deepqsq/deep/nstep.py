@@ -36,6 +36,7 @@ from collections import deque
 
 import numpy as np
 
+from deepqsq.deep.bound import ReturnBound
 from deepqsq.deep.replay import ReplayBuffer
 from deepqsq.product.vector import VectorProduct
 
@@ -48,11 +49,14 @@ class NStepQueue:
         live_e: int ``(k,)``: the non-sink, non-terminal E-LDGBA states (the chains of
             counterfactual relabelling).
         counterfactual: Also emit the chains of the other live states.
+        bound: With ``dqn.return_bound``, the run's :class:`~deepqsq.deep.bound.ReturnBound`
+            (each stored chain is noted there with the move it starts with).
 
     """
 
-    def __init__(self, n: int, live_e: np.ndarray, counterfactual: bool) -> None:
+    def __init__(self, n: int, live_e: np.ndarray, counterfactual: bool, bound: ReturnBound | None = None) -> None:
         self.n = int(n)
+        self.bound = bound
         self.live_e = np.asarray(live_e, dtype=np.int64)
         self.counterfactual = bool(counterfactual)
         self.steps: deque[dict[str, np.ndarray]] = deque()
@@ -62,8 +66,9 @@ class NStepQueue:
         """Hold the vector step just taken (product *after* the step); :meth:`commit` queues it.
 
         The held step is a dict of per-copy arrays: ``moved``, ``features`` and ``e``
-        (before), ``action``, ``letter``, ``next_features`` and ``next_available`` (after)
-        and ``stop`` (the episode ended there).
+        (before), ``action``, ``letter``, ``next_features`` and ``next_available`` (after),
+        ``stop`` (the episode ended there) and, with a bound, ``tags`` (``(2, n_envs)``:
+        each copy's episode and the move's position in it, :meth:`ReturnBound.tags`).
 
         Args:
             product: The run's product.
@@ -85,6 +90,8 @@ class NStepQueue:
             "next_available": env.available().copy(),
             "stop": np.asarray(stop, dtype=bool).copy(),
         }
+        if self.bound is not None:
+            self.pending["tags"] = self.bound.tags(np.arange(env.n))
 
     def mark_stop(self, rows: np.ndarray) -> None:
         """The episodes of ``rows`` ended with the pending step (cut by the step limit)."""
@@ -144,7 +151,7 @@ class NStepQueue:
         next_features = np.stack([s["next_features"] for s in self.steps])[last, r]
         next_available = np.stack([s["next_available"] for s in self.steps])[last, r]
         m = len(r)
-        buffer.add(
+        positions = buffer.add(
             obs=product.observe(start, first["features"][r]),
             action=first["action"][r],
             reward=ret,
@@ -157,6 +164,8 @@ class NStepQueue:
             disp_class=np.zeros(m, np.int64),
             safe_next=np.ones(m, np.float32),
         )
+        if self.bound is not None:
+            self.bound.note(buffer, positions, r, first["tags"][0, r], first["tags"][1, r], start)
 
     def state_dict(self) -> dict:
         return {"steps": [dict(s) for s in self.steps], "pending": self.pending}

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from deepqsq.deep.bound import ReturnBound
 from deepqsq.deep.replay import ReplayBuffer
 from deepqsq.product.vector import VectorProduct
 
@@ -36,6 +37,7 @@ def store_counterfactual(
     rows: np.ndarray,
     moved: np.ndarray,
     moves: bool = True,
+    bound: ReturnBound | None = None,
 ) -> None:
     """Add the relabelled transitions of one vector step to ``buffer``.
 
@@ -50,6 +52,8 @@ def store_counterfactual(
         moved: bool ``(n,)``: the row's environment moved.
         moves: Relabel the environment moves too (False: ``dqn.n_step > 1``, where
             :class:`~deepqsq.deep.nstep.NStepQueue` relabels them as whole segments).
+        bound: With ``dqn.return_bound``, the run's :class:`~deepqsq.deep.bound.ReturnBound`:
+            the relabelled moves are noted there (after its ``moved`` for this step).
 
     """
     task, auto, env = product.task, product.auto, product.env
@@ -61,7 +65,7 @@ def store_counterfactual(
         r, e_c = r[keep], e_c[keep]
         letters = env.letters()[r]
         e1 = auto.next[e_c, letters]
-        buffer.add(
+        positions = buffer.add(
             obs=product.observe(e_c, features_before[r]),
             action=actions[r],
             reward=task.reward_table[e_c, letters],
@@ -71,6 +75,8 @@ def store_counterfactual(
             terminal=task.terminal[e1],
             **_no_move(len(r)),
         )
+        if bound is not None:
+            bound.note(buffer, positions, r, *bound.tags(r), e_c)
     if auto.n_eps:
         feats, env_avail = env.features(), env.available()
         ee, kk = np.nonzero(auto.eps_next[live_e] >= 0)

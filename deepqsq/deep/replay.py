@@ -4,9 +4,10 @@ Each transition of the product holds the network input before and after, the act
 reward and discount (Eq. 11-13), the terminal flag, the actions available after (for
 the masked max of the target), and what the learned safety values train on: whether
 it was an environment move, its displacement, and the safety status of the state
-entered. ``scripts/bench/deep.py`` measures this buffer against torchrl's
-``ReplayBuffer`` with a ``LazyTensorStorage``; the plain one was faster for this
-workload (see docs/deep.md), so the learner uses it.
+entered; and, with ``dqn.return_bound``, a lower bound on the target
+(:mod:`deepqsq.deep.bound`; ``-inf`` where there is none). ``scripts/bench/deep.py``
+measures this buffer against torchrl's ``ReplayBuffer`` with a ``LazyTensorStorage``;
+the plain one was faster for this workload (see docs/deep.md), so the learner uses it.
 """
 
 from __future__ import annotations
@@ -32,6 +33,7 @@ class Batch:
     displacement: torch.Tensor
     disp_class: torch.Tensor
     safe_next: torch.Tensor
+    bound: torch.Tensor
 
 
 class ReplayBuffer:
@@ -56,29 +58,57 @@ class ReplayBuffer:
         ("displacement", (2,), torch.float32),
         ("disp_class", (), torch.int64),
         ("safe_next", (), torch.float32),
+        ("bound", (), torch.float32),
     )
+    DEFAULTS = {"bound": float("-inf")}
+    """Fields an :meth:`add` may leave out, and the value they then get."""
 
     def __init__(self, capacity: int, obs_dim: int, n_actions: int) -> None:
         self.capacity = int(capacity)
         self.size = 0
         self.pos = 0
+        self.added = 0
         shapes = {"obs": (obs_dim,), "mask": (n_actions,)}
         self.data = {
             name: torch.zeros((self.capacity, *(shapes[s] if isinstance(s, str) else s)), dtype=dt)
             for name, s, dt in self.FIELDS
         }
+        for name, value in self.DEFAULTS.items():
+            self.data[name].fill_(value)
 
-    def add(self, **arrays: np.ndarray) -> None:
-        """Append a batch of transitions (numpy arrays with a leading batch axis)."""
+    def add(self, **arrays: np.ndarray) -> np.ndarray:
+        """Append a batch of transitions (numpy arrays with a leading batch axis; the
+        fields of :attr:`DEFAULTS` may be left out).
+
+        Returns:
+            int64 ``(m,)``: the transitions' absolute positions (the count of transitions
+            added before each), what :meth:`set_bound` takes.
+
+        """
         m = len(arrays["action"])
         if m == 0:
-            return
+            return np.zeros(0, dtype=np.int64)
         idx = (self.pos + np.arange(m)) % self.capacity
         t_idx = torch.from_numpy(idx)
         for name, value in arrays.items():
             self.data[name][t_idx] = torch.as_tensor(value, dtype=self.data[name].dtype)
+        for name, value in self.DEFAULTS.items():
+            if name not in arrays:
+                self.data[name][t_idx] = value
         self.pos = int((self.pos + m) % self.capacity)
         self.size = min(self.capacity, self.size + m)
+        positions = self.added + np.arange(m, dtype=np.int64)
+        self.added += m
+        return positions
+
+    def set_bound(self, positions: np.ndarray, values: np.ndarray) -> None:
+        """Write lower bounds on the targets (``dqn.return_bound``) of the transitions at
+        absolute ``positions``; those overwritten since are skipped.
+        """
+        positions = np.asarray(positions, dtype=np.int64)
+        keep = positions >= self.added - self.capacity
+        idx = torch.from_numpy(positions[keep] % self.capacity)
+        self.data["bound"][idx] = torch.as_tensor(np.asarray(values)[keep], dtype=torch.float32)
 
     def sample(self, batch_size: int, rng: np.random.Generator, device: torch.device) -> Batch:
         """A uniform minibatch drawn with the run's generator."""
@@ -87,9 +117,15 @@ class ReplayBuffer:
 
     def state_dict(self) -> dict:
         n = self.size
-        return {"size": self.size, "pos": self.pos, "data": {k: v[:n].clone() for k, v in self.data.items()}}
+        return {
+            "size": self.size,
+            "pos": self.pos,
+            "added": self.added,
+            "data": {k: v[:n].clone() for k, v in self.data.items()},
+        }
 
     def load_state_dict(self, d: dict) -> None:
         self.size, self.pos = d["size"], d["pos"]
+        self.added = d.get("added", self.size)
         for k, v in d["data"].items():
             self.data[k][: len(v)] = v

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from deepqsq.deep.bound import ReturnBound
 from deepqsq.deep.dqn import DQN
 from deepqsq.deep.novelty import RND
 from deepqsq.deep.nstep import NStepQueue
@@ -90,9 +91,10 @@ class DeepRun:
 
             tables = product_tables(self.env.model, task)
             self.plan = ModelPlan(self.env, tables, self.product.n_actions, config.agent.planning_sweeps)
+        self.bound = self._bound(task, d.n_step) if d.return_bound else None
         self.nstep = None
         if d.n_step > 1:
-            self.nstep = NStepQueue(d.n_step, task.live, config.agent.counterfactual)
+            self.nstep = NStepQueue(d.n_step, task.live, config.agent.counterfactual, self.bound)
         self.active = np.zeros(d.n_envs, dtype=bool)
         self.acc = np.zeros(N_ACC)
         self.disc = np.ones(d.n_envs)
@@ -102,6 +104,20 @@ class DeepRun:
         # train.autoreset: each copy's running episode (product steps, env steps, reward)
         self.ep = np.zeros((d.n_envs, 3))
         self.started = False
+
+    def _bound(self, task, n_step: int) -> ReturnBound:
+        """The episodic return bounds (``dqn.return_bound``), refused on an exact model
+        whose moves are random (the returns would not bound ``Q*``; a random start does
+        not matter: the bound is on the values after each move).
+        """
+        model = getattr(self.env, "model", None)
+        if model is not None and not np.isin(model.prob, (0.0, 1.0)).all():
+            raise ConfigError(
+                "dqn.return_bound: the environment's moves are not deterministic, "
+                "so an episode's return does not bound Q*; set dqn.return_bound=false"
+            )
+        auto = self.product.auto
+        return ReturnBound(self.env.n, task.reward_table, task.discount_table, task.terminal, auto.next, keep=n_step)
 
     def _network(self, d, device: torch.device, seed: int) -> DQN:
         """A Double DQN over this run's product with the ``dqn`` section's settings."""
@@ -160,7 +176,11 @@ class DeepRun:
         self.acc[VALUE] = float(np.where(self.product.action_mask(), q, -np.inf).max(axis=1).mean())
 
     def restart_rows(self, rows: np.ndarray) -> None:
-        """Start the copies ``rows`` anew (a fresh start state; their episode sums at 0)."""
+        """Start the copies ``rows`` anew (a fresh start state; their episode sums at 0);
+        with ``dqn.return_bound`` their finished episodes' bounds are written.
+        """
+        if self.bound is not None:
+            self.bound.end(self.buffer, rows)
         self.product.reset(rows, self.rng)
         self.active[rows] = True
         self.ep[rows] = 0.0
@@ -189,6 +209,7 @@ class DeepRun:
             "counters": (self.env_steps, self.vector_steps),
             "episodes": (self.ep.copy(), self.started),
             "nstep": None if self.nstep is None else self.nstep.state_dict(),
+            "bound": None if self.bound is None else self.bound.state_dict(),
         }
 
     def load_state_dict(self, s: dict) -> None:
@@ -214,6 +235,8 @@ class DeepRun:
         self.ep[...], self.started = s.get("episodes", (0.0, True))
         if self.nstep is not None:
             self.nstep.load_state_dict(s["nstep"])
+        if self.bound is not None and s.get("bound") is not None:
+            self.bound.load_state_dict(s["bound"])
 
 
 def episode_stats(runs: list[DeepRun], explore: float) -> dict[str, np.ndarray]:
