@@ -9,7 +9,8 @@ Train first (run directories with ``benchmark.metric: rm``, or a comparison of a
     python scripts/rm_benchmark.py --compare runs/water --suite water-single \\
         --figure docs/figures/rm_water.png --profile docs/figures/rm_water_profile.png
 
-Positional directories are pooled as one learner (``--label``, default ``ours``); a
+Positional directories are pooled as one learner (``--label``, default ``ours``);
+``--runs LABEL DIR...`` (repeatable) adds another learner from its run directories; a
 comparison directory (``--compare``, repeatable) adds one learner per variant name
 before `` / M<map>``. It prints, per learner and for the published agents found in
 ``--published``, where the median over runs first reaches 0.9 and 0.95, the final
@@ -35,6 +36,14 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("dirs", nargs="*", type=Path, help="run directories pooled as one learner")
     p.add_argument("--label", default="ours", help="the name of the positional directories' learner")
+    p.add_argument(
+        "--runs",
+        nargs="+",
+        action="append",
+        default=[],
+        metavar="LABEL DIR",
+        help="another learner: its name, then its run directories (repeatable)",
+    )
     p.add_argument("--compare", action="append", type=Path, default=[], help="a deepqsq compare directory")
     p.add_argument("--suite", required=True, choices=("office-single", "craft-single", "water-single"))
     p.add_argument("--published", type=Path, default=PUBLISHED, help="folder with <suite>-<agent>.txt")
@@ -48,6 +57,10 @@ def main() -> int:
         groups: dict[str, list] = {}
         if args.dirs:
             groups[args.label] = [r for d in args.dirs for r in report.load_runs(d)]
+        for label, *dirs in args.runs:
+            if not dirs:
+                raise ValueError(f"--runs {label}: give the learner's name, then its run directories")
+            groups.setdefault(label, []).extend(r for d in dirs for r in report.load_runs(Path(d)))
         for out in args.compare:
             for name, runs in report.load_comparison(out).items():
                 groups.setdefault(name, []).extend(runs)

@@ -268,8 +268,9 @@ def test_the_water_benchmark_config_runs_and_reports_the_metric(tmp_path):
 def test_the_report_pools_a_comparison_by_learner_and_renormalizes_water(tmp_path):
     """:mod:`deepqsq.benchmarks.report`: a compare directory's variants ``"<learner> /
     M<map>"`` pool by learner (strata: maps); Water curves are redrawn over the best
-    episode of the map across every learner; the script prints the table and exits 2
-    with one line on a directory without the metric."""
+    episode of the map across every learner; the script prints the table (a second
+    learner from run directories with ``--runs``) and exits 2 with one line on a
+    directory without the metric or a ``--runs`` without directories."""
     import shutil
     import subprocess
     import sys
@@ -307,6 +308,11 @@ def test_the_report_pools_a_comparison_by_learner_and_renormalizes_water(tmp_pat
     script = ["scripts/rm_benchmark.py", "--compare", str(cmp), "--suite", "office-single"]
     out = subprocess.run([sys.executable, *script], capture_output=True, text=True, check=True).stdout
     assert "| A | 4 |" in out and "| B | 2 |" in out and "published CRM" in out
+    two = ["scripts/rm_benchmark.py", str(tmp_path / "one"), "--label", "X", "--runs", "Y", str(tmp_path / "one")]
+    out = subprocess.run([sys.executable, *two, "--suite", "office-single"], capture_output=True, text=True).stdout
+    assert "| X | 1 |" in out and "| Y | 1 |" in out  # --runs: a second learner from run directories
+    lone = subprocess.run([sys.executable, *two[:-1], "--suite", "office-single"], capture_output=True, text=True)
+    assert lone.returncode == 2 and lone.stderr.count("\n") == 1 and "--runs Y" in lone.stderr
     bad = subprocess.run(
         [sys.executable, "scripts/rm_benchmark.py", str(tmp_path), "--suite", "office-single"],
         capture_output=True,
