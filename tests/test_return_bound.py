@@ -63,8 +63,21 @@ def _expected(ref) -> dict:
     return want
 
 
+LOCAL = {
+    # a recurrence task: the accepting frontier resets, so the states before and after a
+    # move read the same letters differently
+    "recur": ["task.formula=GF a & GF b", "task.on_accept=continue", "task.on_violation=continue"],
+}
+
+
+def _case(name: str) -> list[str]:
+    return LOCAL[name] if name in LOCAL else CASES[name]
+
+
 CASES_BOUND = [
     pytest.param("eps", 1, False, True, id="eps-n1"),
+    pytest.param("recur", 1, True, True, id="recur-n1-counterfactual"),
+    pytest.param("recur", 3, False, True, id="recur-n3"),
     pytest.param("eps", 1, True, True, id="eps-n1-counterfactual"),
     pytest.param("eps-continue", 4, True, True, id="eps-continue-n4-counterfactual"),
     pytest.param("sink-continue", 3, True, True, id="sink-continue-n3-counterfactual"),
@@ -75,7 +88,7 @@ CASES_BOUND = [
 @pytest.mark.parametrize("case, n, counterfactual, autoreset", CASES_BOUND)
 def test_bounds_equal_the_returns_recomputed_from_the_step_log(case, n, counterfactual, autoreset):
     overrides = [
-        *CASES[case],
+        *_case(case),
         f"dqn.n_step={n}",
         f"agent.counterfactual={str(counterfactual).lower()}",
         "dqn.return_bound=true",
@@ -142,7 +155,7 @@ def test_return_bound_resumes_exactly_from_a_pickled_checkpoint():
     config = load_config(
         None,
         _options(
-            *CASES["sink-continue"],
+            *CASES["eps-continue"],  # no terminal state: every copy's episode is cut at 20 steps
             "dqn.n_step=3",
             "agent.counterfactual=true",
             "dqn.return_bound=true",
@@ -152,8 +165,10 @@ def test_return_bound_resumes_exactly_from_a_pickled_checkpoint():
     )
     a = prepare(config).runner
     a.begin_episode(1)
-    a.advance(123)
+    a.advance(130)
     assert a.state[0].bound.pending  # moves wait for their episode's end
+    a.advance(10)  # the episodes end at step 140, their last two steps still queued
+    assert a.state[0].bound.last and any(s["moved"].any() for s in a.state[0].nstep.steps)
     blob = pickle.dumps(a.state_dict(), protocol=pickle.HIGHEST_PROTOCOL)
     a.advance(80)
     b = prepare(config).runner
@@ -171,11 +186,96 @@ def test_return_bound_resumes_exactly_from_a_pickled_checkpoint():
     "overrides, needle",
     [
         (["task.shaping=true"], "shaping"),
-        (["env.kwargs={dynamics: sideways, p: 0.1}"], "moves are not deterministic"),
+        (["train.max_episode_steps=0"], "set train.max_episode_steps"),
+        (["env.kwargs={dynamics: sideways, p: 0.1}"], "exact model has random moves"),
+        (
+            ["env.id=deepqsq/ContinuousNav-v0", "task.formula=F goal1", "task.unsafe=[]"],
+            "motion noise",
+        ),
     ],
 )
 def test_settings_where_the_return_is_no_bound_are_refused(overrides, needle):
     with pytest.raises(ConfigError) as err:
-        prepare(load_config(None, _options("dqn.return_bound=true", *overrides)))
+        prepare(load_config(None, _options("dqn.return_bound=true", "train.max_episode_steps=20", *overrides)))
     assert "dqn.return_bound" in str(err.value) and needle in str(err.value)
     assert "\n" not in str(err.value)
+
+
+def _q_star(run) -> np.ndarray:
+    """``Q*[e, s, u]`` of the run's product (deterministic model) by value iteration."""
+    m, task, auto = run.env.model, run.product.task, run.product.auto
+    S, A, E = m.n_states, m.n_actions, auto.n_states
+    nxt = np.zeros((S, A), dtype=np.int64)
+    nxt[m.src, m.act] = m.dst
+    letter = run.env.letter_of[nxt]  # (S, A)
+    ee = np.arange(E)[:, None, None]
+    e1 = auto.next[ee, letter[None]]  # (E, S, A)
+    reward, discount = task.reward_table[ee, letter[None]], task.discount_table[ee, letter[None]]
+    avail = np.concatenate(
+        [
+            np.broadcast_to(m.available[None], (E, S, A)),
+            np.broadcast_to(auto.eps_available[:, None], (E, S, auto.n_eps)),
+        ],
+        axis=2,
+    )
+    q = np.zeros((E, S, A + auto.n_eps))
+    for _ in range(5000):
+        v = np.where(avail, q, -np.inf).max(axis=2)
+        new = np.full_like(q, -np.inf)
+        new[:, :, :A] = reward + discount * np.where(task.terminal[e1], 0.0, v[e1, nxt[None]])
+        for k in range(auto.n_eps):
+            to = auto.eps_next[:, k]
+            new[:, :, A + k] = np.where((to >= 0)[:, None], task.gamma_F * v[np.maximum(to, 0)], -np.inf)
+        new = np.where(avail, new, -np.inf)
+        done = np.abs(new[avail] - q[avail]).max() < 1e-12
+        q = new
+        if done:
+            break
+    return q
+
+
+@pytest.mark.parametrize(
+    "case, n, counterfactual",
+    [("eps", 1, True), ("sink-continue", 3, True), ("recur", 1, True), ("recur", 3, False)],
+)
+def test_every_bound_is_below_q_star(case, n, counterfactual):
+    """The independent truth: no stored bound exceeds the optimal value of its pair."""
+    over = [*_case(case), f"dqn.n_step={n}", f"agent.counterfactual={str(counterfactual).lower()}"]
+    config = load_config(None, _options(*over, "dqn.return_bound=true", "train.max_episode_steps=20"))
+    runner = prepare(config).runner
+    runner.begin_episode(1)
+    runner.advance(400)
+    run = runner.state[0]
+    q = _q_star(run)
+    n_stored = run.buffer.size
+    obs = run.buffer.data["obs"][:n_stored].numpy()
+    bound = run.buffer.data["bound"][:n_stored].numpy().astype(np.float64)
+    action = run.buffer.data["action"][:n_stored].numpy()
+    d = run.env.feature_dim
+    state_of = {row.astype(np.float32).tobytes(): s for s, row in enumerate(run.env.table)}
+    auto_of = {row.astype(np.float32).tobytes(): e for e, row in enumerate(run.product.automaton_features)}
+    s = np.array([state_of[o[:d].tobytes()] for o in obs])
+    e = np.array([auto_of[o[d:].tobytes()] for o in obs])
+    finite = np.isfinite(bound)
+    assert finite.sum() > 100 and (bound[finite] > 0).any()
+    excess = bound[finite] - q[e[finite], s[finite], action[finite]]
+    assert excess.max() <= 1e-5
+
+
+def test_a_wrapped_ring_buffer_holds_the_bounds_of_an_unwrapped_one():
+    """Slots overwritten before their episode ended get no stale bound."""
+    over = [*CASES["sink-continue"], "dqn.n_step=1", "agent.counterfactual=true", "dqn.return_bound=true"]
+    over += ["train.max_episode_steps=20"]
+    runs = []
+    for size in (150, 100_000):  # 150 < the transitions one 20-step episode of 4 copies stores
+        runner = prepare(load_config(None, _options(*over, f"dqn.buffer_size={size}", "dqn.batch_size=32"))).runner
+        runner.begin_episode(1)
+        runner.advance(300)
+        runs.append(runner.state[0].buffer)
+    small, large = runs
+    assert small.added == large.added > 4 * small.capacity
+    positions = np.arange(small.added - small.capacity, small.added)
+    got = small.data["bound"][positions % small.capacity].numpy()
+    want = large.data["bound"][positions].numpy()
+    np.testing.assert_array_equal(got, want)
+    assert np.isfinite(got).any() and not np.isfinite(got).all()

@@ -247,6 +247,12 @@ def _check_ranges(c: Config) -> None:
             "= true: shaping rewards can be negative, so a return cut short is no lower bound "
             "(set task.shaping=false or dqn.return_bound=false)",
         )
+        need(
+            not (c.train.autoreset and c.train.max_episode_steps == 0),
+            "dqn.return_bound",
+            "= true: with train.autoreset the bounds are written when an episode ends; "
+            "set train.max_episode_steps so that every episode does",
+        )
 
 
 ONLY_FOR_KIND: dict[str, tuple[tuple[str, str, str], ...]] = {

@@ -156,8 +156,9 @@ class DQNConfig:
     transition, max(y, G) (optimality tightening's lower bound; relabelled moves get the
     return of the same moves in their automaton state; ε-moves none). A sound bound on Q*
     when the environment's moves are deterministic (the start may be random; refused on
-    an exact model whose moves are not); needs no task.shaping. The returns are written into the replay buffer
-    when each episode ends."""
+    an exact model whose moves are not and on the noisy navigation world); needs no
+    task.shaping, and with train.autoreset a train.max_episode_steps. The returns are
+    written into the replay buffer when each episode ends."""
     device: Literal["cpu", "cuda", "auto"] = "cpu"
     """Torch device; auto uses a GPU when there is one."""
 

@@ -2,12 +2,15 @@
 value the optimal policy reaches too.
 
 In a product with deterministic moves (a deterministic environment, whatever its start;
-the automaton is deterministic), the discounted return the copy collected after taking
-``u`` in ``x`` is the return of one action sequence from ``(x, u)``, so
+the automaton is deterministic), the copy's later environment moves, read from the
+automaton state of ``x`` on and taking none of the ε-moves the copy may have taken, are
+one action sequence from ``(x, u)``, so their discounted return bounds ``Q*``:
 
     Q*(x, u) >= G(x, u) = sum_{j >= 0} (prod_{i<j} gamma_i) R'_j        (Eq. 11-12)
 
-along the rest of the episode. With this option the Double DQN target becomes
+along the rest of the episode (the automaton run over the letters of those moves). Where
+the episode earned its reward only after an ε-move (a task of the form ``F G a``), ``G``
+misses that reward and is a weaker bound, still a sound one. With this option the Double DQN target becomes
 ``max(y, G)`` (:func:`deepqsq.deep.dqn.double_dqn_targets` then the bound), the
 "optimality tightening" of He et al. (2017, ICLR) restricted to its lower bound, also
 the core of self-imitation learning (Oh et al., 2018). A good episode, seen once, lifts
@@ -52,8 +55,9 @@ class ReturnBound:
         terminal: bool ``(E,)``: the E-LDGBA states where a product episode ends.
         next_state: int ``(E, letters)``: the automaton's successor table.
         keep: Finished episodes per copy whose returns are kept for moves stored late
-            (``dqn.n_step``: a move is stored up to ``n - 1`` vector steps after it, in
-            which as many more episodes of the copy can end).
+            (``dqn.n_step = n > 1``: a move is stored up to ``n - 1`` vector steps after
+            it, by when ``n - 1`` more episodes of the copy can have ended: keep ``n``;
+            0 with one-step transitions, which are stored at once).
 
     """
 
@@ -64,9 +68,9 @@ class ReturnBound:
         discount: np.ndarray,
         terminal: np.ndarray,
         next_state: np.ndarray,
-        keep: int = 1,
+        keep: int = 0,
     ) -> None:
-        self.keep = max(int(keep), 1)
+        self.keep = max(int(keep), 0)
         self.reward = np.asarray(reward, dtype=np.float64)
         self.discount = np.asarray(discount, dtype=np.float64)
         self.terminal = np.asarray(terminal, dtype=bool)
@@ -142,8 +146,9 @@ class ReturnBound:
         for c in rows.tolist():
             g = self.returns(c)
             ep = int(self.episode[c])
-            self.last[(c, ep)] = g
-            self.last.pop((c, ep - self.keep), None)
+            if self.keep:
+                self.last[(c, ep)] = g
+                self.last.pop((c, ep - self.keep), None)
             sel = done[:, done[1] == c]
             if len(sel[0]):
                 buffer.set_bound(sel[0], g[sel[3], sel[4]])

@@ -106,18 +106,26 @@ class DeepRun:
         self.started = False
 
     def _bound(self, task, n_step: int) -> ReturnBound:
-        """The episodic return bounds (``dqn.return_bound``), refused on an exact model
-        whose moves are random (the returns would not bound ``Q*``; a random start does
-        not matter: the bound is on the values after each move).
+        """The episodic return bounds (``dqn.return_bound``), refused where the moves are
+        known to be random: an exact model with a transition probability strictly between
+        0 and 1, or the navigation world with motion noise (the returns would not bound
+        ``Q*``; a random start does not matter: the bound is on the values after each
+        move).
         """
         model = getattr(self.env, "model", None)
-        if model is not None and not np.isin(model.prob, (0.0, 1.0)).all():
+        world = getattr(self.env, "world", None)
+        tol = 1e-9
+        random_model = model is not None and bool(((model.prob > tol) & (model.prob < 1 - tol)).any())
+        noisy_world = getattr(world, "sigma", 0.0) > 0
+        if random_model or noisy_world:
+            what = "exact model has random moves" if random_model else "navigation world has motion noise (sigma > 0)"
             raise ConfigError(
-                "dqn.return_bound: the environment's moves are not deterministic, "
+                f"dqn.return_bound: the environment's {what}, "
                 "so an episode's return does not bound Q*; set dqn.return_bound=false"
             )
         auto = self.product.auto
-        return ReturnBound(self.env.n, task.reward_table, task.discount_table, task.terminal, auto.next, keep=n_step)
+        keep = n_step if n_step > 1 else 0  # n-step segments stored after their episode ended
+        return ReturnBound(self.env.n, task.reward_table, task.discount_table, task.terminal, auto.next, keep=keep)
 
     def _network(self, d, device: torch.device, seed: int) -> DQN:
         """A Double DQN over this run's product with the ``dqn`` section's settings."""
