@@ -193,6 +193,17 @@ def _options(*overrides: str) -> list[str]:
     return [o for o in BASE if o.split("=", 1)[0] not in keys] + list(overrides)
 
 
+def _reference_run(case: list[str], n: int, counterfactual: bool, autoreset: bool, steps: int = 300, *extra: str):
+    """:func:`_logged_run` of a reference case (its overrides ``case``) with ``n``-step
+    transitions: with autoreset one training episode of ``steps`` vector steps, episodes
+    cut at 20 steps; without, three training episodes of 40 steps, nothing cut."""
+    overrides = [*case, f"dqn.n_step={n}", f"agent.counterfactual={str(counterfactual).lower()}", *extra]
+    if autoreset:
+        return _logged_run([*overrides, "train.max_episode_steps=20"], (steps,))
+    no_reset = ["train.autoreset=false", "train.max_episode_steps=0", "train.episodes=3"]
+    return _logged_run([*overrides, *no_reset], (40, 40, 40))
+
+
 def _logged_run(overrides, blocks):
     """Run one training episode of ``blocks[i]`` vector steps each (then one more
     episode start) and log every product step of the run from outside the learner:
@@ -423,14 +434,7 @@ REFERENCE = [
 
 @pytest.mark.parametrize("case, n, counterfactual, autoreset", REFERENCE)
 def test_n_step_transitions_equal_a_reference_from_the_step_log(case, n, counterfactual, autoreset):
-    overrides = [*CASES[case], f"dqn.n_step={n}", f"agent.counterfactual={str(counterfactual).lower()}"]
-    if autoreset:
-        overrides.append("train.max_episode_steps=20")
-        blocks = (300,)
-    else:
-        overrides = [*overrides, "train.autoreset=false", "train.max_episode_steps=0", "train.episodes=3"]
-        blocks = (40, 40, 40)
-    ref = _logged_run(overrides, blocks)
+    ref = _reference_run(CASES[case], n, counterfactual, autoreset)
     blocks, seen = _expected(ref)
     _compare(ref, blocks)
     task, auto = ref.product.task, ref.product.auto

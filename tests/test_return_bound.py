@@ -13,7 +13,7 @@ from collections import defaultdict
 import numpy as np
 import pytest
 import torch
-from test_nstep import CASES, _check_log, _logged_run, _options
+from test_nstep import CASES, _check_log, _options, _reference_run
 
 from deepqsq.config import load_config
 from deepqsq.deep.dqn import DQN
@@ -87,17 +87,8 @@ CASES_BOUND = [
 
 @pytest.mark.parametrize("case, n, counterfactual, autoreset", CASES_BOUND)
 def test_bounds_equal_the_returns_recomputed_from_the_step_log(case, n, counterfactual, autoreset):
-    overrides = [
-        *_case(case),
-        f"dqn.n_step={n}",
-        f"agent.counterfactual={str(counterfactual).lower()}",
-        "dqn.return_bound=true",
-    ]
-    if autoreset:
-        ref = _logged_run([*overrides, "train.max_episode_steps=20"], (310,))  # 10 steps into an episode
-    else:
-        no_reset = ["train.autoreset=false", "train.max_episode_steps=0", "train.episodes=3"]
-        ref = _logged_run([*overrides, *no_reset], (40, 40, 40))
+    # with autoreset 310 steps: 10 steps into an episode of every copy
+    ref = _reference_run(_case(case), n, counterfactual, autoreset, 310, "dqn.return_bound=true")
     want = _expected(ref)
     data, n_env = ref.data, ref.product.n_env_actions
     got = defaultdict(list)
