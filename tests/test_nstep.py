@@ -259,7 +259,13 @@ def _logged_run(overrides, blocks):
     data = {k: v[:size].numpy() for k, v in run.buffer.data.items()}
     flushes = [] if config.train.autoreset else list(np.cumsum(blocks) - 1)
     return SimpleNamespace(
-        config=config, product=product, log=log, sizes=[s["size"] for s in log] + [size], data=data, flushes=flushes
+        config=config,
+        run=run,
+        product=product,
+        log=log,
+        sizes=[s["size"] for s in log] + [size],
+        data=data,
+        flushes=flushes,
     )
 
 

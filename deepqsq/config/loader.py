@@ -240,6 +240,14 @@ def _check_ranges(c: Config) -> None:
             (not c.task.shaping, "shaping (set task.shaping=false)"),
         ):
             need(ok, "dqn.n_step", f"= {d.n_step}: n-step transitions do not work with {what}; use dqn.n_step=1")
+    need(d.elite_episodes >= 0, "dqn.elite_episodes", f"= {d.elite_episodes} must be 0 or more")
+    need(0 < d.elite_fraction < 1, "dqn.elite_fraction", f"= {d.elite_fraction} must lie in (0, 1)")
+    need(
+        d.elite_episodes == 0 or d.return_bound,
+        "dqn.elite_episodes",
+        f"= {d.elite_episodes}: elite episodes are ranked and replayed with their return bounds; "
+        "set dqn.return_bound=true or dqn.elite_episodes=0",
+    )
     if c.agent.kind == "dqn" and d.return_bound:
         need(
             not c.task.shaping,

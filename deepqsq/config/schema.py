@@ -159,6 +159,15 @@ class DQNConfig:
     an exact model whose moves are not and on the noisy navigation world); needs no
     task.shaping, and with train.autoreset a train.max_episode_steps. The returns are
     written into the replay buffer when each episode ends."""
+    elite_episodes: int = 0
+    """With dqn.return_bound: keep the transitions (bounds included) of this many of the
+    run's best episodes, by the return from their first move, outside the replay buffer,
+    where they are never overwritten, and draw dqn.elite_fraction of every minibatch from
+    them (0: off). A route found once by exploration keeps lifting its values until the
+    greedy policy follows it (docs/deep.md, "Elite episodes")."""
+    elite_fraction: float = 0.25
+    """With dqn.elite_episodes: the share of each minibatch drawn from the elite episodes,
+    in (0, 1) (rounded to whole transitions)."""
     device: Literal["cpu", "cuda", "auto"] = "cpu"
     """Torch device; auto uses a GPU when there is one."""
 

@@ -43,6 +43,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from deepqsq.deep.elite import EliteReplay
 from deepqsq.deep.replay import ReplayBuffer
 
 
@@ -58,6 +59,10 @@ class ReturnBound:
             (``dqn.n_step = n > 1``: a move is stored up to ``n - 1`` vector steps after
             it, by when ``n - 1`` more episodes of the copy can have ended: keep ``n``;
             0 with one-step transitions, which are stored at once).
+        elite: With ``dqn.elite_episodes``, the run's
+            :class:`~deepqsq.deep.elite.EliteReplay`: each ended episode is offered to it
+            with its return from its first move, and a kept one's transitions are copied
+            there as their bounds are written.
 
     """
 
@@ -69,8 +74,10 @@ class ReturnBound:
         terminal: np.ndarray,
         next_state: np.ndarray,
         keep: int = 0,
+        elite: EliteReplay | None = None,
     ) -> None:
         self.keep = max(int(keep), 0)
+        self.elite = elite
         self.reward = np.asarray(reward, dtype=np.float64)
         self.discount = np.asarray(discount, dtype=np.float64)
         self.terminal = np.asarray(terminal, dtype=bool)
@@ -79,15 +86,18 @@ class ReturnBound:
         self.episode = np.zeros(n, dtype=np.int64)
         self.moves = np.zeros(n, dtype=np.int64)
         self.letters = np.zeros((n, 64), dtype=np.int64)
+        self.first_e = np.zeros(n, dtype=np.int64)  # the automaton state of each episode's first move
         self.pending: list[np.ndarray] = []  # (5, m) int64 rows: position, copy, episode, move, e
         self.last: dict[tuple[int, int], np.ndarray] = {}  # (copy, episode) -> G, the last `keep` per copy
 
-    def moved(self, rows: np.ndarray, letters: np.ndarray) -> np.ndarray:
-        """Record that copies ``rows`` made an environment move into states labelled
-        ``letters``; returns each one's position ``t`` in its episode.
+    def moved(self, rows: np.ndarray, letters: np.ndarray, e: np.ndarray) -> np.ndarray:
+        """Record that copies ``rows`` made an environment move from automaton states
+        ``e`` into states labelled ``letters``; returns each one's position ``t`` in its
+        episode.
         """
         rows = np.asarray(rows, dtype=np.int64)
         t = self.moves[rows].copy()
+        self.first_e[rows[t == 0]] = np.asarray(e, dtype=np.int64)[t == 0]
         if len(rows) and t.max() >= self.letters.shape[1]:
             grown = np.zeros((self.n, 2 * self.letters.shape[1]), dtype=np.int64)
             grown[:, : self.letters.shape[1]] = self.letters
@@ -117,6 +127,8 @@ class ReturnBound:
                 mine = late[:, (late[1] == c) & (late[2] == ep)]
                 if g is not None:
                     buffer.set_bound(mine[0], g[mine[3], mine[4]])
+                    if self.elite is not None and self.elite.wants((c, ep)):
+                        self.elite.add((c, ep), buffer.rows(mine[0]))
             item = item[:, ~over]
         if len(item[0]):
             self.pending.append(item)
@@ -152,6 +164,8 @@ class ReturnBound:
             sel = done[:, done[1] == c]
             if len(sel[0]):
                 buffer.set_bound(sel[0], g[sel[3], sel[4]])
+            if self.elite is not None and self.elite.admit((c, ep), g[0, self.first_e[c]]):
+                self.elite.add((c, ep), buffer.rows(sel[0]))
         self.episode[rows] += 1
         self.moves[rows] = 0
 
@@ -160,11 +174,16 @@ class ReturnBound:
             "episode": self.episode.copy(),
             "moves": self.moves.copy(),
             "letters": self.letters.copy(),
+            "first_e": self.first_e.copy(),
+            "elite": None if self.elite is None else self.elite.state_dict(),
             "pending": [p.copy() for p in self.pending],
             "last": {key: g.copy() for key, g in self.last.items()},
         }
 
     def load_state_dict(self, d: dict) -> None:
         self.episode, self.moves, self.letters = d["episode"].copy(), d["moves"].copy(), d["letters"].copy()
+        self.first_e = d.get("first_e", np.zeros(self.n, dtype=np.int64)).copy()
+        if self.elite is not None:
+            self.elite.load_state_dict(d["elite"])
         self.pending = [p.copy() for p in d["pending"]]
         self.last = {(int(c), int(ep)): g.copy() for (c, ep), g in d["last"].items()}

@@ -70,7 +70,7 @@ def collect_step(run: DeepRun, selector, param: float, table: np.ndarray, beta: 
     move = out.valid & ~out.epsilon
     if run.bound is not None:  # dqn.return_bound: the letters the episode's returns follow
         moved_rows = rows[move[rows]]
-        run.bound.moved(moved_rows, env.letters()[moved_rows])
+        run.bound.moved(moved_rows, env.letters()[moved_rows], e0[moved_rows])
     if run.plan is not None:
         run.plan.see(env.state[rows])
     if run.safety is not None and run.safety.observed:  # grids only (safety.observed)

@@ -110,6 +110,15 @@ class ReplayBuffer:
         idx = torch.from_numpy(positions[keep] % self.capacity)
         self.data["bound"][idx] = torch.as_tensor(np.asarray(values)[keep], dtype=torch.float32)
 
+    def rows(self, positions: np.ndarray) -> dict[str, torch.Tensor]:
+        """Copies of the transitions at absolute ``positions`` that are still held (those
+        overwritten since are skipped), one tensor per field (elite episodes,
+        :mod:`deepqsq.deep.elite`).
+        """
+        positions = np.asarray(positions, dtype=np.int64)
+        idx = torch.from_numpy(positions[positions >= self.added - self.capacity] % self.capacity)
+        return {name: t[idx].clone() for name, t in self.data.items()}
+
     def sample(self, batch_size: int, rng: np.random.Generator, device: torch.device) -> Batch:
         """A uniform minibatch drawn with the run's generator."""
         idx = torch.from_numpy(rng.integers(0, self.size, size=batch_size))

@@ -9,10 +9,11 @@ import torch
 
 from deepqsq.deep.bound import ReturnBound
 from deepqsq.deep.dqn import DQN
+from deepqsq.deep.elite import EliteReplay
 from deepqsq.deep.novelty import RND
 from deepqsq.deep.nstep import NStepQueue
 from deepqsq.deep.plan import ModelPlan
-from deepqsq.deep.replay import ReplayBuffer
+from deepqsq.deep.replay import Batch, ReplayBuffer
 from deepqsq.deep.safety import LearnedSafety
 from deepqsq.errors import ConfigError
 from deepqsq.product.batch_env import make_batch_env
@@ -91,7 +92,8 @@ class DeepRun:
 
             tables = product_tables(self.env.model, task)
             self.plan = ModelPlan(self.env, tables, self.product.n_actions, config.agent.planning_sweeps)
-        self.bound = self._bound(task, d.n_step) if d.return_bound else None
+        self.bound = self._bound(task, d.n_step, d.elite_episodes) if d.return_bound else None
+        self.elite_fraction = float(d.elite_fraction)
         self.nstep = None
         if d.n_step > 1:
             self.nstep = NStepQueue(d.n_step, task.live, config.agent.counterfactual, self.bound)
@@ -105,7 +107,7 @@ class DeepRun:
         self.ep = np.zeros((d.n_envs, 3))
         self.started = False
 
-    def _bound(self, task, n_step: int) -> ReturnBound:
+    def _bound(self, task, n_step: int, elite_episodes: int = 0) -> ReturnBound:
         """The episodic return bounds (``dqn.return_bound``), refused where the moves are
         known to be random: an exact model with a transition probability strictly between
         0 and 1, or the navigation world with motion noise (the returns would not bound
@@ -125,7 +127,10 @@ class DeepRun:
             )
         auto = self.product.auto
         keep = n_step if n_step > 1 else 0  # n-step segments stored after their episode ended
-        return ReturnBound(self.env.n, task.reward_table, task.discount_table, task.terminal, auto.next, keep=keep)
+        elite = EliteReplay(elite_episodes) if elite_episodes else None
+        return ReturnBound(
+            self.env.n, task.reward_table, task.discount_table, task.terminal, auto.next, keep=keep, elite=elite
+        )
 
     def _network(self, d, device: torch.device, seed: int) -> DQN:
         """A Double DQN over this run's product with the ``dqn`` section's settings."""
@@ -143,6 +148,19 @@ class DeepRun:
             seed,
             d.dueling,
         )
+
+    def sample(self, batch_size: int, device: torch.device) -> Batch:
+        """A minibatch drawn with the run's generator: uniform from the replay buffer; with
+        elite episodes kept (``dqn.elite_episodes``), ``round(batch_size *
+        dqn.elite_fraction)`` of it uniform from those (:mod:`deepqsq.deep.elite`).
+        """
+        elite = None if self.bound is None else self.bound.elite
+        k = round(batch_size * self.elite_fraction) if elite is not None and elite.size else 0
+        batch = self.buffer.sample(batch_size - k, self.rng, device)
+        if not k:
+            return batch
+        extra = elite.sample(k, self.rng)
+        return Batch(**{name: torch.cat([getattr(batch, name), extra[name].to(device)]) for name in extra})
 
     def q(self, obs: np.ndarray) -> np.ndarray:
         """``Q`` of the online network for network inputs ``obs``."""

@@ -6,7 +6,8 @@ the buffer fills several times faster, so the buffer size would start learning
 early) and holds a batch: ``dqn.gradient_steps`` Double DQN updates
 (:meth:`~deepqsq.deep.dqn.DQN.update`) and, with learned safety values, as many
 updates of the safety networks (:meth:`~deepqsq.deep.safety.LearnedSafety.update`),
-each on a fresh batch drawn with the run's generator. With a plan
+each on a fresh batch drawn with the run's generator (:meth:`DeepRun.sample`: with
+``dqn.elite_episodes``, part of it from the run's best episodes). With a plan
 (:mod:`deepqsq.deep.plan`) each Double DQN update also fits a batch of planned values;
 with a novelty bonus (:mod:`deepqsq.deep.novelty`) the same batch trains the predictor
 and, on the intrinsic rewards of that forward pass, ``Q_int``.
@@ -31,7 +32,7 @@ def maybe_update(run: DeepRun, cfg, device) -> int:
     if not ready or run.vector_steps % cfg.train_freq:
         return 0
     for _ in range(cfg.gradient_steps):
-        batch = run.buffer.sample(cfg.batch_size, run.rng, device)
+        batch = run.sample(cfg.batch_size, device)
         planned = run.plan.batch(cfg.batch_size, run.rng, run.product, device) if run.plan and run.plan.ready else None
         run.dqn.update(batch, planned)
         if run.novelty is not None:
