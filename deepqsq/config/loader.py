@@ -221,6 +221,12 @@ def _check_ranges(c: Config) -> None:
     for h in d.hidden:
         need(1 <= h <= 4096, "dqn.hidden", f"= {list(d.hidden)}: sizes must lie in [1, 4096]")
     need(0 < d.lr <= 1, "dqn.lr", f"= {d.lr} must lie in (0, 1]")
+    need(d.lr_decay_steps >= 0, "dqn.lr_decay_steps", f"= {d.lr_decay_steps} must be 0 or more")
+    need(
+        d.lr_decay_steps == 0 or 0 < d.lr_end <= 1,
+        "dqn.lr_end",
+        f"= {d.lr_end} must lie in (0, 1] when dqn.lr_decay_steps is set",
+    )
     need(d.batch_size >= 1, "dqn.batch_size", f"= {d.batch_size} must be at least 1")
     need(d.buffer_size >= d.batch_size, "dqn.buffer_size", f"= {d.buffer_size} must be at least dqn.batch_size")
     need(d.learning_starts >= 0, "dqn.learning_starts", "must be 0 or more")

@@ -123,7 +123,14 @@ class DQNConfig:
     """A dueling Q-network: the hidden layers, then a state value and action advantages,
     Q = V + A - mean(A) (the Reward Machines benchmark's DQN uses one)."""
     lr: float = 5e-4
-    """Adam learning rate."""
+    """Adam learning rate (of the Q-network: at the start, with dqn.lr_decay_steps)."""
+    lr_end: float = 0.0
+    """With dqn.lr_decay_steps: the Q-network's learning rate once the run has taken that
+    many environment steps (all copies), reached linearly from dqn.lr and then kept."""
+    lr_decay_steps: int = 0
+    """Environment steps (all copies) over which the Q-network's learning rate goes
+    linearly from dqn.lr to dqn.lr_end (0: dqn.lr throughout). Less change to the network
+    late in training, so a greedy policy that has found its route keeps it."""
     batch_size: int = 128
     """Minibatch size."""
     buffer_size: int = 100_000

@@ -98,6 +98,11 @@ class DQN:
         self.tau = tau
         self.updates = 0
 
+    def set_lr(self, lr: float) -> None:
+        """Set the Q-network's learning rate (``dqn.lr_decay_steps``)."""
+        for group in self.opt.param_groups:
+            group["lr"] = lr
+
     @torch.no_grad()
     def values(self, obs: torch.Tensor) -> torch.Tensor:
         """``Q(x, .)`` for a batch of network inputs."""

@@ -1,0 +1,52 @@
+"""``dqn.lr_decay_steps``: the Q-network's Adam learning rate follows the linear schedule
+of the run's environment steps, updates use it, and bad settings are refused."""
+
+from __future__ import annotations
+
+import pytest
+from test_nstep import CASES, _options
+
+from deepqsq.config import load_config
+from deepqsq.deep.update import decayed_lr
+from deepqsq.errors import ConfigError
+from deepqsq.training.run import prepare
+
+
+def test_the_schedule_is_linear_then_flat():
+    assert decayed_lr(1e-3, 1e-4, 0, 100) == pytest.approx(1e-3)
+    assert decayed_lr(1e-3, 1e-4, 50, 100) == pytest.approx(5.5e-4)
+    assert decayed_lr(1e-3, 1e-4, 100, 100) == pytest.approx(1e-4)
+    assert decayed_lr(1e-3, 1e-4, 10_000, 100) == pytest.approx(1e-4)
+    assert decayed_lr(1e-3, 1e-4, 50, 0) == 1e-3  # off
+
+
+@pytest.mark.parametrize("decay", [0, 150])
+def test_the_optimiser_uses_the_scheduled_rate(decay):
+    extra = [f"dqn.lr_decay_steps={decay}", "dqn.lr_end=0.0001"] if decay else []
+    config = load_config(
+        None,
+        _options(
+            *CASES["eps"], "dqn.lr=0.001", "dqn.learning_starts=10", "dqn.batch_size=8", "dqn.train_freq=1", *extra
+        ),
+    )
+    runner = prepare(config).runner
+    runner.begin_episode(1)
+    run = runner.state[0]
+    for _ in range(3):
+        runner.advance(20)
+        steps = run.env_steps
+        lr = run.dqn.opt.param_groups[0]["lr"]
+        # set before the last vector step's updates, from the steps taken by then
+        low = decayed_lr(1e-3, 1e-4, steps, decay)
+        high = decayed_lr(1e-3, 1e-4, steps - run.env.n, decay)
+        assert low - 1e-12 <= lr <= high + 1e-12
+        if not decay:
+            assert lr == 1e-3
+    if decay:
+        assert run.env_steps > decay and lr == pytest.approx(1e-4)
+
+
+def test_a_decay_without_a_final_rate_is_refused():
+    with pytest.raises(ConfigError) as err:
+        load_config(None, _options("dqn.lr_decay_steps=1000"))
+    assert str(err.value).startswith("dqn.lr_end") and "\n" not in str(err.value)
