@@ -106,11 +106,11 @@ def test_the_store_holds_the_best_episodes_moves_with_their_bounds(case, n, coun
             e_real = int(s["e"][c])
             for e0 in [e_real] + ([e for e in live if e != e_real] if counterfactual else []):
                 obs = np.concatenate([s["features"][c], product.automaton_features[e0]]).astype(np.float32)
-                want[(obs.tobytes(), int(s["action"][c]), round(_forward_return(ref, t, c, e0), 5))] += 1
+                want[(obs.tobytes(), int(s["action"][c]), float(np.float32(_forward_return(ref, t, c, e0))))] += 1
     elite = ref.run.bound.elite
     data = elite._all()
     got = Counter(
-        (data["obs"][i].numpy().tobytes(), int(data["action"][i]), round(float(data["bound"][i]), 5))
+        (data["obs"][i].numpy().tobytes(), int(data["action"][i]), float(data["bound"][i]))
         for i in range(len(data["action"]))
     )
     assert got == want
@@ -177,6 +177,7 @@ def test_elite_episodes_resume_exactly_from_a_pickled_checkpoint():
         (["dqn.elite_episodes=4"], "set dqn.return_bound=true"),
         (["dqn.elite_episodes=-1"], "must be 0 or more"),
         (["dqn.elite_fraction=1.0"], "must lie in (0, 1)"),
+        (["dqn.elite_fraction=0.5"], "is read only with dqn.elite_episodes"),
     ],
 )
 def test_bad_elite_settings_are_refused_with_one_line(overrides, needle):

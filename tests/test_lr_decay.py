@@ -46,7 +46,11 @@ def test_the_optimiser_uses_the_scheduled_rate(decay):
         assert run.env_steps > decay and lr == pytest.approx(1e-4)
 
 
-def test_a_decay_without_a_final_rate_is_refused():
+@pytest.mark.parametrize(
+    "overrides, needle",
+    [(["dqn.lr_decay_steps=1000"], "must lie in (0, 1]"), (["dqn.lr_end=0.0001"], "is read only with")],
+)
+def test_a_decay_without_a_final_rate_or_a_rate_without_a_decay_is_refused(overrides, needle):
     with pytest.raises(ConfigError) as err:
-        load_config(None, _options("dqn.lr_decay_steps=1000"))
-    assert str(err.value).startswith("dqn.lr_end") and "\n" not in str(err.value)
+        load_config(None, _options(*overrides))
+    assert str(err.value).startswith("dqn.lr_end") and needle in str(err.value) and "\n" not in str(err.value)

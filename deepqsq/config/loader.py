@@ -227,6 +227,11 @@ def _check_ranges(c: Config) -> None:
         "dqn.lr_end",
         f"= {d.lr_end} must lie in (0, 1] when dqn.lr_decay_steps is set",
     )
+    need(
+        d.lr_decay_steps > 0 or d.lr_end == type(d)().lr_end,
+        "dqn.lr_end",
+        f"= {d.lr_end} is read only with dqn.lr_decay_steps (set it, or leave dqn.lr_end out)",
+    )
     need(d.batch_size >= 1, "dqn.batch_size", f"= {d.batch_size} must be at least 1")
     need(d.buffer_size >= d.batch_size, "dqn.buffer_size", f"= {d.buffer_size} must be at least dqn.batch_size")
     need(d.learning_starts >= 0, "dqn.learning_starts", "must be 0 or more")
@@ -249,7 +254,12 @@ def _check_ranges(c: Config) -> None:
     need(d.elite_episodes >= 0, "dqn.elite_episodes", f"= {d.elite_episodes} must be 0 or more")
     need(0 < d.elite_fraction < 1, "dqn.elite_fraction", f"= {d.elite_fraction} must lie in (0, 1)")
     need(
-        d.elite_episodes == 0 or d.return_bound,
+        d.elite_episodes > 0 or d.elite_fraction == type(d)().elite_fraction,
+        "dqn.elite_fraction",
+        f"= {d.elite_fraction} is read only with dqn.elite_episodes (set it, or leave dqn.elite_fraction out)",
+    )
+    need(
+        c.agent.kind != "dqn" or d.elite_episodes == 0 or d.return_bound,
         "dqn.elite_episodes",
         f"= {d.elite_episodes}: elite episodes are ranked and replayed with their return bounds; "
         "set dqn.return_bound=true or dqn.elite_episodes=0",

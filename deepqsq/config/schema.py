@@ -126,7 +126,8 @@ class DQNConfig:
     """Adam learning rate (of the Q-network: at the start, with dqn.lr_decay_steps)."""
     lr_end: float = 0.0
     """With dqn.lr_decay_steps: the Q-network's learning rate once the run has taken that
-    many environment steps (all copies), reached linearly from dqn.lr and then kept."""
+    many environment steps (all copies), reached linearly from dqn.lr and then kept; in
+    (0, 1] (refused without dqn.lr_decay_steps)."""
     lr_decay_steps: int = 0
     """Environment steps (all copies) over which the Q-network's learning rate goes
     linearly from dqn.lr to dqn.lr_end (0: dqn.lr throughout). Less change to the network
@@ -174,7 +175,7 @@ class DQNConfig:
     greedy policy follows it (docs/deep.md, "Elite episodes")."""
     elite_fraction: float = 0.25
     """With dqn.elite_episodes: the share of each minibatch drawn from the elite episodes,
-    in (0, 1) (rounded to whole transitions)."""
+    in (0, 1) (rounded to whole transitions; refused without dqn.elite_episodes)."""
     device: Literal["cpu", "cuda", "auto"] = "cpu"
     """Torch device; auto uses a GPU when there is one."""
 

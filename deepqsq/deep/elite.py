@@ -22,9 +22,12 @@ prioritised replay of good returns of self-imitation learning (Oh et al., 2018) 
 form of a fixed set of episodes.
 
 A full store admits an episode only if it scores strictly above the lowest kept one,
-which it then replaces (among equal lowest scores, the one kept longest). An episode's
-relabelled transitions (``agent.counterfactual``) and its n-step segments
-(``dqn.n_step``, some stored after the episode ended) are kept with it.
+which it then replaces (among equal lowest scores, the one kept longest). What is kept
+of an episode is what carries a bound: its environment moves, their relabelled copies
+(``agent.counterfactual``) and its n-step segments (``dqn.n_step``, some stored after
+the episode ended); its ε-moves stay in the ring buffer only. The mixed minibatch also
+trains what learns from the same batch (learned safety values, the novelty bonus), so
+with ``bonus.kind: rnd`` the elite states lose their novelty faster.
 """
 
 from __future__ import annotations
@@ -96,7 +99,7 @@ class EliteReplay:
     def state_dict(self) -> dict:
         return {
             "k": self.k,
-            "episodes": [(key, self.score[key], self.chunks[key]) for key in self.score],
+            "episodes": [(key, self.score[key], list(self.chunks[key])) for key in self.score],
         }
 
     def load_state_dict(self, d: dict) -> None:
