@@ -105,9 +105,7 @@ class ReplayBuffer:
         """Write lower bounds on the targets (``dqn.return_bound``) of the transitions at
         absolute ``positions``; those overwritten since are skipped.
         """
-        positions = np.asarray(positions, dtype=np.int64)
-        keep = positions >= self.added - self.capacity
-        idx = torch.from_numpy(positions[keep] % self.capacity)
+        keep, idx = self._held(positions)
         self.data["bound"][idx] = torch.as_tensor(np.asarray(values)[keep], dtype=torch.float32)
 
     def rows(self, positions: np.ndarray) -> dict[str, torch.Tensor]:
@@ -115,9 +113,14 @@ class ReplayBuffer:
         overwritten since are skipped), one tensor per field (elite episodes,
         :mod:`deepqsq.deep.elite`).
         """
-        positions = np.asarray(positions, dtype=np.int64)
-        idx = torch.from_numpy(positions[positions >= self.added - self.capacity] % self.capacity)
+        _, idx = self._held(positions)
         return {name: t[idx].clone() for name, t in self.data.items()}
+
+    def _held(self, positions: np.ndarray) -> tuple[np.ndarray, torch.Tensor]:
+        """Which absolute ``positions`` are still held (not overwritten since), and their slots."""
+        positions = np.asarray(positions, dtype=np.int64)
+        keep = positions >= self.added - self.capacity
+        return keep, torch.from_numpy(positions[keep] % self.capacity)
 
     def sample(self, batch_size: int, rng: np.random.Generator, device: torch.device) -> Batch:
         """A uniform minibatch drawn with the run's generator."""
