@@ -6,14 +6,13 @@ exact; the option is refused without return bounds."""
 
 from __future__ import annotations
 
-import pickle
 from collections import Counter
 
 import numpy as np
 import pytest
 import torch
 from test_nstep import CASES, _check_log, _options, _reference_run
-from test_return_bound import _forward_return
+from test_return_bound import _forward_return, resume_beside
 
 from deepqsq.config import load_config
 from deepqsq.deep.elite import EliteReplay
@@ -158,17 +157,11 @@ def test_elite_episodes_resume_exactly_from_a_pickled_checkpoint():
     a.begin_episode(1)
     a.advance(200)
     assert a.state[0].bound.elite.size > 0
-    blob = pickle.dumps(a.state_dict(), protocol=pickle.HIGHEST_PROTOCOL)
-    a.advance(100)
-    b = prepare(config).runner
-    b.load_state_dict(pickle.loads(blob))
-    b.advance(100)
+    b = resume_beside(config, a, 100)
     ea, eb = a.state[0].bound.elite, b.state[0].bound.elite
     assert ea.score == eb.score
     for name, t in ea._all().items():
         assert torch.equal(t, eb._all()[name])
-    for pa, pb in zip(a.state[0].dqn.q.parameters(), b.state[0].dqn.q.parameters(), strict=True):
-        assert torch.equal(pa, pb)
 
 
 @pytest.mark.parametrize(

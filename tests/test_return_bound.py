@@ -142,6 +142,20 @@ def test_the_target_is_raised_to_the_bound_and_only_there():
     np.testing.assert_allclose(q.numpy(), [0.7, 0.2, 0.0, 0.5], atol=0.02)
 
 
+def resume_beside(config, a, steps: int):
+    """Pickle runner ``a``'s checkpoint, advance ``a`` by ``steps``, and advance a new
+    runner restored from the checkpoint by as many; assert both Q-networks are equal;
+    return the new runner."""
+    blob = pickle.dumps(a.state_dict(), protocol=pickle.HIGHEST_PROTOCOL)
+    a.advance(steps)
+    b = prepare(config).runner
+    b.load_state_dict(pickle.loads(blob))
+    b.advance(steps)
+    for pa, pb in zip(a.state[0].dqn.q.parameters(), b.state[0].dqn.q.parameters(), strict=True):
+        assert torch.equal(pa, pb)
+    return b
+
+
 def test_return_bound_resumes_exactly_from_a_pickled_checkpoint():
     config = load_config(
         None,
@@ -160,17 +174,11 @@ def test_return_bound_resumes_exactly_from_a_pickled_checkpoint():
     assert a.state[0].bound.pending  # moves wait for their episode's end
     a.advance(10)  # the episodes end at step 140, their last two steps still queued
     assert a.state[0].bound.last and any(s["moved"].any() for s in a.state[0].nstep.steps)
-    blob = pickle.dumps(a.state_dict(), protocol=pickle.HIGHEST_PROTOCOL)
-    a.advance(80)
-    b = prepare(config).runner
-    b.load_state_dict(pickle.loads(blob))
-    b.advance(80)
+    b = resume_beside(config, a, 80)
     ra, rb = a.state[0], b.state[0]
     assert ra.buffer.added == rb.buffer.added
     assert torch.equal(ra.buffer.data["bound"], rb.buffer.data["bound"])
     assert torch.isfinite(ra.buffer.data["bound"]).sum() > 0
-    for pa, pb in zip(ra.dqn.q.parameters(), rb.dqn.q.parameters(), strict=True):
-        assert torch.equal(pa, pb)
 
 
 @pytest.mark.parametrize(
