@@ -7,17 +7,17 @@ import pytest
 from test_nstep import CASES, _options
 
 from deepqsq.config import load_config
-from deepqsq.deep.update import decayed_lr
+from deepqsq.deep.schedule import linear_schedule
 from deepqsq.errors import ConfigError
 from deepqsq.training.run import prepare
 
 
 def test_the_schedule_is_linear_then_flat():
-    assert decayed_lr(1e-3, 1e-4, 0, 100) == pytest.approx(1e-3)
-    assert decayed_lr(1e-3, 1e-4, 50, 100) == pytest.approx(5.5e-4)
-    assert decayed_lr(1e-3, 1e-4, 100, 100) == pytest.approx(1e-4)
-    assert decayed_lr(1e-3, 1e-4, 10_000, 100) == pytest.approx(1e-4)
-    assert decayed_lr(1e-3, 1e-4, 50, 0) == 1e-3  # off
+    assert linear_schedule(1e-3, 1e-4, 0, 100) == pytest.approx(1e-3)
+    assert linear_schedule(1e-3, 1e-4, 50, 100) == pytest.approx(5.5e-4)
+    assert linear_schedule(1e-3, 1e-4, 100, 100) == pytest.approx(1e-4)
+    assert linear_schedule(1e-3, 1e-4, 10_000, 100) == pytest.approx(1e-4)
+    assert linear_schedule(1e-3, 1e-4, 50, 0) == 1e-3  # off
 
 
 @pytest.mark.parametrize("decay", [0, 150])
@@ -37,8 +37,8 @@ def test_the_optimiser_uses_the_scheduled_rate(decay):
         steps = run.env_steps
         lr = run.dqn.opt.param_groups[0]["lr"]
         # set before the last vector step's updates, from the steps taken by then
-        low = decayed_lr(1e-3, 1e-4, steps, decay)
-        high = decayed_lr(1e-3, 1e-4, steps - run.env.n, decay)
+        low = linear_schedule(1e-3, 1e-4, steps, decay)
+        high = linear_schedule(1e-3, 1e-4, steps - run.env.n, decay)
         assert low - 1e-12 <= lr <= high + 1e-12
         if not decay:
             assert lr == 1e-3

@@ -251,6 +251,15 @@ def _check_ranges(c: Config) -> None:
             (not c.task.shaping, "shaping (set task.shaping=false)"),
         ):
             need(ok, "dqn.n_step", f"= {d.n_step}: n-step transitions do not work with {what}; use dqn.n_step=1")
+    need(0 < d.priority_alpha <= 1, "dqn.priority_alpha", f"= {d.priority_alpha} must lie in (0, 1]")
+    need(0 <= d.priority_beta <= 1, "dqn.priority_beta", f"= {d.priority_beta} must lie in [0, 1]")
+    need(d.priority_beta_steps >= 0, "dqn.priority_beta_steps", f"= {d.priority_beta_steps} must be 0 or more")
+    for key in ("priority_alpha", "priority_beta", "priority_beta_steps"):
+        need(
+            d.prioritized or getattr(d, key) == getattr(type(d)(), key),
+            f"dqn.{key}",
+            f"= {getattr(d, key)} is read only with dqn.prioritized (set it, or leave dqn.{key} out)",
+        )
     need(d.elite_episodes >= 0, "dqn.elite_episodes", f"= {d.elite_episodes} must be 0 or more")
     need(0 < d.elite_fraction < 1, "dqn.elite_fraction", f"= {d.elite_fraction} must lie in (0, 1)")
     need(

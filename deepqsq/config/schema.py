@@ -176,6 +176,21 @@ class DQNConfig:
     elite_fraction: float = 0.25
     """With dqn.elite_episodes: the share of each minibatch drawn from the elite episodes,
     in (0, 1) (rounded to whole transitions; refused without dqn.elite_episodes)."""
+    prioritized: bool = False
+    """Prioritized experience replay (proportional, Schaul et al. 2016): draw a
+    transition with probability proportional to (|delta| + 1e-6)^dqn.priority_alpha,
+    delta its latest Double DQN error, new transitions at the largest priority so far,
+    each loss weighted by its importance weight (docs/deep.md, "Prioritized replay")."""
+    priority_alpha: float = 0.6
+    """With dqn.prioritized: the exponent of the priorities, in (0, 1] (refused without
+    dqn.prioritized)."""
+    priority_beta: float = 0.4
+    """With dqn.prioritized: the importance-sampling exponent at the start, in [0, 1];
+    linear to 1 over dqn.priority_beta_steps (refused without dqn.prioritized)."""
+    priority_beta_steps: int = 0
+    """With dqn.prioritized: environment steps (all copies) over which the importance
+    exponent goes from dqn.priority_beta to 1 (0: dqn.priority_beta throughout; refused
+    without dqn.prioritized)."""
     device: Literal["cpu", "cuda", "auto"] = "cpu"
     """Torch device; auto uses a GPU when there is one."""
 

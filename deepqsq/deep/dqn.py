@@ -10,7 +10,8 @@ there are never bootstrapped from). With ``dqn.return_bound`` the target is
 ``max(y, G)``, ``G`` the return the episode earned after the transition, a lower bound
 on ``Q*`` in a deterministic product (:mod:`deepqsq.deep.bound`; ``-inf``, no bound,
 elsewhere). The loss is the Huber loss of
-``Q_online(x, u) - y``, minimised with Adam; the target network follows the online
+``Q_online(x, u) - y`` (with ``dqn.prioritized``, each transition's weighted by its
+importance weight, :mod:`deepqsq.deep.priority`), minimised with Adam; the target network follows the online
 one by hard copies every ``target_update_interval`` updates or by Polyak averaging
 with ``tau``.
 """
@@ -92,6 +93,9 @@ class DQN:
         self.target = copy.deepcopy(self.q).requires_grad_(False)
         self.opt = adam(self.q.parameters(), lr, device)
         self.loss_fn = nn.HuberLoss(delta=huber_delta)
+        self.loss_each = nn.HuberLoss(delta=huber_delta, reduction="none")
+        self.td_error: torch.Tensor | None = None
+        """``(B,)`` ``y - Q(x, u)`` of the latest update's batch (what priorities are made of)."""
         self.grad_clip = grad_clip
         self.target_update = target_update
         self.interval = target_update_interval
@@ -112,7 +116,8 @@ class DQN:
         """One gradient step on a minibatch; returns the loss.
 
         Args:
-            batch: Replayed transitions (the Double DQN loss).
+            batch: Replayed transitions (the Double DQN loss; with ``batch.weight``, each
+                transition's loss weighted by it).
             planned: Optional ``(obs (n, d), target (n, U), mask (n, U))``: planned values
                 (:meth:`deepqsq.deep.plan.ModelPlan.batch`) whose Huber loss over the
                 available actions is added.
@@ -129,7 +134,8 @@ class DQN:
             )
             targets = torch.maximum(targets, batch.bound)
         q = self.q(batch.obs).gather(1, batch.action.unsqueeze(1)).squeeze(1)
-        loss = self.loss_fn(q, targets)
+        self.td_error = (targets - q).detach()
+        loss = self.loss_fn(q, targets) if batch.weight is None else (batch.weight * self.loss_each(q, targets)).mean()
         if planned is not None:
             obs, target, mask = planned
             loss = loss + self.loss_fn(self.q(obs)[mask], target[mask])

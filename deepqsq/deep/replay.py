@@ -5,7 +5,8 @@ reward and discount (Eq. 11-13), the terminal flag, the actions available after 
 the masked max of the target), and what the learned safety values train on: whether
 it was an environment move, its displacement, and the safety status of the state
 entered; and, with ``dqn.return_bound``, a lower bound on the target
-(:mod:`deepqsq.deep.bound`; ``-inf`` where there is none). ``scripts/bench/deep.py``
+(:mod:`deepqsq.deep.bound`; ``-inf`` where there is none). With ``dqn.prioritized`` the
+draws follow the transitions' priorities (:mod:`deepqsq.deep.priority`). ``scripts/bench/deep.py``
 measures this buffer against torchrl's ``ReplayBuffer`` with a ``LazyTensorStorage``;
 the plain one was faster for this workload (see docs/deep.md), so the learner uses it.
 """
@@ -16,6 +17,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import torch
+
+from deepqsq.deep.priority import Priorities
 
 
 @dataclass
@@ -34,6 +37,11 @@ class Batch:
     disp_class: torch.Tensor
     safe_next: torch.Tensor
     bound: torch.Tensor
+    weight: torch.Tensor | None = None
+    """With ``dqn.prioritized``: ``(B,)`` importance weights of the losses (else none)."""
+    slot: np.ndarray | None = None
+    """With ``dqn.prioritized``: int64 ``(B,)`` buffer slots drawn, -1 for transitions
+    from elsewhere (elite episodes), whose priorities the update writes back."""
 
 
 class ReplayBuffer:
@@ -43,6 +51,8 @@ class ReplayBuffer:
         capacity: Number of transitions kept.
         obs_dim: Size of the network input.
         n_actions: Product actions (mask width).
+        priority_alpha: With ``dqn.prioritized``, the exponent of the priorities
+            (:class:`~deepqsq.deep.priority.Priorities`); ``None``: uniform draws.
 
     """
 
@@ -63,8 +73,9 @@ class ReplayBuffer:
     DEFAULTS = {"bound": float("-inf")}
     """Fields an :meth:`add` may leave out, and the value they then get."""
 
-    def __init__(self, capacity: int, obs_dim: int, n_actions: int) -> None:
+    def __init__(self, capacity: int, obs_dim: int, n_actions: int, priority_alpha: float | None = None) -> None:
         self.capacity = int(capacity)
+        self.priorities = None if priority_alpha is None else Priorities(self.capacity, priority_alpha)
         self.size = 0
         self.pos = 0
         self.added = 0
@@ -95,6 +106,8 @@ class ReplayBuffer:
         for name, value in self.DEFAULTS.items():
             if name not in arrays:
                 self.data[name][t_idx] = value
+        if self.priorities is not None:
+            self.priorities.added(idx)
         self.pos = int((self.pos + m) % self.capacity)
         self.size = min(self.capacity, self.size + m)
         positions = self.added + np.arange(m, dtype=np.int64)
@@ -122,10 +135,24 @@ class ReplayBuffer:
         keep = positions >= self.added - self.capacity
         return keep, torch.from_numpy(positions[keep] % self.capacity)
 
-    def sample(self, batch_size: int, rng: np.random.Generator, device: torch.device) -> Batch:
-        """A uniform minibatch drawn with the run's generator."""
-        idx = torch.from_numpy(rng.integers(0, self.size, size=batch_size))
-        return Batch(**{name: t[idx].to(device, non_blocking=True) for name, t in self.data.items()})
+    def sample(self, batch_size: int, rng: np.random.Generator, device: torch.device, beta: float = 1.0) -> Batch:
+        """A minibatch drawn with the run's generator: uniform; with priorities, by them,
+        with the importance weights of exponent ``beta`` and the slots drawn.
+        """
+        if self.priorities is None:
+            idx = torch.from_numpy(rng.integers(0, self.size, size=batch_size))
+            return Batch(**{name: t[idx].to(device, non_blocking=True) for name, t in self.data.items()})
+        slots, weight = self.priorities.draw(self.size, batch_size, beta, rng)
+        idx = torch.from_numpy(slots)
+        fields = {name: t[idx].to(device, non_blocking=True) for name, t in self.data.items()}
+        return Batch(**fields, weight=torch.from_numpy(weight).to(device), slot=slots)
+
+    def reprioritize(self, slots: np.ndarray, td_error: np.ndarray) -> None:
+        """Write the latest errors of a prioritized minibatch back as priorities (slots
+        ``-1``, transitions not from this buffer, are skipped).
+        """
+        mine = slots >= 0
+        self.priorities.update(slots[mine], np.asarray(td_error)[mine])
 
     def state_dict(self) -> dict:
         n = self.size
@@ -134,6 +161,7 @@ class ReplayBuffer:
             "pos": self.pos,
             "added": self.added,
             "data": {k: v[:n].clone() for k, v in self.data.items()},
+            "priorities": None if self.priorities is None else self.priorities.state_dict(n),
         }
 
     def load_state_dict(self, d: dict) -> None:
@@ -141,3 +169,5 @@ class ReplayBuffer:
         self.added = d.get("added", self.size)
         for k, v in d["data"].items():
             self.data[k][: len(v)] = v
+        if self.priorities is not None:
+            self.priorities.load_state_dict(d["priorities"])

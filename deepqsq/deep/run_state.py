@@ -15,6 +15,7 @@ from deepqsq.deep.nstep import NStepQueue
 from deepqsq.deep.plan import ModelPlan
 from deepqsq.deep.replay import Batch, ReplayBuffer
 from deepqsq.deep.safety import LearnedSafety
+from deepqsq.deep.schedule import linear_schedule
 from deepqsq.errors import ConfigError
 from deepqsq.product.batch_env import make_batch_env
 from deepqsq.product.vector import VectorProduct
@@ -47,7 +48,9 @@ class DeepRun:
         self.env = make_batch_env(env, task, d.n_envs)
         self.product = VectorProduct(self.env, task)
         self.dqn = self._network(d, device, seed)
-        self.buffer = ReplayBuffer(d.buffer_size, self.product.obs_dim, self.product.n_actions)
+        alpha = d.priority_alpha if d.prioritized else None
+        self.buffer = ReplayBuffer(d.buffer_size, self.product.obs_dim, self.product.n_actions, alpha)
+        self.beta = (d.priority_beta, d.priority_beta_steps)
         sc = config.safety
         self.safety = None
         if sc.enabled and self.env.kind not in ("grid", "continuous"):
@@ -152,15 +155,23 @@ class DeepRun:
     def sample(self, batch_size: int, device: torch.device) -> Batch:
         """A minibatch drawn with the run's generator: uniform from the replay buffer; with
         elite episodes kept (``dqn.elite_episodes``), ``round(batch_size *
-        dqn.elite_fraction)`` of it uniform from those (:mod:`deepqsq.deep.elite`).
+        dqn.elite_fraction)`` of it uniform from those (:mod:`deepqsq.deep.elite`). With
+        ``dqn.prioritized`` the buffer's part is drawn by priority, with importance
+        weights of exponent ``beta`` at the run's environment steps; the elite part
+        weighs 1 and has slot -1.
         """
         elite = None if self.bound is None else self.bound.elite
         k = round(batch_size * self.elite_fraction) if elite is not None and elite.size else 0
-        batch = self.buffer.sample(batch_size - k, self.rng, device)
+        beta = linear_schedule(self.beta[0], 1.0, self.env_steps, self.beta[1])
+        batch = self.buffer.sample(batch_size - k, self.rng, device, beta)
         if not k:
             return batch
         extra = elite.sample(k, self.rng)
-        return Batch(**{name: torch.cat([getattr(batch, name), extra[name].to(device)]) for name in extra})
+        fields = {name: torch.cat([getattr(batch, name), extra[name].to(device)]) for name in extra}
+        if batch.weight is not None:
+            fields["weight"] = torch.cat([batch.weight, torch.ones(k, device=device)])
+            fields["slot"] = np.concatenate([batch.slot, np.full(k, -1, dtype=np.int64)])
+        return Batch(**fields)
 
     def q(self, obs: np.ndarray) -> np.ndarray:
         """``Q`` of the online network for network inputs ``obs``."""

@@ -9,25 +9,18 @@ updates of the safety networks (:meth:`~deepqsq.deep.safety.LearnedSafety.update
 each on a fresh batch drawn with the run's generator (:meth:`DeepRun.sample`: with
 ``dqn.elite_episodes``, part of it from the run's best episodes). With a plan
 (:mod:`deepqsq.deep.plan`) each Double DQN update also fits a batch of planned values;
-with a novelty bonus (:mod:`deepqsq.deep.novelty`) the same batch trains the predictor
+with ``dqn.prioritized`` the update's errors become the drawn transitions' priorities
+(:mod:`deepqsq.deep.priority`); with a novelty bonus (:mod:`deepqsq.deep.novelty`) the same batch trains the predictor
 and, on the intrinsic rewards of that forward pass, ``Q_int``. With
 ``dqn.lr_decay_steps`` the Q-network's learning rate is set before the updates, by
-:func:`decayed_lr` of the run's environment steps.
+:func:`~deepqsq.deep.schedule.linear_schedule` of the run's environment steps.
 """
 
 from __future__ import annotations
 
 from deepqsq.deep.novelty import intrinsic_batch
 from deepqsq.deep.run_state import DeepRun
-
-
-def decayed_lr(lr: float, lr_end: float, steps: int, decay_steps: int) -> float:
-    """The learning rate after ``steps`` environment steps: linear from ``lr`` to
-    ``lr_end`` over ``decay_steps``, then ``lr_end`` (``decay_steps = 0``: ``lr``).
-    """
-    if decay_steps <= 0:
-        return lr
-    return lr + min(steps / decay_steps, 1.0) * (lr_end - lr)
+from deepqsq.deep.schedule import linear_schedule
 
 
 def maybe_update(run: DeepRun, cfg, device) -> int:
@@ -43,11 +36,13 @@ def maybe_update(run: DeepRun, cfg, device) -> int:
     if not ready or run.vector_steps % cfg.train_freq:
         return 0
     if cfg.lr_decay_steps:
-        run.dqn.set_lr(decayed_lr(cfg.lr, cfg.lr_end, run.env_steps, cfg.lr_decay_steps))
+        run.dqn.set_lr(linear_schedule(cfg.lr, cfg.lr_end, run.env_steps, cfg.lr_decay_steps))
     for _ in range(cfg.gradient_steps):
         batch = run.sample(cfg.batch_size, device)
         planned = run.plan.batch(cfg.batch_size, run.rng, run.product, device) if run.plan and run.plan.ready else None
         run.dqn.update(batch, planned)
+        if batch.slot is not None:
+            run.buffer.reprioritize(batch.slot, run.dqn.td_error.cpu().numpy())
         if run.novelty is not None:
             r_int = run.novelty.update(batch.next_obs)  # the rewards before the predictor's step
             run.q_int.update(intrinsic_batch(batch, r_int, *run.bonus))
