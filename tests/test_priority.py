@@ -43,6 +43,23 @@ def test_draws_follow_the_priorities_and_weights_correct_for_them():
     assert set(slots.tolist()) == {0, 1, 2} and np.all(w == 1.0)
 
 
+def test_the_sum_tree_holds_the_sums_of_its_leaves_after_repeated_updates():
+    pri = Priorities(37, alpha=0.7)  # not a power of two
+    rng = np.random.default_rng(2)
+    want = np.zeros(37)
+    for _ in range(30):
+        slots = rng.integers(0, 37, 12)  # repeats: the last error of a slot counts
+        td = rng.normal(size=12)
+        pri.update(slots, td)
+        for s_, t in zip(slots, td, strict=True):
+            want[s_] = (abs(t) + EPS) ** 0.7
+    np.testing.assert_allclose(pri.p, want)
+    for level in range(pri.depth):
+        nodes = np.arange(1 << level, 2 << level)
+        np.testing.assert_allclose(pri.tree[nodes], pri.tree[2 * nodes] + pri.tree[2 * nodes + 1])
+    assert pri.tree[1] == pytest.approx(want.sum())
+
+
 def test_new_transitions_get_the_largest_priority_and_updates_write_back():
     buf = ReplayBuffer(4, obs_dim=1, n_actions=2, priority_alpha=0.5)
     row = {"obs": np.zeros((1, 1)), "action": np.zeros(1), "next_obs": np.zeros((1, 1)), "next_mask": np.ones((1, 2))}

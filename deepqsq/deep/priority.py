@@ -15,11 +15,12 @@ the max over the minibatch (so weights only scale updates down), ``N`` the trans
 held; ``beta`` goes linearly from ``dqn.priority_beta`` to 1 over
 ``dqn.priority_beta_steps`` environment steps. Draws are stratified (one uniform draw in
 each of ``B`` equal slices of the total priority) and use the run's own generator, so a
-run repeats bit for bit and resumes exactly. The priorities are a numpy array beside the
-ring buffer and the draw a cumulative sum and a binary search (linear in the buffer per
-minibatch; a few hundredths of the update's cost at 200,000 transitions). torchrl's
-``PrioritizedSampler`` keeps a sum tree but draws from a generator of its own (or
-numpy's global one), which the run's checkpoint does not hold.
+run repeats bit for bit and resumes exactly. The priorities live in a sum tree (a numpy
+array, each node the sum of its two children, the slots' ``p^alpha`` at the leaves): a
+draw or an update of ``B`` slots costs ``B log2(capacity)`` vectorised steps. torchrl's
+``PrioritizedSampler`` draws from a generator of its own (or numpy's global one), which
+the run's checkpoint does not hold, and its C++ sum tree does not load with the torch
+this project pins (an undefined symbol of ``torchrl._torchrl``).
 """
 
 from __future__ import annotations
@@ -31,23 +32,47 @@ EPS = 1e-6
 
 
 class Priorities:
-    """The replay priorities ``p_i^alpha`` of a ring buffer's slots.
+    """The replay priorities ``p_i^alpha`` of a ring buffer's slots, in a sum tree.
 
     Args:
         capacity: Slots of the ring buffer.
-        alpha: The exponent ``alpha`` (``dqn.priority_alpha``; 0 is uniform).
+        alpha: The exponent ``alpha`` (``dqn.priority_alpha``).
 
     """
 
     def __init__(self, capacity: int, alpha: float) -> None:
         self.alpha = float(alpha)
-        self.p = np.zeros(int(capacity), dtype=np.float64)
+        self.capacity = int(capacity)
+        self.depth = max(1, int(np.ceil(np.log2(self.capacity))))
+        self.leaves = 1 << self.depth
+        self.tree = np.zeros(2 * self.leaves, dtype=np.float64)
         self.max_p = 1.0
         """The largest ``p^alpha`` seen; what new transitions get."""
 
+    @property
+    def p(self) -> np.ndarray:
+        """``(capacity,)`` view of the slots' ``p^alpha`` (read only)."""
+        view = self.tree[self.leaves : self.leaves + self.capacity]
+        view.flags.writeable = False
+        return view
+
+    def _set(self, slots: np.ndarray, values: np.ndarray) -> None:
+        """Write leaves (a repeated slot keeps its last value) and re-add their ancestors
+        (a node listed twice gets the same sum twice).
+        """
+        slots = np.asarray(slots, dtype=np.int64)
+        if not len(slots):
+            return
+        last = len(slots) - 1 - np.unique(slots[::-1], return_index=True)[1]
+        node = slots[last] + self.leaves
+        self.tree[node] = np.asarray(values, dtype=np.float64)[last]
+        for _ in range(self.depth):
+            node >>= 1
+            self.tree[node] = self.tree[2 * node] + self.tree[2 * node + 1]
+
     def added(self, slots: np.ndarray) -> None:
         """New transitions in ``slots``: the largest priority so far."""
-        self.p[slots] = self.max_p
+        self._set(slots, np.full(len(slots), self.max_p))
 
     def draw(self, size: int, batch_size: int, beta: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
         """Slots of a minibatch and their importance weights.
@@ -62,17 +87,26 @@ class Priorities:
             int64 ``(B,)`` slots and float32 ``(B,)`` weights (max 1).
 
         """
-        cum = np.cumsum(self.p[:size])
-        total = cum[-1]
+        total = self.tree[1]
         mass = (np.arange(batch_size) + rng.random(batch_size)) * (total / batch_size)
-        slots = np.minimum(np.searchsorted(cum, mass, side="right"), size - 1)
-        w = (size * self.p[slots] / total) ** (-beta)
-        return slots.astype(np.int64), (w / w.max()).astype(np.float32)
+        node = np.ones(batch_size, dtype=np.int64)
+        for _ in range(self.depth):
+            left = 2 * node
+            right = mass >= self.tree[left]
+            mass = np.where(right, mass - self.tree[left], mass)
+            node = left + right
+        slots = np.minimum(node - self.leaves, size - 1)
+        p = self.tree[slots + self.leaves]
+        while np.any(p == 0):  # a rounding step past the last held slot
+            slots = np.where(p == 0, slots - 1, slots)
+            p = self.tree[slots + self.leaves]
+        w = (size * p / total) ** (-beta)
+        return slots, (w / w.max()).astype(np.float32)
 
     def update(self, slots: np.ndarray, td_error: np.ndarray) -> None:
         """New priorities ``(|delta| + eps)^alpha`` of the transitions in ``slots``."""
         p = (np.abs(np.asarray(td_error, dtype=np.float64)) + EPS) ** self.alpha
-        self.p[slots] = p
+        self._set(slots, p)
         if len(p):
             self.max_p = max(self.max_p, float(p.max()))
 
@@ -80,5 +114,5 @@ class Priorities:
         return {"p": self.p[:size].copy(), "max_p": self.max_p}
 
     def load_state_dict(self, d: dict) -> None:
-        self.p[: len(d["p"])] = d["p"]
+        self._set(np.arange(len(d["p"])), d["p"])
         self.max_p = d["max_p"]
