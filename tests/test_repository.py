@@ -95,16 +95,29 @@ def test_no_import_cycles_and_the_library_does_not_import_the_example_envs():
 
 @pytest.mark.slow
 def test_every_module_imports_on_its_own():
-    """Each module in a fresh interpreter (catches order-dependent imports)."""
+    """Each module imported first among the project's modules (catches order-dependent
+    imports): a fresh interpreter imports the heavy third-party libraries (numpy, torch,
+    gymnasium) but no module of ours, then forks once per module and imports it in the
+    child. The fork saves the second of torch's import per module (about 130 modules)."""
     modules = sorted(m for m in import_graph() if not m.endswith("__main__"))
     code = (
-        "import importlib, subprocess, sys\n"
+        "import importlib, os, sys, traceback\n"
+        "import numpy, torch, gymnasium\n"
+        "assert not [m for m in sys.modules if m.split('.')[0] in ('deepqsq', 'envs')]\n"
         "bad = []\n"
         "for m in sys.argv[1:]:\n"
-        "    r = subprocess.run([sys.executable, '-c', f'import {m}'], capture_output=True, text=True)\n"
-        "    if r.returncode: bad.append((m, r.stderr.strip().splitlines()[-1]))\n"
+        "    sys.stdout.flush(); sys.stderr.flush()\n"
+        "    pid = os.fork()\n"
+        "    if pid == 0:\n"
+        "        try:\n"
+        "            importlib.import_module(m)\n"
+        "        except BaseException:\n"
+        "            traceback.print_exc()\n"
+        "            os._exit(1)\n"
+        "        os._exit(0)\n"
+        "    if os.waitpid(pid, 0)[1]: bad.append(m)\n"
         "print(bad)\n"
         "sys.exit(1 if bad else 0)\n"
     )
     r = subprocess.run([sys.executable, "-c", code, *modules], capture_output=True, text=True, cwd=ROOT)
-    assert r.returncode == 0, r.stdout
+    assert r.returncode == 0, r.stdout + r.stderr[-2000:]
