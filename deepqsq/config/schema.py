@@ -191,6 +191,11 @@ class DQNConfig:
     """With dqn.prioritized: environment steps (all copies) over which the importance
     exponent goes from dqn.priority_beta to 1 (0: dqn.priority_beta throughout; refused
     without dqn.prioritized)."""
+    act_with: Literal["online", "target"] = "online"
+    """The network the run acts by and is evaluated by (and, with bonus.kind rnd, the
+    novelty value's): online, or target, the Polyak average of the online network's
+    recent weights with dqn.target_update soft (its latest copy with hard), which changes
+    more slowly, so the greedy policy flips less between near-equal actions."""
     device: Literal["cpu", "cuda", "auto"] = "cpu"
     """Torch device; auto uses a GPU when there is one."""
 

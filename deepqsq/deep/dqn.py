@@ -69,6 +69,9 @@ class DQN:
         device: Torch device.
         seed: Initialisation seed.
         dueling: A dueling network (:class:`~deepqsq.deep.networks.DuelingQ`).
+        act_with: The network :meth:`values` reads, what the run acts and is evaluated
+            by (``dqn.act_with``): ``"online"``, or ``"target"``, the Polyak average of
+            the online network's recent weights (with hard updates, its latest copy).
 
     """
 
@@ -86,6 +89,7 @@ class DQN:
         device: torch.device,
         seed: int,
         dueling: bool = False,
+        act_with: str = "online",
     ) -> None:
         torch.manual_seed(seed)
         self.device = device
@@ -101,6 +105,7 @@ class DQN:
         self.interval = target_update_interval
         self.tau = tau
         self.updates = 0
+        self.act_with = act_with
 
     def set_lr(self, lr: float) -> None:
         """Set the Q-network's learning rate (``dqn.lr_decay_steps``)."""
@@ -109,8 +114,8 @@ class DQN:
 
     @torch.no_grad()
     def values(self, obs: torch.Tensor) -> torch.Tensor:
-        """``Q(x, .)`` for a batch of network inputs."""
-        return self.q(obs)
+        """``Q(x, .)`` for a batch of network inputs, of the network ``act_with`` names."""
+        return (self.target if self.act_with == "target" else self.q)(obs)
 
     def update(self, batch: Batch, planned: tuple[torch.Tensor, ...] | None = None) -> float:
         """One gradient step on a minibatch; returns the loss.

@@ -150,6 +150,7 @@ class DeepRun:
             device,
             seed,
             d.dueling,
+            d.act_with,
         )
 
     def sample(self, batch_size: int, device: torch.device) -> Batch:
@@ -174,7 +175,9 @@ class DeepRun:
         return Batch(**fields)
 
     def q(self, obs: np.ndarray) -> np.ndarray:
-        """``Q`` of the online network for network inputs ``obs``."""
+        """``Q`` for network inputs ``obs``: of the online network, or of the target network
+        with ``dqn.act_with: target``.
+        """
         return self.dqn.values(torch.as_tensor(obs, device=self.dqn.device)).cpu().numpy()
 
     def scores(self, obs: np.ndarray, s: np.ndarray | None = None, e: np.ndarray | None = None) -> np.ndarray:
