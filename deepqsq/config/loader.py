@@ -155,6 +155,13 @@ def _check_ranges(c: Config) -> None:
         what = "an ε" if e.kind == "egreedy" else "a noise probability"
         need(e.start <= 1, "explore.start", f"= {e.start} is {what} and must be at most 1")
         need(e.end <= 1, "explore.end", f"= {e.end} is {what} and must be at most 1")
+    need(e.copy_spread >= 1, "explore.copy_spread", f"= {e.copy_spread} must be 1 or more")
+    need(
+        e.copy_spread == 1 or (e.kind == "egreedy" and c.agent.kind == "dqn"),
+        "explore.copy_spread",
+        f"= {e.copy_spread}: a per-copy ε ladder is for explore.kind egreedy with agent.kind dqn "
+        "(set explore.copy_spread=1)",
+    )
     qc = c.quantum
     if qc.p_meas is not None:
         need(0 <= qc.p_meas <= 1, "quantum.p_meas", f"= {qc.p_meas} must be a probability in [0, 1]")

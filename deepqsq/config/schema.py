@@ -90,6 +90,11 @@ class ExploreConfig:
     """Its value at the end of the decay (linear, exponential)."""
     decay_episodes: int = 0
     """Episodes over which linear / exponential decay; 0: all episodes."""
+    copy_spread: float = 1.0
+    """Deep ε-greedy only: the copies of a run explore on a geometric ladder around the
+    scheduled ε, copy i of n with ε · copy_spread^(1 - 2i/(n - 1)) (capped at 1), from
+    copy_spread times ε down to ε / copy_spread (1: every copy at ε). A few copies keep
+    exploring while most act nearly greedily."""
 
 
 @dataclass(frozen=True)

@@ -30,7 +30,7 @@ from deepqsq.deep.run_state import (
     VIOLATION_STEPS,
     DeepRun,
 )
-from deepqsq.explore.selectors import select_batch
+from deepqsq.explore.selectors import select_batch, select_rows
 from deepqsq.learners.scoring import eq25_scores
 from deepqsq.product.vector import VectorStep
 
@@ -41,7 +41,8 @@ def collect_step(run: DeepRun, selector, param: float, table: np.ndarray, beta: 
     Args:
         run: The run.
         selector: The action selector (its ``kind``).
-        param, table: The selector's parameter and table for this episode.
+        param, table: The selector's parameter and table for this episode (with
+            ``explore.copy_spread``, ``param`` times each copy's factor, ``run.ladder``).
         beta: The weight of the safety values (Eq. 25).
         live_e: int ``(k,)``: the non-sink E-LDGBA states (counterfactual relabelling).
         counterfactual: Store the relabelled transitions too.
@@ -60,7 +61,10 @@ def collect_step(run: DeepRun, selector, param: float, table: np.ndarray, beta: 
         qs, u = run.safety.values()
         scores = eq25_scores(scores, qs, u, beta)
     uniforms = run.rng.random((env.n, 2))
-    actions = select_batch(selector.kind, param, scores, mask, uniforms, table)
+    if run.ladder is None:
+        actions = select_batch(selector.kind, param, scores, mask, uniforms, table)
+    else:  # explore.copy_spread: each copy its own ε
+        actions = select_rows(selector.kind, np.minimum(param * run.ladder, 1.0), scores, mask, uniforms, table)
     e0 = prod.e.copy()
     before = env.snapshot() if env.kind in ("grid", "continuous") else None
     feats0 = env.features().copy()

@@ -17,6 +17,7 @@ from deepqsq.deep.replay import Batch, ReplayBuffer
 from deepqsq.deep.safety import LearnedSafety
 from deepqsq.deep.schedule import linear_schedule
 from deepqsq.errors import ConfigError
+from deepqsq.explore.schedules import copy_ladder
 from deepqsq.product.batch_env import make_batch_env
 from deepqsq.product.vector import VectorProduct
 from deepqsq.rng import make_generator
@@ -97,6 +98,9 @@ class DeepRun:
             self.plan = ModelPlan(self.env, tables, self.product.n_actions, config.agent.planning_sweeps)
         self.bound = self._bound(task, d.n_step, d.elite_episodes) if d.return_bound else None
         self.elite_fraction = float(d.elite_fraction)
+        spread = config.explore.copy_spread
+        self.ladder = None if spread == 1 else copy_ladder(d.n_envs, spread)
+        """``(n_envs,)`` factors on the scheduled ε per copy (``explore.copy_spread``), or None."""
         self.nstep = None
         if d.n_step > 1:
             self.nstep = NStepQueue(d.n_step, task.live, config.agent.counterfactual, self.bound)

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numpy as np
+
 
 @dataclass(frozen=True)
 class Schedule:
@@ -36,3 +38,14 @@ class Schedule:
         if self.kind == "exponential":
             return self.start * (self.end / self.start) ** frac
         raise ValueError(f"unknown schedule {self.kind!r}")
+
+
+def copy_ladder(n: int, spread: float) -> np.ndarray:
+    """Per-copy factors on the scheduled ε (``explore.copy_spread``): geometric from
+    ``spread`` for copy 0 to ``1 / spread`` for copy ``n - 1``, so copy ``i`` explores with
+    ``ε · spread^(1 - 2i / (n - 1))`` (capped at 1 by the caller); the schedule's ε is their
+    geometric mean. One copy: factor 1.
+    """
+    if n == 1:
+        return np.ones(1)
+    return float(spread) ** (1.0 - 2.0 * np.arange(n) / (n - 1))

@@ -224,8 +224,18 @@ def select_batch(
     """:func:`select_one` for every row of ``scores`` ``(n, U)``; ``u`` is ``(n, k)``
     with ``k >= 1`` uniforms per row (the second one for the quantum selector).
     """
+    return select_rows(kind, np.full(scores.shape[0], param), scores, mask, u, table)
+
+
+@njit(cache=True)
+def select_rows(
+    kind: int, params: np.ndarray, scores: np.ndarray, mask: np.ndarray, u: np.ndarray, table: np.ndarray
+) -> np.ndarray:
+    """:func:`select_batch` with a parameter per row, ``params`` ``(n,)`` (the per-copy ε of
+    ``explore.copy_spread``).
+    """
     out = np.empty(scores.shape[0], dtype=np.int64)
     for i in range(scores.shape[0]):
         u2 = u[i, 1] if u.shape[1] > 1 else 0.0
-        out[i] = select_one(kind, param, scores[i], mask[i], u[i, 0], u2, table)
+        out[i] = select_one(kind, params[i], scores[i], mask[i], u[i, 0], u2, table)
     return out
