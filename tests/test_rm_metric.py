@@ -12,6 +12,7 @@ from deepqsq.benchmarks.rm_metric import (
     percentiles,
     read_summary,
     steps_to_level,
+    tail_mean,
     tick_values,
 )
 
@@ -45,6 +46,9 @@ def test_percentiles_and_thresholds():
     assert [r[0] for r in rows] == [1.0, 2.0, 4.0]  # tick 3 is missing from one run
     assert rows[0][1:] == pytest.approx((0.55, 0.6, 0.65))
     assert first_reaching(rows, 0.95) == 2000.0 and first_reaching(rows, 1.01) is None
+    assert tail_mean(rows, 4000) == pytest.approx(1.0)  # (3,600, 4,000]: the last tick
+    assert tail_mean(rows, 2000) == pytest.approx(0.95) and tail_mean(rows, 3000) is None
+    assert tail_mean([(1.0, 0, 0.4, 0), (9.5, 0, 0.6, 0), (10.0, 0, 0.8, 0)], 10_000) == pytest.approx(0.7)
     assert steps_to_level(curves[0], setting, 0.9) == 2000 and steps_to_level(curves[0], setting, 1.5) is None
 
 

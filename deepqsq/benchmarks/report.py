@@ -34,6 +34,7 @@ from deepqsq.benchmarks.rm_metric import (
     iqm_interval,
     percentiles,
     read_summary,
+    tail_mean,
     tick_values,
 )
 
@@ -238,27 +239,35 @@ def published_curves(folder: str | Path, suite: str) -> dict[str, list[tuple[flo
 
 
 def table(results: Sequence[LearnerResult], published: dict) -> str:
-    """A Markdown table: steps to 0.9 and 0.95 of the median, final percentiles, IQM."""
+    """A Markdown table: steps to 0.9 and 0.95 of the median, final percentiles, the
+    median's mean over the last tenth of the ticks (:func:`tail_mean`), IQM.
+    """
 
     def fmt(v):
         return "never" if v is None else f"{int(v):,}"
 
+    def tail(rows, end):
+        value = tail_mean(rows, end)
+        return "" if value is None else f"{value:.3f}"
+
+    budget = max((res.rows[-1][0] * 1000 for res in results), default=0.0)
     lines = [
-        "| curve | runs | median reaches 0.9 | median reaches 0.95 | final p25 / median / p75 | final IQM [95% CI] |",
-        "|---|---|---|---|---|---|",
+        "| curve | runs | median reaches 0.9 | median reaches 0.95 | final p25 / median / p75 "
+        "| median, mean over the last 10% of our budget | final IQM [95% CI] |",
+        "|---|---|---|---|---|---|---|",
     ]
     for res in results:
         last, iqm = res.rows[-1], res.iqm()
         ci = "" if iqm is None else f"{iqm[0]:.3f} [{iqm[1]:.3f}, {iqm[2]:.3f}]"
         lines.append(
             f"| {res.name} | {len(res.runs)} | {fmt(res.reach['0.9'])} | {fmt(res.reach['0.95'])} | "
-            f"{last[1]:.3f} / {last[2]:.3f} / {last[3]:.3f} | {ci} |"
+            f"{last[1]:.3f} / {last[2]:.3f} / {last[3]:.3f} | {tail(res.rows, budget)} | {ci} |"
         )
     for agent, rows in published.items():
         r9, r95 = (first_reaching(rows, lv) for lv in (0.9, 0.95))
         lines.append(
             f"| published {agent.upper()} | | {fmt(r9)} | {fmt(r95)} | "
-            f"{rows[-1][1]:.3f} / {rows[-1][2]:.3f} / {rows[-1][3]:.3f} | |"
+            f"{rows[-1][1]:.3f} / {rows[-1][2]:.3f} / {rows[-1][3]:.3f} | {tail(rows, budget)} | |"
         )
     return "\n".join(lines)
 

@@ -252,6 +252,20 @@ def first_reaching(rows: Sequence[tuple[float, float, float, float]], level: flo
     return None
 
 
+def tail_mean(rows: Sequence[tuple[float, float, float, float]], end: float) -> float | None:
+    """The mean of the median over the ticks in the last tenth of ``end`` env steps,
+    ``(0.9 end, end]`` (None: no tick there).
+
+    A run's value at one tick is the mean of its last few episodes (the published
+    window), so a learner whose greedy policy fails in bursts swings by tenths from one
+    tick to the next; the value at the end and the first tick at a level read one draw of
+    that noise. This mean over the tail of a budget is the steadier summary; given our
+    budget as ``end``, published curves are read over the same steps.
+    """
+    tail = [r[2] for r in rows if 0.9 * end < r[0] * 1000 <= end]
+    return sum(tail) / len(tail) if tail else None
+
+
 def steps_to_level(curve: Sequence[float | None], setting: Setting, level: float) -> int | None:
     """One run's env steps at which its curve first reaches ``level`` (None if never)."""
     tick = setting.total_steps / setting.ticks
