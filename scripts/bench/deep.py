@@ -1,6 +1,6 @@
 """Benchmark: deep-mode training speed against Stable-Baselines3, and the replay buffer.
 
-Run: python scripts/bench/deep.py [--steps 60000] [--replay-iters 3000]
+Run: python scripts/bench/deep.py [--steps 60000] [--replay-iters 3000] [--replay-only]
 (needs ``pip install stable-baselines3``: a benchmark-only dependency).
 
 Side by side in one run, on the same machine and thread settings:
@@ -8,6 +8,8 @@ Side by side in one run, on the same machine and thread settings:
 1. Replay: deepqsq's ring buffer against torchrl's ``TensorDictReplayBuffer`` over a
    ``LazyTensorStorage`` with the same fields, a training-like workload (add 16
    transitions, sample 128) repeated; transitions per second of both and the ratio.
+   Beside them the ring buffer with priorities (``dqn.prioritized``: the same workload
+   plus the priorities of the 128 drawn written back) and its ratio to the uniform one.
 2. Training: env steps per second of deepqsq's Double DQN (``agent.kind: dqn``)
    against SB3's ``DQN`` on the same environment (the 20 x 20 slippery grid of
    ``configs/deep/grid20_dqn.yaml`` times the task's product, with SB3 stepping
@@ -35,8 +37,9 @@ from deepqsq.training.run import prepare
 CONFIG = "configs/deep/grid20_dqn.yaml"
 
 
-def bench_replay(iters: int, obs_dim: int = 449, n_actions: int = 6) -> tuple[float, float]:
-    """Transitions per second (add 16 + sample 128 per iteration): ours, torchrl's."""
+def bench_replay(iters: int, obs_dim: int = 449, n_actions: int = 6) -> tuple[float, float, float]:
+    """Transitions per second (add 16 + sample 128 per iteration): ours, torchrl's, ours
+    with priorities (and the drawn priorities written back)."""
     from tensordict import TensorDict
     from torchrl.data import LazyTensorStorage, TensorDictReplayBuffer
 
@@ -65,6 +68,16 @@ def bench_replay(iters: int, obs_dim: int = 449, n_actions: int = 6) -> tuple[fl
         ours.sample(batch, rng, cpu)
     t_ours = time.perf_counter() - t0
 
+    prio = ReplayBuffer(cap, obs_dim, n_actions, priority_alpha=0.6)
+    for _ in range(cap // m):  # full, as late in training
+        prio.add(**fields)
+    t0 = time.perf_counter()
+    for _ in range(iters):
+        prio.add(**fields)
+        b = prio.sample(batch, rng, cpu, beta=0.5)
+        prio.reprioritize(b.slot, rng.random(batch))
+    t_prio = time.perf_counter() - t0
+
     theirs = TensorDictReplayBuffer(storage=LazyTensorStorage(cap), batch_size=batch)
     td = TensorDict({k: torch.as_tensor(v) for k, v in fields.items()}, batch_size=[m])
     for _ in range(200):
@@ -74,7 +87,7 @@ def bench_replay(iters: int, obs_dim: int = 449, n_actions: int = 6) -> tuple[fl
         theirs.extend(td.clone())  # a fresh batch each step, as in training
         theirs.sample()
     t_theirs = time.perf_counter() - t0
-    return iters * m / t_ours, iters * m / t_theirs
+    return iters * m / t_ours, iters * m / t_theirs, iters * m / t_prio
 
 
 def bench_deepqsq(steps: int, safety: bool, counterfactual: bool = False) -> float:
@@ -156,11 +169,15 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=60_000, help="env steps per DQN timing")
     ap.add_argument("--replay-iters", type=int, default=3000, help="add+sample iterations per replay timing")
+    ap.add_argument("--replay-only", action="store_true", help="time the replay buffers only")
     args = ap.parse_args()
     print(f"torch {torch.__version__}, {torch.get_num_threads()} threads")
-    ours, theirs = bench_replay(args.replay_iters)
+    ours, theirs, prio = bench_replay(args.replay_iters)
     print(f"replay (add 16 + sample 128): ring buffer {ours:,.0f} transitions/s, torchrl {theirs:,.0f}/s")
     print(f"  ratio ring / torchrl: {ours / theirs:.2f}")
+    print(f"  ring buffer with priorities (full, 100,000): {prio:,.0f}/s, ratio to uniform {prio / ours:.2f}")
+    if args.replay_only:
+        return
     plain = bench_deepqsq(args.steps, safety=False)
     safe = bench_deepqsq(args.steps, safety=True)
     cf = bench_deepqsq(args.steps, safety=True, counterfactual=True)
