@@ -63,6 +63,7 @@ def test_each_copy_of_a_run_explores_with_its_rung(monkeypatch):
         (["explore.copy_spread=0.5"], "must be 1 or more"),
         (["explore.copy_spread=3", "explore.kind=boltzmann"], "for explore.kind egreedy with agent.kind dqn"),
         (["explore.copy_spread=3", "agent.kind=tabular"], "for explore.kind egreedy with agent.kind dqn"),
+        (["explore.copy_spread=3", "dqn.n_envs=1"], "a ladder needs several copies"),
     ],
 )
 def test_a_ladder_where_it_does_not_apply_is_refused_with_one_line(overrides, needle):

@@ -41,6 +41,8 @@ def test_draws_follow_the_priorities_and_weights_correct_for_them():
     flat.added(np.arange(3))
     slots, w = flat.draw(3, 30, beta=1.0, rng=rng)
     assert set(slots.tolist()) == {0, 1, 2} and np.all(w == 1.0)
+    slots, w = flat.draw(3, 0, beta=1.0, rng=rng)  # the elite share took the whole batch
+    assert slots.shape == w.shape == (0,)
 
 
 def test_the_sum_tree_holds_the_sums_of_its_leaves_after_repeated_updates():
@@ -167,6 +169,7 @@ def test_updates_write_the_drawn_slots_errors_as_priorities():
         (["dqn.priority_beta_steps=10"], "dqn.priority_beta_steps = 10 is read only with dqn.prioritized"),
         (["dqn.prioritized=true", "dqn.priority_alpha=0"], "dqn.priority_alpha = 0.0 must lie in (0, 1]"),
         (["dqn.prioritized=true", "dqn.priority_beta=1.5"], "dqn.priority_beta = 1.5 must lie in [0, 1]"),
+        (["dqn.prioritized=true", "safety.enabled=true"], "dqn.prioritized = true: learned safety values"),
     ],
 )
 def test_bad_priority_settings_are_refused_with_one_line(overrides, needle):

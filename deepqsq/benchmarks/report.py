@@ -250,7 +250,7 @@ def table(results: Sequence[LearnerResult], published: dict) -> str:
         value = tail_mean(rows, end)
         return "" if value is None else f"{value:.3f}"
 
-    budget = max((res.rows[-1][0] * 1000 for res in results), default=0.0)
+    budget = max((r.setting.total_steps for res in results for r in res.runs), default=0.0)
     lines = [
         "| curve | runs | median reaches 0.9 | median reaches 0.95 | final p25 / median / p75 "
         "| median, mean over the last 10% of our budget | final IQM [95% CI] |",

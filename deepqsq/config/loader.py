@@ -162,6 +162,11 @@ def _check_ranges(c: Config) -> None:
         f"= {e.copy_spread}: a per-copy ε ladder is for explore.kind egreedy with agent.kind dqn "
         "(set explore.copy_spread=1)",
     )
+    need(
+        e.copy_spread == 1 or c.agent.kind != "dqn" or c.dqn.n_envs > 1,
+        "explore.copy_spread",
+        f"= {e.copy_spread}: a ladder needs several copies (dqn.n_envs = 1); set explore.copy_spread=1",
+    )
     qc = c.quantum
     if qc.p_meas is not None:
         need(0 <= qc.p_meas <= 1, "quantum.p_meas", f"= {qc.p_meas} must be a probability in [0, 1]")
@@ -261,6 +266,12 @@ def _check_ranges(c: Config) -> None:
     need(0 < d.priority_alpha <= 1, "dqn.priority_alpha", f"= {d.priority_alpha} must lie in (0, 1]")
     need(0 <= d.priority_beta <= 1, "dqn.priority_beta", f"= {d.priority_beta} must lie in [0, 1]")
     need(d.priority_beta_steps >= 0, "dqn.priority_beta_steps", f"= {d.priority_beta_steps} must be 0 or more")
+    need(
+        not (c.agent.kind == "dqn" and d.prioritized and c.safety.enabled),
+        "dqn.prioritized",
+        "= true: learned safety values fit their transition network on the minibatch, and a batch "
+        "drawn by priority over-samples surprising outcomes (set safety.enabled=false or dqn.prioritized=false)",
+    )
     for key in ("priority_alpha", "priority_beta", "priority_beta_steps"):
         need(
             d.prioritized or getattr(d, key) == getattr(type(d)(), key),

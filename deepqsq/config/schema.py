@@ -93,8 +93,8 @@ class ExploreConfig:
     copy_spread: float = 1.0
     """Deep ε-greedy only: the copies of a run explore on a geometric ladder around the
     scheduled ε, copy i of n with ε · copy_spread^(1 - 2i/(n - 1)) (capped at 1), from
-    copy_spread times ε down to ε / copy_spread (1: every copy at ε). A few copies keep
-    exploring while most act nearly greedily."""
+    copy_spread times ε down to ε / copy_spread (1: every copy at ε; other values need
+    dqn.n_envs above 1). A few copies keep exploring while most act nearly greedily."""
 
 
 @dataclass(frozen=True)
@@ -184,8 +184,9 @@ class DQNConfig:
     prioritized: bool = False
     """Prioritized experience replay (proportional, Schaul et al. 2016): draw a
     transition with probability proportional to (|delta| + 1e-6)^dqn.priority_alpha,
-    delta its latest Double DQN error, new transitions at the largest priority so far,
-    each loss weighted by its importance weight (docs/deep.md, "Prioritized replay")."""
+    delta its latest Double DQN error, new transitions at the largest priority so far (at least 1),
+    each loss weighted by its importance weight (docs/deep.md, "Prioritized replay");
+    refused with learned safety values (safety.enabled)."""
     priority_alpha: float = 0.6
     """With dqn.prioritized: the exponent of the priorities, in (0, 1] (refused without
     dqn.prioritized)."""

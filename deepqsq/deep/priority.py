@@ -47,7 +47,8 @@ class Priorities:
         self.leaves = 1 << self.depth
         self.tree = np.zeros(2 * self.leaves, dtype=np.float64)
         self.max_p = 1.0
-        """The largest ``p^alpha`` seen; what new transitions get."""
+        """The largest ``p^alpha`` seen, and at least 1 (the priority of the first
+        transitions); what new transitions get."""
 
     @property
     def p(self) -> np.ndarray:
@@ -87,6 +88,8 @@ class Priorities:
             int64 ``(B,)`` slots and float32 ``(B,)`` weights (max 1).
 
         """
+        if batch_size == 0:  # the elite share took the whole minibatch
+            return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.float32)
         total = self.tree[1]
         mass = (np.arange(batch_size) + rng.random(batch_size)) * (total / batch_size)
         node = np.ones(batch_size, dtype=np.int64)

@@ -152,8 +152,8 @@ class DQNRunner:
 
     # ---------------------------------------------------------- evaluation
     def q_values(self, run: int, s: np.ndarray, e: np.ndarray) -> np.ndarray:
-        """``Q`` of the run's online network at model states ``s`` and E-LDGBA states ``e``
-        (with a plan, the planned values on the cells entered: what the run acts by).
+        """``Q`` of the network the run acts by (``dqn.act_with``) at model states ``s`` and
+        E-LDGBA states ``e`` (with a plan, the planned values on the cells entered).
         """
         r = self.state[run]
         return r.scores(r.product.observe(e, r.env.table[s]), s, e)
