@@ -394,3 +394,16 @@ def test_the_report_cuts_a_longer_run_to_the_run_a_smaller_budget_makes(tmp_path
         report.truncate({"x": report.load_runs(tmp_path / "b4")}, 3_000)
     with pytest.raises(ValueError, match="whole number"):
         report.truncate({"x": report.load_runs(tmp_path / "b4")}, 1_250)
+
+
+def test_the_tail_column_reads_the_runs_budget_not_their_last_common_tick(tmp_path):
+    from deepqsq.benchmarks import report
+
+    setting = Setting(window=1, total_steps=10_000, ticks=10)
+    full = report.RunLog(tmp_path, 0, 1, setting, [0.5] * 9 + [0.9])
+    short = report.RunLog(tmp_path, 1, 1, setting, [0.5] * 9 + [None])  # missed the last tick
+    res = report.summarize("x", [full, short])
+    assert res.rows[-1][0] == 9.0  # the last tick both filled
+    row = report.table([res], {}).splitlines()[2].split("|")
+    assert row[6].strip() == ""  # (9,000, 10,000] holds no common tick; not the 9,000 one
+    assert report.table([report.summarize("y", [full])], {}).splitlines()[2].split("|")[6].strip() == "0.900"
