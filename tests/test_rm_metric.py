@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from deepqsq.benchmarks.rm_metric import (
@@ -207,6 +208,19 @@ def test_the_interquartile_mean_and_its_interval():
     iqm, low, high = iqm_interval([[1.0, 2.0, 3.0, 4.0], [5.0, 6.0, 7.0, 8.0]], reps=500)
     assert iqm == pytest.approx(4.5)  # the mean of the middle half of 1..8
     assert low <= iqm <= high and high - low > 0
+    # the same seed gives the same interval (rliable resamples with numpy's global
+    # generator), and the caller's global generator is left as it was
+    finals = [[0.93, 0.806, 0.826], [0.927, 0.761, 0.908], [0.947, 0.966, 0.981]]
+    np.random.seed(1)
+    a = iqm_interval(finals, reps=300)
+    np.random.seed(2)
+    b = iqm_interval(finals, reps=300)
+    assert a == b
+    np.random.seed(5)
+    first = np.random.rand()
+    np.random.seed(5)
+    iqm_interval(finals, reps=300)
+    assert np.random.rand() == first
 
 
 def test_the_published_curves_give_the_published_thresholds():

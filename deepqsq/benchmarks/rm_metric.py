@@ -368,7 +368,9 @@ def iqm_interval(finals: Sequence[Sequence[float]], seed: int = 0, reps: int = 2
     Args:
         finals: One sequence of final values per stratum (shorter ones are repeated to
             the longest, as rliable needs a full runs x strata matrix).
-        seed: The bootstrap's random state.
+        seed: The bootstrap's seed. rliable's stratified resampling draws from numpy's
+            global generator (``np.random.choice``) whatever ``random_state`` it is given,
+            so the global generator is seeded for the call and restored afterwards.
         reps: Bootstrap replications.
 
     Returns:
@@ -384,12 +386,17 @@ def iqm_interval(finals: Sequence[Sequence[float]], seed: int = 0, reps: int = 2
     scores = np.stack([np.resize(np.asarray(f, dtype=float), width) for f in finals], axis=1)
     import warnings
 
-    with warnings.catch_warnings():  # arch's notice about its random_state argument
-        warnings.simplefilter("ignore", FutureWarning)
-        point, interval = rly.get_interval_estimates(
-            {"ours": scores},
-            lambda x: np.array([metrics.aggregate_iqm(x)]),
-            reps=reps,
-            random_state=np.random.RandomState(seed),
-        )
+    saved = np.random.get_state()
+    np.random.seed(seed)
+    try:
+        with warnings.catch_warnings():  # arch's notice about its random_state argument
+            warnings.simplefilter("ignore", FutureWarning)
+            point, interval = rly.get_interval_estimates(
+                {"ours": scores},
+                lambda x: np.array([metrics.aggregate_iqm(x)]),
+                reps=reps,
+                random_state=np.random.RandomState(seed),
+            )
+    finally:
+        np.random.set_state(saved)
     return float(point["ours"][0]), float(interval["ours"][0, 0]), float(interval["ours"][1, 0])
