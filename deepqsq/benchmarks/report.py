@@ -240,7 +240,8 @@ def published_curves(folder: str | Path, suite: str) -> dict[str, list[tuple[flo
 
 def table(results: Sequence[LearnerResult], published: dict) -> str:
     """A Markdown table: steps to 0.9 and 0.95 of the median, final percentiles, the
-    median's mean over the last tenth of the ticks (:func:`tail_mean`), IQM.
+    median's mean over the last tenth of the runs' longest budget (:func:`tail_mean`;
+    published curves over the same steps), IQM.
     """
 
     def fmt(v):

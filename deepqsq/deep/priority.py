@@ -98,11 +98,10 @@ class Priorities:
             right = mass >= self.tree[left]
             mass = np.where(right, mass - self.tree[left], mass)
             node = left + right
+        # a rounding step past the last held slot lands on an empty leaf: the last held
+        # slot instead (every held slot's priority is positive)
         slots = np.minimum(node - self.leaves, size - 1)
         p = self.tree[slots + self.leaves]
-        while np.any(p == 0):  # a rounding step past the last held slot
-            slots = np.where(p == 0, slots - 1, slots)
-            p = self.tree[slots + self.leaves]
         w = (size * p / total) ** (-beta)
         return slots, (w / w.max()).astype(np.float32)
 
