@@ -140,8 +140,10 @@ def test_minibatches_mix_in_the_elite_share_and_are_unchanged_without_it():
     assert torch.equal(a.obs, b.obs) and torch.equal(a.action, b.action)
 
 
-def test_elite_episodes_resume_exactly_from_a_pickled_checkpoint():
-    config = load_config(
+def elite_config(*extra: str):
+    """A small run with 3-step counterfactual transitions, return bounds and three elite
+    episodes (``extra``: more settings, last wins)."""
+    return load_config(
         None,
         _options(
             *CASES["eps"],
@@ -151,8 +153,13 @@ def test_elite_episodes_resume_exactly_from_a_pickled_checkpoint():
             "dqn.elite_episodes=3",
             "dqn.learning_starts=50",
             "train.max_episode_steps=20",
+            *extra,
         ),
     )
+
+
+def test_elite_episodes_resume_exactly_from_a_pickled_checkpoint():
+    config = elite_config()
     a = prepare(config).runner
     a.begin_episode(1)
     a.advance(200)

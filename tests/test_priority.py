@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 import torch
 from scipy.stats import chisquare
-from test_nstep import CASES, _options
+from test_elite import elite_config
+from test_nstep import _options
 from test_return_bound import resume_beside
 
 from deepqsq.config import load_config
@@ -111,21 +112,7 @@ def test_the_weighted_loss_is_the_weighted_mean_of_the_huber_losses():
 
 
 def _per_config(*extra: str):
-    return load_config(
-        None,
-        _options(
-            *CASES["eps"],
-            "dqn.n_step=3",
-            "agent.counterfactual=true",
-            "dqn.return_bound=true",
-            "dqn.elite_episodes=3",
-            "dqn.prioritized=true",
-            "dqn.priority_beta_steps=400",
-            "dqn.learning_starts=50",
-            "train.max_episode_steps=20",
-            *extra,
-        ),
-    )
+    return elite_config("dqn.prioritized=true", "dqn.priority_beta_steps=400", *extra)
 
 
 def test_a_run_reprioritizes_its_buffer_weighs_elite_rows_one_and_resumes_exactly():
