@@ -421,3 +421,23 @@ def test_the_tail_column_reads_the_runs_budget_not_their_last_common_tick(tmp_pa
     row = report.table([res], {}).splitlines()[2].split("|")
     assert row[6].strip() == ""  # (9,000, 10,000] holds no common tick; not the 9,000 one
     assert report.table([report.summarize("y", [full])], {}).splitlines()[2].split("|")[6].strip() == "0.900"
+
+
+def test_the_figure_tells_every_learner_apart_from_the_others_and_the_published(tmp_path):
+    """:func:`deepqsq.benchmarks.report.plot_curves`: up to 24 learners of ours get distinct
+    colour and line-style pairs, none in the colours of the published curves (matplotlib's
+    first four), and the figure is written."""
+    import matplotlib.colors as mcolors
+
+    from deepqsq.benchmarks import report
+    from deepqsq.benchmarks.rm_metric import Setting
+
+    styles = [report.our_style(i) for i in range(24)]
+    assert len(set(styles)) == 24
+    published = {mcolors.to_hex(f"C{k}") for k in range(4)}
+    assert not {mcolors.to_hex(c) for c, _ in styles} & published
+    setting = Setting(2, 400, 4)
+    run = report.RunLog(tmp_path, 0, 1, setting, [0.5, 1.0, 1.0, 1.0], [80] * 5, [1.0] * 5)
+    results = [report.summarize(f"L{i}", [run]) for i in range(10)]
+    report.plot_curves(results, {}, tmp_path / "f.png", "t")
+    assert (tmp_path / "f.png").stat().st_size > 0

@@ -273,6 +273,18 @@ def table(results: Sequence[LearnerResult], published: dict) -> str:
     return "\n".join(lines)
 
 
+OUR_COLOURS = ("black", "dimgray", "saddlebrown", "purple", "darkcyan", "olive", "navy", "deeppink")
+"""Our learners' colours, none of matplotlib's first four (the published curves'); past
+eight the colours repeat with dashed, then dotted lines."""
+
+
+def our_style(i: int) -> tuple[str, str]:
+    """The colour and line style of our ``i``-th learner in :func:`plot_curves`
+    (distinct for the first 24).
+    """
+    return OUR_COLOURS[i % len(OUR_COLOURS)], ("-", "--", ":")[(i // len(OUR_COLOURS)) % 3]
+
+
 def plot_curves(results: Sequence[LearnerResult], published: dict, path: str | Path, title: str) -> None:
     """Our medians with 25-75% bands over the published medians and bands, one axis."""
     import matplotlib
@@ -285,11 +297,10 @@ def plot_curves(results: Sequence[LearnerResult], published: dict, path: str | P
         x = [r[0] * 1000 for r in rows]
         ax.plot(x, [r[2] for r in rows], lw=1.2, label=f"published {agent.upper()}")
         ax.fill_between(x, [r[1] for r in rows], [r[3] for r in rows], alpha=0.12)
-    greys = ("black", "dimgray", "saddlebrown", "purple")
     for i, res in enumerate(results):
         x = [r[0] * 1000 for r in res.rows]
-        colour = greys[i % len(greys)]
-        ax.plot(x, [r[2] for r in res.rows], color=colour, lw=2, label=f"deepqsq {res.name} (median)")
+        colour, style = our_style(i)
+        ax.plot(x, [r[2] for r in res.rows], color=colour, ls=style, lw=2, label=f"deepqsq {res.name} (median)")
         ax.fill_between(x, [r[1] for r in res.rows], [r[3] for r in res.rows], color=colour, alpha=0.18)
     ax.set_xlabel("env steps")
     ax.set_ylabel("reward per step / optimal")
