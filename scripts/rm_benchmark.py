@@ -52,8 +52,11 @@ def main() -> int:
     p.add_argument("--profile-at", type=int, help="env steps at which to compare the runs (default: the end)")
     p.add_argument("--title", default="")
     p.add_argument("--budget", type=int, help="cut every run at this many env steps (runs trained with larger budgets)")
+    p.add_argument("--xmax", type=int, help="the figure's x-axis ends at this many env steps (default: all)")
     args = p.parse_args()
     try:
+        if args.xmax is not None and args.xmax <= 0:
+            raise ValueError(f"--xmax {args.xmax}: give a positive number of env steps")
         groups: dict[str, list] = {}
         if args.dirs:
             groups[args.label] = [r for d in args.dirs for r in report.load_runs(d)]
@@ -79,7 +82,7 @@ def main() -> int:
     print(report.table(results, published))
     title = args.title or args.suite
     if args.figure:
-        report.plot_curves(results, published, args.figure, title)
+        report.plot_curves(results, published, args.figure, title, args.xmax)
         print(f"figure: {args.figure}")
     if args.profile:
         if report.plot_profiles(results, args.profile, title, args.profile_at):

@@ -337,6 +337,10 @@ def test_the_report_pools_a_comparison_by_learner_and_renormalizes_water(tmp_pat
         text=True,
     )
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "no benchmark metric" in bad.stderr
+    zero = subprocess.run(
+        [sys.executable, *two, "--suite", "office-single", "--xmax", "0"], capture_output=True, text=True
+    )
+    assert zero.returncode == 2 and zero.stderr.count("\n") == 1 and "--xmax 0" in zero.stderr and not zero.stdout
 
 
 def test_the_craft_dqn_benchmark_config_runs_and_reports_the_metric(tmp_path):
@@ -441,3 +445,4 @@ def test_the_figure_tells_every_learner_apart_from_the_others_and_the_published(
     results = [report.summarize(f"L{i}", [run]) for i in range(10)]
     report.plot_curves(results, {}, tmp_path / "f.png", "t")
     assert (tmp_path / "f.png").stat().st_size > 0
+    assert report.plot_curves(results, {}, tmp_path / "g.png", "t", xmax=300) == (0, 300)

@@ -285,8 +285,23 @@ def our_style(i: int) -> tuple[str, str]:
     return OUR_COLOURS[i % len(OUR_COLOURS)], ("-", "--", ":")[(i // len(OUR_COLOURS)) % 3]
 
 
-def plot_curves(results: Sequence[LearnerResult], published: dict, path: str | Path, title: str) -> None:
-    """Our medians with 25-75% bands over the published medians and bands, one axis."""
+def plot_curves(
+    results: Sequence[LearnerResult], published: dict, path: str | Path, title: str, xmax: float | None = None
+) -> tuple[float, float]:
+    """Our medians with 25-75% bands over the published medians and bands, one axis.
+
+    Args:
+        results: Our learners.
+        published: The published curves by agent (:func:`published_curves`).
+        path: The PNG to write.
+        title: The figure's title.
+        xmax: Draw env steps 0 to ``xmax`` only (None: everything, the published budget
+            included), to look at runs much shorter than the published ones.
+
+    Returns:
+        The env steps the x-axis spans.
+
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -307,12 +322,16 @@ def plot_curves(results: Sequence[LearnerResult], published: dict, path: str | P
     top = max([1.0] + [r[3] for res in results for r in res.rows] + [r[3] for rows in published.values() for r in rows])
     ax.set_ylim(0, max(1.1, 1.03 * top))  # values above 1 beat the normaliser (an ε-greedy optimum): keep them in view
     ax.axhline(1.0, color="grey", lw=0.6, ls=":")
+    if xmax is not None:
+        ax.set_xlim(0, xmax)
     ax.set_title(title)
     ax.legend(fontsize=7, loc="lower right")
     fig.tight_layout()
     Path(path).parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(path, dpi=120)
+    span = ax.get_xlim()
     plt.close(fig)
+    return span
 
 
 def plot_profiles(results: Sequence[LearnerResult], path: str | Path, title: str, steps: int | None = None) -> bool:
