@@ -57,6 +57,10 @@ def main() -> int:
     try:
         if args.xmax is not None and args.xmax <= 0:
             raise ValueError(f"--xmax {args.xmax}: give a positive number of env steps")
+        if args.xmax is not None and not args.figure:
+            raise ValueError("--xmax shapes the figure: give --figure too")
+        if args.profile_at is not None and not args.profile:
+            raise ValueError("--profile-at picks the steps of the profile: give --profile too")
         groups: dict[str, list] = {}
         if args.dirs:
             groups[args.label] = [r for d in args.dirs for r in report.load_runs(d)]

@@ -341,6 +341,11 @@ def test_the_report_pools_a_comparison_by_learner_and_renormalizes_water(tmp_pat
         [sys.executable, *two, "--suite", "office-single", "--xmax", "0"], capture_output=True, text=True
     )
     assert zero.returncode == 2 and zero.stderr.count("\n") == 1 and "--xmax 0" in zero.stderr and not zero.stdout
+    for extra, fragment in ((["--xmax", "100"], "give --figure"), (["--profile-at", "100"], "give --profile")):
+        alone = subprocess.run(
+            [sys.executable, *two, "--suite", "office-single", *extra], capture_output=True, text=True
+        )
+        assert alone.returncode == 2 and alone.stderr.count("\n") == 1 and fragment in alone.stderr and not alone.stdout
 
 
 def test_the_craft_dqn_benchmark_config_runs_and_reports_the_metric(tmp_path):
