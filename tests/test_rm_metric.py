@@ -294,7 +294,6 @@ def test_the_report_pools_a_comparison_by_learner_and_renormalizes_water(tmp_pat
     import sys
 
     from deepqsq.benchmarks import report
-    from deepqsq.benchmarks.rm_metric import Setting
     from deepqsq.config import load_config
     from deepqsq.training.run import train
 
@@ -439,7 +438,6 @@ def test_the_figure_tells_every_learner_apart_from_the_others_and_the_published(
     import matplotlib.colors as mcolors
 
     from deepqsq.benchmarks import report
-    from deepqsq.benchmarks.rm_metric import Setting
 
     styles = [report.our_style(i) for i in range(24)]
     assert len(set(styles)) == 24
