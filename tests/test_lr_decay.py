@@ -1,5 +1,6 @@
-"""``dqn.lr_decay_steps``: the Q-network's Adam learning rate follows the linear schedule
-of the run's environment steps, updates use it, and bad settings are refused."""
+"""``dqn.lr_decay_steps`` (from ``dqn.lr_decay_start`` on): the Q-network's Adam learning
+rate follows the linear schedule of the run's environment steps, updates use it, and bad
+settings are refused."""
 
 from __future__ import annotations
 
@@ -20,9 +21,19 @@ def test_the_schedule_is_linear_then_flat():
     assert linear_schedule(1e-3, 1e-4, 50, 0) == 1e-3  # off
 
 
-@pytest.mark.parametrize("decay", [0, 150])
-def test_the_optimiser_uses_the_scheduled_rate(decay):
+def test_a_late_start_holds_the_rate_then_decays_over_the_span():
+    assert linear_schedule(1e-3, 1e-4, 0, 100, begin=300) == pytest.approx(1e-3)
+    assert linear_schedule(1e-3, 1e-4, 300, 100, begin=300) == pytest.approx(1e-3)
+    assert linear_schedule(1e-3, 1e-4, 350, 100, begin=300) == pytest.approx(5.5e-4)
+    assert linear_schedule(1e-3, 1e-4, 400, 100, begin=300) == pytest.approx(1e-4)
+    assert linear_schedule(1e-3, 1e-4, 9_000, 100, begin=300) == pytest.approx(1e-4)
+    assert linear_schedule(1e-3, 1e-4, 350, 0, begin=300) == 1e-3  # off
+
+
+@pytest.mark.parametrize("decay, begin", [(0, 0), (150, 0), (100, 100)])
+def test_the_optimiser_uses_the_scheduled_rate(decay, begin):
     extra = [f"dqn.lr_decay_steps={decay}", "dqn.lr_end=0.0001"] if decay else []
+    extra += [f"dqn.lr_decay_start={begin}"] if begin else []
     config = load_config(
         None,
         _options(
@@ -37,13 +48,13 @@ def test_the_optimiser_uses_the_scheduled_rate(decay):
         steps = run.env_steps
         lr = run.dqn.opt.param_groups[0]["lr"]
         # set before the last vector step's updates, from the steps taken by then
-        low = linear_schedule(1e-3, 1e-4, steps, decay)
-        high = linear_schedule(1e-3, 1e-4, steps - run.env.n, decay)
+        low = linear_schedule(1e-3, 1e-4, steps, decay, begin)
+        high = linear_schedule(1e-3, 1e-4, steps - run.env.n, decay, begin)
         assert low - 1e-12 <= lr <= high + 1e-12
-        if not decay:
-            assert lr == 1e-3
+        if not decay or steps - run.env.n <= begin:
+            assert lr == 1e-3  # off, or not begun before the last updates
     if decay:
-        assert run.env_steps > decay and lr == pytest.approx(1e-4)
+        assert run.env_steps > begin + decay and lr == pytest.approx(1e-4)
 
 
 @pytest.mark.parametrize(
@@ -54,3 +65,16 @@ def test_a_decay_without_a_final_rate_or_a_rate_without_a_decay_is_refused(overr
     with pytest.raises(ConfigError) as err:
         load_config(None, _options(*overrides))
     assert str(err.value).startswith("dqn.lr_end") and needle in str(err.value) and "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize(
+    "overrides, needle",
+    [
+        (["dqn.lr_decay_start=1000"], "is read only with"),
+        (["dqn.lr_decay_steps=1000", "dqn.lr_end=0.0001", "dqn.lr_decay_start=-1"], "must be 0 or more"),
+    ],
+)
+def test_a_late_start_without_a_decay_or_a_negative_start_is_refused(overrides, needle):
+    with pytest.raises(ConfigError) as err:
+        load_config(None, _options(*overrides))
+    assert str(err.value).startswith("dqn.lr_decay_start") and needle in str(err.value) and "\n" not in str(err.value)

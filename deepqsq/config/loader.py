@@ -244,6 +244,12 @@ def _check_ranges(c: Config) -> None:
         "dqn.lr_end",
         f"= {d.lr_end} is read only with dqn.lr_decay_steps (set it, or leave dqn.lr_end out)",
     )
+    need(d.lr_decay_start >= 0, "dqn.lr_decay_start", f"= {d.lr_decay_start} must be 0 or more")
+    need(
+        d.lr_decay_steps > 0 or d.lr_decay_start == 0,
+        "dqn.lr_decay_start",
+        f"= {d.lr_decay_start} is read only with dqn.lr_decay_steps (set it, or leave dqn.lr_decay_start out)",
+    )
     need(d.batch_size >= 1, "dqn.batch_size", f"= {d.batch_size} must be at least 1")
     need(d.buffer_size >= d.batch_size, "dqn.buffer_size", f"= {d.buffer_size} must be at least dqn.batch_size")
     need(d.learning_starts >= 0, "dqn.learning_starts", "must be 0 or more")

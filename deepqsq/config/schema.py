@@ -135,8 +135,13 @@ class DQNConfig:
     (0, 1] (refused without dqn.lr_decay_steps)."""
     lr_decay_steps: int = 0
     """Environment steps (all copies) over which the Q-network's learning rate goes
-    linearly from dqn.lr to dqn.lr_end (0: dqn.lr throughout). Less change to the network
-    late in training, so a greedy policy that has found its route keeps it."""
+    linearly from dqn.lr to dqn.lr_end (0: dqn.lr throughout), from dqn.lr_decay_start
+    on. Less change to the network late in training, so a greedy policy that has found
+    its route keeps it."""
+    lr_decay_start: int = 0
+    """With dqn.lr_decay_steps: environment steps (all copies) at dqn.lr before the decay
+    begins, so the network learns at the full rate while the route is found and slows
+    only afterwards (refused without dqn.lr_decay_steps)."""
     batch_size: int = 128
     """Minibatch size."""
     buffer_size: int = 100_000

@@ -13,7 +13,8 @@ with ``dqn.prioritized`` the update's errors become the drawn transitions' prior
 (:mod:`deepqsq.deep.priority`); with a novelty bonus (:mod:`deepqsq.deep.novelty`) the same batch trains the predictor
 and, on the intrinsic rewards of that forward pass, ``Q_int``. With
 ``dqn.lr_decay_steps`` the Q-network's learning rate is set before the updates, by
-:func:`~deepqsq.deep.schedule.linear_schedule` of the run's environment steps.
+:func:`~deepqsq.deep.schedule.linear_schedule` of the run's environment steps (from
+``dqn.lr_decay_start`` on).
 """
 
 from __future__ import annotations
@@ -36,7 +37,7 @@ def maybe_update(run: DeepRun, cfg, device) -> int:
     if not ready or run.vector_steps % cfg.train_freq:
         return 0
     if cfg.lr_decay_steps:
-        run.dqn.set_lr(linear_schedule(cfg.lr, cfg.lr_end, run.env_steps, cfg.lr_decay_steps))
+        run.dqn.set_lr(linear_schedule(cfg.lr, cfg.lr_end, run.env_steps, cfg.lr_decay_steps, cfg.lr_decay_start))
     for _ in range(cfg.gradient_steps):
         batch = run.sample(cfg.batch_size, device)
         planned = run.plan.batch(cfg.batch_size, run.rng, run.product, device) if run.plan and run.plan.ready else None
