@@ -250,6 +250,7 @@ def _check_ranges(c: Config) -> None:
         "dqn.lr_decay_start",
         f"= {d.lr_decay_start} is read only with dqn.lr_decay_steps (set it, or leave dqn.lr_decay_start out)",
     )
+    need(1 <= d.ensemble <= 16, "dqn.ensemble", f"= {d.ensemble} must lie in [1, 16]")
     need(d.batch_size >= 1, "dqn.batch_size", f"= {d.batch_size} must be at least 1")
     need(d.buffer_size >= d.batch_size, "dqn.buffer_size", f"= {d.buffer_size} must be at least dqn.batch_size")
     need(d.learning_starts >= 0, "dqn.learning_starts", "must be 0 or more")

@@ -202,6 +202,13 @@ class DQNConfig:
     """With dqn.prioritized: environment steps (all copies) over which the importance
     exponent goes from dqn.priority_beta to 1 (0: dqn.priority_beta throughout; refused
     without dqn.prioritized)."""
+    ensemble: int = 1
+    """K, the Q-networks of the run, each initialised on its own (1: one network). The
+    run acts by their mean, the Double DQN targets are built from the mean of the
+    members and of their target copies, and every member regresses to those targets
+    (Ensemble DQN): the mean varies less between updates than one network, so a greedy
+    policy flips less between two near-equal actions. Costs about K times the update
+    time; in [1, 16]."""
     act_with: Literal["online", "target"] = "online"
     """The network the run acts by and is evaluated by (and, with bonus.kind rnd, the
     novelty value's): online, or target, the Polyak average of the online network's

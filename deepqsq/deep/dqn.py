@@ -13,7 +13,10 @@ elsewhere). The loss is the Huber loss of
 ``Q_online(x, u) - y`` (with ``dqn.prioritized``, each transition's weighted by its
 importance weight, :mod:`deepqsq.deep.priority`), minimised with Adam; the target network follows the online
 one by hard copies every ``target_update_interval`` updates or by Polyak averaging
-with ``tau``.
+with ``tau``. With ``dqn.ensemble: K > 1`` the Q-network is ``K`` networks
+(:class:`~deepqsq.deep.networks.EnsembleQ`, and the target network its copy): the
+targets and the actions use the members' mean ``Q̄``, and every member regresses to the
+same target, the loss averaged over the members (Ensemble DQN, Anschel et al. 2017).
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ import copy
 import torch
 from torch import nn
 
-from deepqsq.deep.networks import MLP, DuelingQ, adam
+from deepqsq.deep.networks import MLP, DuelingQ, EnsembleQ, adam
 from deepqsq.deep.replay import Batch
 
 
@@ -72,6 +75,7 @@ class DQN:
         act_with: The network :meth:`values` reads, what the run acts and is evaluated
             by (``dqn.act_with``): ``"online"``, or ``"target"``, the Polyak average of
             the online network's recent weights (with hard updates, its latest copy).
+        ensemble: ``K``, the Q-networks averaged (``dqn.ensemble``; 1: one network).
 
     """
 
@@ -90,10 +94,12 @@ class DQN:
         seed: int,
         dueling: bool = False,
         act_with: str = "online",
+        ensemble: int = 1,
     ) -> None:
         torch.manual_seed(seed)
         self.device = device
-        self.q = (DuelingQ if dueling else MLP)(obs_dim, hidden, n_actions).to(device)
+        make = lambda: (DuelingQ if dueling else MLP)(obs_dim, hidden, n_actions)  # noqa: E731
+        self.q = (make() if ensemble == 1 else EnsembleQ([make() for _ in range(ensemble)])).to(device)
         self.target = copy.deepcopy(self.q).requires_grad_(False)
         self.opt = adam(self.q.parameters(), lr, device)
         self.loss_fn = nn.HuberLoss(delta=huber_delta)
@@ -111,6 +117,10 @@ class DQN:
         """Set the Q-network's learning rate (``dqn.lr_decay_steps``)."""
         for group in self.opt.param_groups:
             group["lr"] = lr
+
+    def _members(self, obs: torch.Tensor) -> torch.Tensor:
+        """``(K, B, U)``: each Q-network's values (``K = 1`` without an ensemble)."""
+        return self.q.members(obs) if isinstance(self.q, EnsembleQ) else self.q(obs).unsqueeze(0)
 
     @torch.no_grad()
     def values(self, obs: torch.Tensor) -> torch.Tensor:
@@ -138,12 +148,14 @@ class DQN:
                 batch.terminal,
             )
             targets = torch.maximum(targets, batch.bound)
-        q = self.q(batch.obs).gather(1, batch.action.unsqueeze(1)).squeeze(1)
-        self.td_error = (targets - q).detach()
+        each = self._members(batch.obs)  # (K, B, U)
+        q = each.gather(2, batch.action.expand(len(each), -1).unsqueeze(2)).squeeze(2)  # (K, B)
+        targets = targets.expand_as(q)
+        self.td_error = (targets - q).mean(dim=0).detach()
         loss = self.loss_fn(q, targets) if batch.weight is None else (batch.weight * self.loss_each(q, targets)).mean()
         if planned is not None:
             obs, target, mask = planned
-            loss = loss + self.loss_fn(self.q(obs)[mask], target[mask])
+            loss = loss + self.loss_fn(self._members(obs)[:, mask], target[mask].expand(len(each), -1))
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
         if self.grad_clip > 0:

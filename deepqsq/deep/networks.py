@@ -3,6 +3,8 @@
 * :class:`MLP`: the Q-network ``Q(x, .)`` over the product's flattened observation
   (one output per product action) and the body of the others; :class:`DuelingQ`, the
   dueling form of the Q-network (``dqn.dueling``).
+* :class:`EnsembleQ`: ``K`` Q-networks acting and bootstrapping by their mean
+  (``dqn.ensemble``).
 * :class:`SafetyNet`: ``u(s)``, the probability that an environment state is safe
   (Eq. 17, or Eq. 21's average under noisy labels), from its features.
 * :class:`CategoricalTransition`: ``P̄(d | s, a)`` over the 5 grid displacements
@@ -143,3 +145,30 @@ class MixtureTransition(nn.Module):
         s = torch.gather(log_std.exp().expand(n, *log_std.shape), -2, idx).squeeze(-2)
         noise = torch.randn(m.shape, generator=generator, dtype=m.dtype)
         return m + s * noise
+
+
+class EnsembleQ(nn.Module):
+    """``K`` Q-networks of one architecture, each initialised on its own (``dqn.ensemble``).
+
+    :meth:`forward` is the members' mean, ``Q̄(x, .) = (1/K) sum_k Q_k(x, .)``: what the
+    run acts by and what the Double DQN targets are built from (Ensemble DQN, Anschel et
+    al. 2017); :meth:`members` gives each member's values, what the loss trains. ``K``
+    members cost about ``K`` times one network's update time (measured on CPU, batch
+    256, 2 x 256 dueling: 3.0 times for ``K = 3``; running them as one batched call with
+    :func:`torch.vmap` was slower there).
+
+    Args:
+        members: The ``K >= 1`` networks.
+
+    """
+
+    def __init__(self, members: Sequence[nn.Module]) -> None:
+        super().__init__()
+        self.nets = nn.ModuleList(members)
+
+    def members(self, x: torch.Tensor) -> torch.Tensor:
+        """``(K, B, U)``: each member's values of a batch ``x`` of shape ``(B, d)``."""
+        return torch.stack([net(x) for net in self.nets])
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.members(x).mean(dim=0)

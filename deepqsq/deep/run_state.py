@@ -155,6 +155,7 @@ class DeepRun:
             seed,
             d.dueling,
             d.act_with,
+            d.ensemble,
         )
 
     def sample(self, batch_size: int, device: torch.device) -> Batch:
