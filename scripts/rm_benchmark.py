@@ -16,7 +16,10 @@ before `` / M<map>``. It prints, per learner and for the published agents found 
 ``--published``, where the median over runs first reaches 0.9 and 0.95, the final
 percentiles and the interquartile mean with a 95% stratified bootstrap interval
 (rliable, ``pip install "deepqsq[bench]"``); ``--figure`` draws the medians and 25-75%
-bands over the published ones, ``--profile`` the performance profiles. Water curves are
+bands over the published ones, ``--profile`` the performance profiles. ``--tick-steps``
+reads every run on another grid of ticks (``10000``: the published Water summaries'
+grid, where a 480,000-step run's own is every 2,400 steps); ``--at 200000,430000``
+adds the medians and every run's value at those env steps. Water curves are
 divided by the best episode of each map over every run given (the published export's
 normaliser). The work is in :mod:`deepqsq.benchmarks.report`.
 """
@@ -30,6 +33,17 @@ from pathlib import Path
 from deepqsq.benchmarks import report
 
 PUBLISHED = Path(__file__).resolve().parents[1] / "deepqsq" / "benchmarks" / "published"
+
+
+def _steps_list(text: str) -> list[int]:
+    """``"200000,430000"`` as env steps; a ValueError naming ``--at`` otherwise."""
+    try:
+        steps = [int(x) for x in text.split(",")]
+    except ValueError:
+        steps = []
+    if not steps or any(s <= 0 for s in steps):
+        raise ValueError(f"--at {text}: give comma-separated positive env steps, e.g. 200000,430000")
+    return steps
 
 
 def main() -> int:
@@ -53,8 +67,20 @@ def main() -> int:
     p.add_argument("--title", default="")
     p.add_argument("--budget", type=int, help="cut every run at this many env steps (runs trained with larger budgets)")
     p.add_argument("--xmax", type=int, help="the figure's x-axis ends at this many env steps (default: all)")
+    p.add_argument(
+        "--tick-steps",
+        type=int,
+        help="read every run at ticks of this many env steps (the published Water summaries: 10000) "
+        "instead of its budget's 200",
+    )
+    p.add_argument(
+        "--at",
+        metavar="STEPS",
+        help="comma-separated env steps: also print the median of each learner and every run's value there",
+    )
     args = p.parse_args()
     try:
+        at = _steps_list(args.at) if args.at is not None else []
         if args.xmax is not None and args.xmax <= 0:
             raise ValueError(f"--xmax {args.xmax}: give a positive number of env steps")
         if args.xmax is not None and not args.figure:
@@ -75,6 +101,8 @@ def main() -> int:
             raise ValueError("give run directories or --compare")
         if args.budget:
             report.truncate(groups, args.budget)
+        if args.tick_steps is not None:
+            report.retick(groups, args.tick_steps)
         if args.suite == "water-single":
             best = report.renormalize_best(groups)
             print("best reward per step by map (1 / shortest completed episode):", best)
@@ -84,6 +112,9 @@ def main() -> int:
         return 2
     published = report.published_curves(args.published, args.suite)
     print(report.table(results, published))
+    if at:
+        print()
+        print(report.at_table(results, published, at))
     title = args.title or args.suite
     if args.figure:
         report.plot_curves(results, published, args.figure, title, args.xmax)

@@ -449,3 +449,43 @@ def test_the_figure_tells_every_learner_apart_from_the_others_and_the_published(
     report.plot_curves(results, {}, tmp_path / "f.png", "t")
     assert (tmp_path / "f.png").stat().st_size > 0
     assert report.plot_curves(results, {}, tmp_path / "g.png", "t", xmax=300) == (0, 300)
+
+
+def test_the_report_reads_runs_on_another_grid_of_ticks_and_at_given_steps(tmp_path):
+    """``report.retick`` (``rm_benchmark.py --tick-steps``) redraws a run on a coarser grid
+    from its episode log, by hand; ``report.at_table`` (``--at``) gives the median and
+    each run's value at the last tick at or before the steps; the script refuses a grid
+    that does not divide the budget and bad ``--at`` steps with one line, exit 2."""
+    import subprocess
+    import sys
+
+    from deepqsq.benchmarks import report
+    from deepqsq.config import load_config
+    from deepqsq.training.run import train
+
+    # episodes end at 50, 150, 250, 350 env steps; completions in 100 steps over a best of 80
+    run = report.RunLog(tmp_path, 0, 1, Setting(2, 400, 4), [], [50, 100, 100, 100], [0.0, 1.0, 1.0, 1.0], 1 / 80)
+    report.retick({"a": [run]}, 100)
+    # the tick at 100 holds the first (failed) episode; at 200 (0 + 0.8) / 2; at 300 both
+    # completions; the episode that would fill the last tick is past the budget's end
+    assert run.curve == [0.0, pytest.approx(0.4), pytest.approx(0.8), None]
+    report.retick({"a": [run]}, 200)
+    assert run.setting == Setting(2, 400, 2) and run.curve == [pytest.approx(0.4), None]
+    with pytest.raises(ValueError, match="whole number of 300-step ticks"):
+        report.retick({"a": [run]}, 300)
+    with pytest.raises(ValueError, match="positive"):
+        report.retick({"a": [run]}, 0)
+    report.retick({"a": [run]}, 100)
+    crm = [(0.1, 0.0, 0.5, 0.0), (0.3, 0.0, 0.7, 0.0)]
+    text = report.at_table([report.summarize("a", [run])], {"crm": crm}, [150, 300]).splitlines()
+    assert text[2] == "| a | 1 | 0.000 | 0.800 |" and text[3] == "| published CRM | | 0.500 | 0.700 |"
+    assert text[-1] == f"| a: {tmp_path.name} | 1 | 0.000 | 0.800 |"
+
+    over = ["train.runs=1", "train.episodes=2", "train.steps_per_episode=500"]
+    train(load_config("configs/benchmarks/office_t3.yaml", over), tmp_path / "one", progress=False)
+    base = [sys.executable, "scripts/rm_benchmark.py", str(tmp_path / "one"), "--suite", "office-single"]
+    out = subprocess.run([*base, "--tick-steps", "100", "--at", "500,1000"], capture_output=True, text=True)
+    assert out.returncode == 0 and "| median at env steps | runs | 500 | 1,000 |" in out.stdout
+    for extra, fragment in ((["--tick-steps", "300"], "300-step ticks"), (["--at", "1000,x"], "--at 1000,x")):
+        bad = subprocess.run([*base, *extra], capture_output=True, text=True)
+        assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and fragment in bad.stderr and not bad.stdout

@@ -167,6 +167,36 @@ def truncate(groups: dict[str, list[RunLog]], budget: int) -> None:
             r.curve = tick_values(r.lengths, r.rewards, r.optimal, r.setting)
 
 
+def retick(groups: dict[str, list[RunLog]], tick_steps: int) -> None:
+    """Redraw every run at ticks of ``tick_steps`` env steps over its budget, the same
+    window and normaliser (for Water, call :func:`renormalize_best` after it).
+
+    The export samples a budget at a fixed number of ticks (200 for Water), so a run
+    with a smaller budget than the published 2,000,000 is sampled more finely than the
+    published curves: a 480,000-step run every 2,400 steps against their 10,000. Where
+    "the median first reaches 0.95" is compared, a finer grid has more chances to catch
+    a short spike; ``retick(groups, 10_000)`` reads our runs on the published grid.
+
+    Raises:
+        ValueError: A tick that is not positive, a budget that is not a whole number of
+            ticks, or a run without an episode log.
+
+    """
+    if tick_steps <= 0:
+        raise ValueError(f"ticks of {tick_steps:,} env steps: give a positive number")
+    for runs in groups.values():
+        for r in runs:
+            total = r.setting.total_steps
+            if total % tick_steps:
+                raise ValueError(
+                    f"{r.directory}: {total:,} env steps is not a whole number of {tick_steps:,}-step ticks"
+                )
+            if not r.lengths:
+                raise ValueError(f"{r.directory}: no episode log (episodes.csv) to redraw at other ticks")
+            r.setting = Setting(r.setting.window, total, total // tick_steps)
+            r.curve = tick_values(r.lengths, r.rewards, r.optimal, r.setting)
+
+
 def renormalize_best(groups: dict[str, list[RunLog]]) -> dict[int, float]:
     """Water: redraw every curve divided by the best reward per step (1 / the shortest
     completed episode) over all runs of its map in ``groups``; returns the best per map.
@@ -270,6 +300,36 @@ def table(results: Sequence[LearnerResult], published: dict) -> str:
             f"| published {agent.upper()} | | {fmt(r9)} | {fmt(r95)} | "
             f"{rows[-1][1]:.3f} / {rows[-1][2]:.3f} / {rows[-1][3]:.3f} | {tail(rows, budget)} | |"
         )
+    return "\n".join(lines)
+
+
+def median_at(rows: Sequence[tuple[float, float, float, float]], steps: int) -> float | None:
+    """The median of the last tick at or before ``steps`` env steps (None: no tick yet)."""
+    before = [r[2] for r in rows if r[0] * 1000 <= steps]
+    return before[-1] if before else None
+
+
+def at_table(results: Sequence[LearnerResult], published: dict, steps: Sequence[int]) -> str:
+    """Markdown tables at the given env steps: each learner's median (published curves
+    too), then every run's value (its last tick at or before the steps; 0 before the
+    first), by learner, map and run directory.
+    """
+
+    def fmt(v):
+        return "" if v is None else f"{v:.3f}"
+
+    head = " | ".join(f"{s:,}" for s in steps)
+    lines = [f"| median at env steps | runs | {head} |", "|---|---|" + "---|" * len(steps)]
+    curves = [(res.name, len(res.runs), res.rows) for res in results]
+    curves += [(f"published {agent.upper()}", "", rows) for agent, rows in published.items()]
+    for name, n, rows in curves:
+        count = f" {n} " if n else " "
+        lines.append(f"| {name} |{count}| " + " | ".join(fmt(median_at(rows, s)) for s in steps) + " |")
+    lines += ["", f"| run | map | {head} |", "|---|---|" + "---|" * len(steps)]
+    for res in results:
+        for r in sorted(res.runs, key=lambda r: (r.map, str(r.directory), r.run)):
+            name = f"{res.name}: {r.directory.name}" + (f" run {r.run}" if r.run else "")
+            lines.append(f"| {name} | {r.map} | " + " | ".join(f"{r.at(s):.3f}" for s in steps) + " |")
     return "\n".join(lines)
 
 
