@@ -19,7 +19,9 @@ percentiles and the interquartile mean with a 95% stratified bootstrap interval
 bands over the published ones, ``--profile`` the performance profiles. ``--tick-steps``
 reads every run on another grid of ticks (``10000``: the published Water summaries'
 grid, where a 480,000-step run's own is every 2,400 steps); ``--at 200000,430000``
-adds the medians and every run's value at those env steps. Water curves are
+adds the medians and every run's value at those env steps. ``--shortest 1:38,2:36``
+(Water) divides each map by the best of those episode lengths and its runs' own, so that
+reports on different sets of runs share one normaliser. Water curves are
 divided by the best episode of each map over every run given (the published export's
 normaliser). The work is in :mod:`deepqsq.benchmarks.report`.
 """
@@ -44,6 +46,20 @@ def _steps_list(text: str) -> list[int]:
     if not steps or any(s <= 0 for s in steps):
         raise ValueError(f"--at {text}: give comma-separated positive env steps, e.g. 200000,430000")
     return steps
+
+
+def _shortest(text: str) -> dict[int, int]:
+    """``"1:38,2:36"`` as ``{map: env steps}``; a ValueError naming ``--shortest`` otherwise."""
+    out = {}
+    for item in text.split(","):
+        m, _, steps = item.partition(":")
+        try:
+            out[int(m)] = int(steps)
+        except ValueError:
+            raise ValueError(f"--shortest {text}: give MAP:STEPS pairs, e.g. 1:38,2:36") from None
+        if out[int(m)] <= 0:
+            raise ValueError(f"--shortest {text}: map {m}'s episode must be a positive number of env steps")
+    return out
 
 
 def main() -> int:
@@ -74,6 +90,12 @@ def main() -> int:
         "instead of its budget's 200",
     )
     p.add_argument(
+        "--shortest",
+        metavar="MAP:STEPS,...",
+        help="Water: known shortest completed episodes by map (e.g. from other runs); each map is divided "
+        "by the best of these and its runs' episodes",
+    )
+    p.add_argument(
         "--at",
         metavar="STEPS",
         help="comma-separated env steps: also print the median of each learner and every run's value there",
@@ -81,6 +103,9 @@ def main() -> int:
     args = p.parse_args()
     try:
         at = _steps_list(args.at) if args.at is not None else []
+        shortest = _shortest(args.shortest) if args.shortest is not None else {}
+        if shortest and args.suite != "water-single":
+            raise ValueError(f"--shortest: {args.suite} divides by its exact optimum; the option is for water-single")
         if args.xmax is not None and args.xmax <= 0:
             raise ValueError(f"--xmax {args.xmax}: give a positive number of env steps")
         if args.xmax is not None and not args.figure:
@@ -104,7 +129,7 @@ def main() -> int:
         if args.tick_steps is not None:
             report.retick(groups, args.tick_steps)
         if args.suite == "water-single":
-            best = report.renormalize_best(groups)
+            best = report.renormalize_best(groups, shortest)
             print("best reward per step by map (1 / shortest completed episode):", best)
         results = [report.summarize(name, runs) for name, runs in groups.items()]
     except (OSError, ValueError) as exc:

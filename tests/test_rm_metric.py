@@ -320,6 +320,13 @@ def test_the_report_pools_a_comparison_by_learner_and_renormalizes_water(tmp_pat
     # a's completions (1/100 per step) over b's best (1/80): 0.8 once the window holds them
     assert a.final == pytest.approx(0.8) and b.final == pytest.approx(1.0)
     assert a.at(None) == a.final == a.at(400) and a.at(0) == 0.0  # the profile's "value at steps"
+    # a known shorter episode (rm_benchmark.py --shortest) divides both; a longer one is ignored
+    assert report.renormalize_best({"a": [a], "b": [b]}, {1: 40}) == {1: pytest.approx(1 / 40)}
+    assert a.final == pytest.approx(0.4) and b.final == pytest.approx(0.5)
+    assert report.renormalize_best({"a": [a], "b": [b]}, {1: 90, 2: 30}) == {1: pytest.approx(1 / 80), 2: 1 / 30}
+    assert a.final == pytest.approx(0.8)
+    with pytest.raises(ValueError, match="map 1: a shortest episode of 0"):
+        report.renormalize_best({"a": [a]}, {1: 0})
     assert report.summarize("b", [b]).finals_by_map(400) == [[pytest.approx(1.0)]]
 
     script = ["scripts/rm_benchmark.py", "--compare", str(cmp), "--suite", "office-single"]
@@ -486,6 +493,11 @@ def test_the_report_reads_runs_on_another_grid_of_ticks_and_at_given_steps(tmp_p
     base = [sys.executable, "scripts/rm_benchmark.py", str(tmp_path / "one"), "--suite", "office-single"]
     out = subprocess.run([*base, "--tick-steps", "100", "--at", "500,1000"], capture_output=True, text=True)
     assert out.returncode == 0 and "| median at env steps | runs | 500 | 1,000 |" in out.stdout
-    for extra, fragment in ((["--tick-steps", "300"], "300-step ticks"), (["--at", "1000,x"], "--at 1000,x")):
+    refusals = [
+        (["--tick-steps", "300"], "300-step ticks"),
+        (["--at", "1000,x"], "--at 1000,x"),
+        (["--shortest", "1:38"], "for water-single"),
+    ]
+    for extra, fragment in refusals:
         bad = subprocess.run([*base, *extra], capture_output=True, text=True)
         assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and fragment in bad.stderr and not bad.stdout

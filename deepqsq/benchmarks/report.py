@@ -197,11 +197,26 @@ def retick(groups: dict[str, list[RunLog]], tick_steps: int) -> None:
             r.curve = tick_values(r.lengths, r.rewards, r.optimal, r.setting)
 
 
-def renormalize_best(groups: dict[str, list[RunLog]]) -> dict[int, float]:
+def renormalize_best(groups: dict[str, list[RunLog]], shortest: dict[int, int] | None = None) -> dict[int, float]:
     """Water: redraw every curve divided by the best reward per step (1 / the shortest
     completed episode) over all runs of its map in ``groups``; returns the best per map.
+
+    Args:
+        groups: The runs, by learner.
+        shortest: Known shortest completed episodes by map (env steps), for example from
+            runs not in the report: a map's normaliser is the best of these and its runs'
+            (``rm_benchmark.py --shortest 1:38,2:36``), so that reports on different sets
+            of runs divide by the same best.
+
+    Raises:
+        ValueError: A known shortest episode that is not a positive number of steps.
+
     """
     best: dict[int, float] = {}
+    for m, steps in (shortest or {}).items():
+        if steps <= 0:
+            raise ValueError(f"map {m}: a shortest episode of {steps} env steps; give a positive number")
+        best[m] = 1.0 / steps
     for runs in groups.values():
         for r in runs:
             done = [n for n, w in zip(r.lengths, r.rewards, strict=True) if w > 0 and n > 0]
