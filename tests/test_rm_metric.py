@@ -260,10 +260,12 @@ def test_the_water_normaliser_is_the_best_completed_episode_and_the_deep_budget_
     assert budget_steps(load_config("configs/benchmarks/craft_t10.yaml")) == 2_000_000
 
 
-def test_the_water_benchmark_config_runs_and_reports_the_metric(tmp_path):
-    """A tiny budget of ``configs/benchmarks/water_t10.yaml``: deep autoreset fills
-    episodes.csv, the metric divides by the best completed episode (or 1 if none) and
-    the summary holds the interface keys."""
+@pytest.mark.parametrize("name", ["water_t10", "water_t10_falloff"])
+def test_the_water_benchmark_config_runs_and_reports_the_metric(tmp_path, name):
+    """A tiny budget of ``configs/benchmarks/water_t10.yaml`` (and of the published
+    reading's ``water_t10_falloff.yaml``): deep autoreset fills episodes.csv, the metric
+    divides by the best completed episode (or 1 if none) and the summary holds the
+    interface keys."""
     import csv
     import json
 
@@ -272,7 +274,7 @@ def test_the_water_benchmark_config_runs_and_reports_the_metric(tmp_path):
 
     over = ["train.episodes=2", "train.steps_per_episode=40", "dqn.n_envs=4", "dqn.learning_starts=64"]
     over += ["dqn.batch_size=32", "train.eval_episodes=5"]
-    train(load_config("configs/benchmarks/water_t10.yaml", over), tmp_path / "run", progress=False)
+    train(load_config(f"configs/benchmarks/{name}.yaml", over), tmp_path / "run", progress=False)
     summary = json.loads((tmp_path / "run" / "summary.json").read_text())
     assert summary["normalized_setting"] == {"window": 100, "total_steps": 320, "ticks": 200}
     assert len(summary["normalized_reward"]) == 1 and set(summary["steps_to_normalized"]) == {"0.9", "0.95"}
@@ -379,13 +381,15 @@ def test_the_craft_dqn_benchmark_config_runs_and_reports_the_metric(tmp_path):
 def test_the_benchmark_comparison_specs_validate_and_name_their_maps(suite, maps, runs):
     """``configs/benchmarks/<suite>_compare.yaml``: every variant's config is valid, the
     variants are named ``"<learner> / M<map>"`` with the map they set (the report pools
-    by that name), and the runs per variant are the published ones."""
+    by that name), the runs per variant are the published ones, and the Water spec's
+    "recommended" variants are the learner of ``water_t10_falloff.yaml``."""
     import yaml
 
     from deepqsq.compare.spec import load_spec
 
     spec = load_spec(f"configs/benchmarks/{suite}_compare.yaml")
     tasks = spec.tasks()
+    recommended = False
     assert spec.runs == runs and len(tasks) == runs * len(spec.variants)
     seen = set()
     for task in tasks:
@@ -394,7 +398,16 @@ def test_the_benchmark_comparison_specs_validate_and_name_their_maps(suite, maps
         if " / M" in task.variant:
             assert task.variant.endswith(f" / M{m}")
         seen.add(m)
-    assert seen == maps
+        if task.variant.startswith("recommended / "):  # the learner of water_t10_falloff.yaml, key by key
+            from dataclasses import replace
+
+            from deepqsq.config import from_dict, load_config
+
+            assert suite == "water_falloff"
+            want = load_config("configs/benchmarks/water_t10_falloff.yaml", [f"env.kwargs.map={m}"])
+            assert from_dict(config) == replace(want, train=replace(want.train, seed=config["train"]["seed"]))
+            recommended = True
+    assert seen == maps and recommended == (suite == "water_falloff")
 
 
 def test_the_report_cuts_a_longer_run_to_the_run_a_smaller_budget_makes(tmp_path):
