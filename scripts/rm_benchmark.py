@@ -54,10 +54,13 @@ def _shortest(text: str) -> dict[int, int]:
     for item in text.split(","):
         m, _, steps = item.partition(":")
         try:
-            out[int(m)] = int(steps)
+            key, value = int(m), int(steps)
         except ValueError:
             raise ValueError(f"--shortest {text}: give MAP:STEPS pairs, e.g. 1:38,2:36") from None
-        if out[int(m)] <= 0:
+        if key in out:
+            raise ValueError(f"--shortest {text}: map {key} is given twice")
+        out[key] = value
+        if value <= 0:
             raise ValueError(f"--shortest {text}: map {m}'s episode must be a positive number of env steps")
     return out
 
@@ -128,13 +131,13 @@ def main() -> int:
             report.truncate(groups, args.budget)
         if args.tick_steps is not None:
             report.retick(groups, args.tick_steps)
-        if args.suite == "water-single":
-            best = report.renormalize_best(groups, shortest)
-            print("best reward per step by map (1 / shortest completed episode):", best)
+        best = report.renormalize_best(groups, shortest) if args.suite == "water-single" else None
         results = [report.summarize(name, runs) for name, runs in groups.items()]
     except (OSError, ValueError) as exc:
         print(f"rm_benchmark: {exc}", file=sys.stderr)
         return 2
+    if best is not None:
+        print("best reward per step by map (1 / shortest completed episode):", best)
     published = report.published_curves(args.published, args.suite)
     print(report.table(results, published))
     if at:

@@ -376,12 +376,13 @@ def test_the_craft_dqn_benchmark_config_runs_and_reports_the_metric(tmp_path):
 
 @pytest.mark.parametrize(
     "suite, maps, runs",
-    [("office", {1}, 60), ("craft", set(range(1, 11)), 6), ("water", {1, 2, 3}, 2), ("water_falloff", {1, 2, 3}, 2)],
+    [("office", {1}, 60), ("craft", set(range(1, 11)), 6), ("water", {1, 2, 3}, 2), ("water_falloff", {1, 2, 3}, 3)],
 )
 def test_the_benchmark_comparison_specs_validate_and_name_their_maps(suite, maps, runs):
     """``configs/benchmarks/<suite>_compare.yaml``: every variant's config is valid, the
     variants are named ``"<learner> / M<map>"`` with the map they set (the report pools
-    by that name), the runs per variant are the published ones, and the Water spec's
+    by that name), the runs per variant are the published ones (three seeds for the Water
+    fall-off reading, our measured pool), and the Water spec's
     "recommended" variants are the learner of ``water_t10_falloff.yaml``."""
     import yaml
 
@@ -500,17 +501,35 @@ def test_the_report_reads_runs_on_another_grid_of_ticks_and_at_given_steps(tmp_p
     text = report.at_table([report.summarize("a", [run])], {"crm": crm}, [150, 300]).splitlines()
     assert text[2] == "| a | 1 | 0.000 | 0.800 |" and text[3] == "| published CRM | | 0.500 | 0.700 |"
     assert text[-1] == f"| a: {tmp_path.name} | 1 | 0.000 | 0.800 |"
+    # a tick in thousands of steps is a float (261.6 * 1000 > 261,600): still "at or before"
+    assert report.median_at([(261.6, 0.0, 0.5, 0.0)], 261_600) == 0.5
+    assert report.median_at([(261.6, 0.0, 0.5, 0.0)], 261_599) is None
+    early = report.at_table([report.summarize("a", [run])], {}, [50]).splitlines()
+    assert early[2] == "| a | 1 |  |" and early[-1].endswith("| 1 | 0.000 |")  # no tick yet; 0 for the run
 
-    over = ["train.runs=1", "train.episodes=2", "train.steps_per_episode=500"]
-    train(load_config("configs/benchmarks/office_t3.yaml", over), tmp_path / "one", progress=False)
-    base = [sys.executable, "scripts/rm_benchmark.py", str(tmp_path / "one"), "--suite", "office-single"]
+    over = ["train.runs=1", "train.steps_per_episode=500"]
+    for blocks in (1, 2):
+        config = load_config("configs/benchmarks/office_t3.yaml", [*over, f"train.episodes={blocks}"])
+        train(config, tmp_path / f"b{blocks}", progress=False)
+    base = [sys.executable, "scripts/rm_benchmark.py", str(tmp_path / "b2"), "--suite", "office-single"]
     out = subprocess.run([*base, "--tick-steps", "100", "--at", "500,1000"], capture_output=True, text=True)
     assert out.returncode == 0 and "| median at env steps | runs | 500 | 1,000 |" in out.stdout
+    assert out.stdout.count("| ours: b2 | 1 |") == 1  # one row per run, at both steps
+    # --shortest joins the Water normaliser (the Office run read as a Water one: map 1)
+    water = [sys.executable, "scripts/rm_benchmark.py", str(tmp_path / "b2"), "--suite", "water-single"]
+    out = subprocess.run([*water, "--shortest", "1:5"], capture_output=True, text=True)
+    assert out.returncode == 0 and "{1: 0.2}" in out.stdout
     refusals = [
-        (["--tick-steps", "300"], "300-step ticks"),
-        (["--at", "1000,x"], "--at 1000,x"),
-        (["--shortest", "1:38"], "for water-single"),
+        (base, ["--tick-steps", "300"], "300-step ticks"),
+        (base, ["--tick-steps", "0"], "positive"),
+        (base, ["--at", "1000,x"], "--at 1000,x"),
+        (base, ["--at", "0"], "--at 0"),
+        (base, ["--shortest", "1:38"], "for water-single"),
+        (water, ["--shortest", "1:38,1:40"], "map 1 is given twice"),
+        (water, ["--shortest", "x:3"], "MAP:STEPS"),
+        (water, ["--shortest", "1:0"], "positive"),
+        (water[:3] + [str(tmp_path / "b1")] + water[3:], [], "different budgets"),  # after the normaliser
     ]
-    for extra, fragment in refusals:
-        bad = subprocess.run([*base, *extra], capture_output=True, text=True)
+    for script, extra, fragment in refusals:
+        bad = subprocess.run([*script, *extra], capture_output=True, text=True)
         assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and fragment in bad.stderr and not bad.stdout

@@ -13,12 +13,15 @@
 # - the learning rate held at 2e-4 for 300,000 env steps, then down to 2e-5 over the
 #   next 150,000 (dqn.lr_decay_start, dqn.lr_decay_steps, dqn.lr_end): the route is
 #   found at the full rate, and the policy flips less on map 2's close approach.
-# An ensemble of three Q-networks (--set dqn.ensemble=3) reaches 0.95 of the median as
-# early on this budget but holds it less steadily, at 2.1-2.7 times the wall time.
+# With an ensemble of three Q-networks (--set dqn.ensemble=3) the median first reaches
+# 0.95 at 430,000 env steps (six or nine runs) against 360,000 (nine runs; 440,000 with
+# six), holds it less steadily, and takes 2.1-2.7 times the wall time.
 # 480,000 env steps per run (24 blocks of 20,000); the metric (the last 100 episodes'
 # reward per step over the best one) into normalized.csv and summary.json. The
-# benchmark's runs: --set env.kwargs.map=N --set train.seed=S, maps 1-3 x seeds 0-1
-# (configs/benchmarks/water_falloff_compare.yaml).
+# benchmark's runs: --set env.kwargs.map=N --set train.seed=S, maps 1-3 x seeds 0-2
+# (configs/benchmarks/water_falloff_compare.yaml; the report divides by the shortest
+# episode of each map, python scripts/rm_benchmark.py --shortest 1:38,2:36,3:26 for the
+# bests of docs/reward_machines.md).
 env:
   id: deepqsq/WaterWorld-v0
   kwargs: {map: 1}

@@ -320,7 +320,7 @@ def table(results: Sequence[LearnerResult], published: dict) -> str:
 
 def median_at(rows: Sequence[tuple[float, float, float, float]], steps: int) -> float | None:
     """The median of the last tick at or before ``steps`` env steps (None: no tick yet)."""
-    before = [r[2] for r in rows if r[0] * 1000 <= steps]
+    before = [r[2] for r in rows if round(r[0] * 1000) <= steps]  # ticks are thousands: 261.6 * 1000 > 261,600
     return before[-1] if before else None
 
 
@@ -342,8 +342,9 @@ def at_table(results: Sequence[LearnerResult], published: dict, steps: Sequence[
         lines.append(f"| {name} |{count}| " + " | ".join(fmt(median_at(rows, s)) for s in steps) + " |")
     lines += ["", f"| run | map | {head} |", "|---|---|" + "---|" * len(steps)]
     for res in results:
+        shared = {d for d in (r.directory for r in res.runs) if sum(x.directory == d for x in res.runs) > 1}
         for r in sorted(res.runs, key=lambda r: (r.map, str(r.directory), r.run)):
-            name = f"{res.name}: {r.directory.name}" + (f" run {r.run}" if r.run else "")
+            name = f"{res.name}: {r.directory.name}" + (f" run {r.run}" if r.directory in shared else "")
             lines.append(f"| {name} | {r.map} | " + " | ".join(f"{r.at(s):.3f}" for s in steps) + " |")
     return "\n".join(lines)
 
