@@ -59,9 +59,7 @@ def _shortest(text: str) -> dict[int, int]:
             raise ValueError(f"--shortest {text}: give MAP:STEPS pairs, e.g. 1:38,2:36") from None
         if key in out:
             raise ValueError(f"--shortest {text}: map {key} is given twice")
-        out[key] = value
-        if value <= 0:
-            raise ValueError(f"--shortest {text}: map {m}'s episode must be a positive number of env steps")
+        out[key] = value  # a length that is not positive: report.renormalize_best refuses it
     return out
 
 

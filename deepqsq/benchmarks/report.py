@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import csv
 import json
+from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -66,6 +67,10 @@ class RunLog:
     def final(self) -> float:
         """The last filled tick (0 when none is)."""
         return next((v for v in reversed(self.curve) if v is not None), 0.0)
+
+    def redraw(self) -> None:
+        """Recompute :attr:`curve` from the episode log, the setting and the normaliser."""
+        self.curve = tick_values(self.lengths, self.rewards, self.optimal, self.setting)
 
     def at(self, steps: int | None) -> float:
         """The curve at the last filled tick at or before ``steps`` env steps (None: the
@@ -164,7 +169,7 @@ def truncate(groups: dict[str, list[RunLog]], budget: int) -> None:
             keep = sum(1 for b in r.blocks if b * r.block_steps <= budget)
             r.lengths, r.rewards, r.blocks = r.lengths[:keep], r.rewards[:keep], r.blocks[:keep]
             r.setting = Setting(r.setting.window, budget, r.setting.ticks)
-            r.curve = tick_values(r.lengths, r.rewards, r.optimal, r.setting)
+            r.redraw()
 
 
 def retick(groups: dict[str, list[RunLog]], tick_steps: int) -> None:
@@ -194,7 +199,7 @@ def retick(groups: dict[str, list[RunLog]], tick_steps: int) -> None:
             if not r.lengths:
                 raise ValueError(f"{r.directory}: no episode log (episodes.csv) to redraw at other ticks")
             r.setting = Setting(r.setting.window, total, total // tick_steps)
-            r.curve = tick_values(r.lengths, r.rewards, r.optimal, r.setting)
+            r.redraw()
 
 
 def renormalize_best(groups: dict[str, list[RunLog]], shortest: dict[int, int] | None = None) -> dict[int, float]:
@@ -224,7 +229,8 @@ def renormalize_best(groups: dict[str, list[RunLog]], shortest: dict[int, int] |
                 best[r.map] = max(best.get(r.map, 0.0), 1.0 / min(done))
     for runs in groups.values():
         for r in runs:
-            r.curve = tick_values(r.lengths, r.rewards, best.get(r.map, 1.0), r.setting)
+            r.optimal = best.get(r.map, 1.0)
+            r.redraw()
     return best
 
 
@@ -342,9 +348,9 @@ def at_table(results: Sequence[LearnerResult], published: dict, steps: Sequence[
         lines.append(f"| {name} |{count}| " + " | ".join(fmt(median_at(rows, s)) for s in steps) + " |")
     lines += ["", f"| run | map | {head} |", "|---|---|" + "---|" * len(steps)]
     for res in results:
-        shared = {d for d in (r.directory for r in res.runs) if sum(x.directory == d for x in res.runs) > 1}
+        per_directory = Counter(r.directory for r in res.runs)
         for r in sorted(res.runs, key=lambda r: (r.map, str(r.directory), r.run)):
-            name = f"{res.name}: {r.directory.name}" + (f" run {r.run}" if r.directory in shared else "")
+            name = f"{res.name}: {r.directory.name}" + (f" run {r.run}" if per_directory[r.directory] > 1 else "")
             lines.append(f"| {name} | {r.map} | " + " | ".join(f"{r.at(s):.3f}" for s in steps) + " |")
     return "\n".join(lines)
 
