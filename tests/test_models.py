@@ -15,6 +15,18 @@ from deepqsq.models.mdp import ExplicitMDP
 
 DOC = EXPLICIT_DOC
 
+QUBIT = """mdp
+label "Rzero" = result = 0;
+label "Rone"  = result = 1;
+module qubit
+  state  : [0..3];
+  result : [0..1];
+  [hadamard] true    -> (state' = mod(state+2,4));
+  [measure]  state<2 -> (result' = state);
+  [measure]  state>1 -> 1/2 : (state' = 0) & (result' = 0) + 1/2 : (state' = 1) & (result' = 1);
+endmodule
+"""
+
 
 def test_load_roundtrip(tmp_path):
     path = tmp_path / "m.json"
@@ -169,7 +181,7 @@ def _reference_conversion(built):
         for k, action in enumerate(state.actions):
             choice = M.get_row_group_start(state.id) + k
             names = sorted(labels_of.get_labels_of_choice(choice)) if labels_of else []
-            name = "+".join(names) if names else f"#{k}"
+            name = ",".join(names) if names else f"#{k}"
             if name in seen:
                 name = f"{name}#{k}"
             seen.add(name)
@@ -179,39 +191,66 @@ def _reference_conversion(built):
     return out, labels, sorted(built.initial_states)
 
 
-@needs_stormpy
-@pytest.mark.parametrize("kind", ["mdp", "dtmc"])
-def test_prism_arrays_match_the_object_api(tmp_path, kind):
-    import stormpy
+# Label names of every shape PRISM allows: a letter or "_" first, then letters, digits and
+# "_". Storm's UMB export stores an upper-case letter as 0xHH ("Rone" as "0x52one"), so
+# "a0x41" is a name that merely looks escaped.
+LABEL_SHAPES = ["goal", "Goal", "A", "_X", "x_1", "aB3", "Z9_z", "__", "_", "a0x41", "ALL_CAPS_9", "init2"]
 
-    from deepqsq.models import prism
 
-    # Unlabelled commands, a label naming two choices of one state, synchronisation, a
-    # Boolean and an integer variable, several labels per state.
-    text = f"""{kind}
+def _shapes_program(kind: str) -> str:
+    labels = "\n".join(
+        f'label "{name}" = {cond};'
+        for name, cond in zip(
+            LABEL_SHAPES,
+            ["x=4", "x=1 | x=3", "y", "x<2", "x=0 & !y", "x>0", "x=2", "y & x=3", "false", "x=4 & y", "true", "x!=2"],
+            strict=True,
+        )
+    )
+    mdp = kind == "mdp"
+    return f"""{kind}
 module m
   x : [0..4] init 0;
   [a] x<4 -> 0.5:(x'=x+1) + 0.5:(x'=x);
-  {"[a] x<3 -> (x'=x+2);" if kind == "mdp" else ""}
+  {"[a] x<3 -> (x'=x+2);" if mdp else ""}
   [] x=4 -> 0.3:(x'=0) + 0.7:(x'=1);
-  {"[] x=4 -> (x'=2);" if kind == "mdp" else ""}
-  {"[b] x<4 -> (x'=x);" if kind == "mdp" else ""}
+  {"[] x=4 -> (x'=2);" if mdp else ""}
+  {"[b] x<4 -> (x'=x);" if mdp else ""}
+  {"[Go_1] x=2 -> 0.25:(x'=0) + 0.75:(x'=3);" if mdp else ""}
+  {"[aB3] x=1 -> (x'=4);" if mdp else "[aB3] x=1 -> 0.5:(x'=4) + 0.5:(x'=0);"}
+  {"[_Z] x=3 -> (x'=1);" if mdp else ""}
 endmodule
 module n
   y : bool init false;
-  {"[b] true -> (y'=!y);" if kind == "mdp" else ""}
+  {"[b] true -> (y'=!y);" if mdp else ""}
   [a] true -> (y'=!y);
+  [aB3] true -> (y'=true);
 endmodule
-label "goal" = x=4;
-label "odd" = x=1 | x=3;
-label "flag" = y;
+{labels}
 """
-    path = tmp_path / "m.prism"
-    path.write_text(text)
+
+
+def _build(path):
+    import stormpy
+
     options = stormpy.BuilderOptions()
     options.set_build_all_labels()
     options.set_build_choice_labels(True)
-    built = stormpy.build_model(stormpy.parse_prism_program(str(path)), options=options)
+    options.set_build_state_valuations(True)
+    return stormpy.build_model(stormpy.parse_prism_program(str(path)), options=options)
+
+
+@needs_stormpy
+@pytest.mark.parametrize("kind", ["mdp", "dtmc"])
+def test_prism_arrays_match_the_object_api(tmp_path, kind):
+    from deepqsq.models import prism
+
+    # Unlabelled commands, a label naming two choices of one state, synchronisation, a
+    # Boolean and an integer variable, several labels per state, labels and actions with
+    # upper case, digits and underscores; in the DTMC, a state where two commands with
+    # different labels are enabled (one choice with two labels).
+    path = tmp_path / "m.prism"
+    path.write_text(_shapes_program(kind))
+    built = _build(path)
     ref, ref_labels, ref_init = _reference_conversion(built)
     m = prism.load(path)
     ours = {}
@@ -222,6 +261,17 @@ label "flag" = y;
     assert [sorted(lab) for lab in m.labels] == ref_labels
     assert list(np.flatnonzero(m.initial)) == ref_init
     assert m.name(0).startswith("[") and "x=0" in m.name(0) and "!y" in m.name(0)
+    # Every label under Storm's own name, state by state, including "_" (false everywhere).
+    assert m.declared == set(LABEL_SHAPES) == set(built.labeling.get_labels()) - {"init", "deadlock"}
+    for name in LABEL_SHAPES:
+        assert [s for s in range(m.n_states) if name in m.labels[s]] == list(built.labeling.get_states(name))
+    assert "_" not in m.propositions
+    names = {part for a in m.actions for part in a.split("#")[0].split(",") if part}
+    assert names == set(built.choice_labeling.get_labels())
+    if kind == "mdp":
+        assert {"Go_1", "aB3", "_Z", "a#1"} <= set(m.actions)
+    else:
+        assert "a,aB3" in m.actions  # x=1: [a] and [aB3] both enabled, one DTMC choice
 
 
 @needs_stormpy
@@ -261,3 +311,140 @@ def test_prism_iff_is_explained(tmp_path, capfd):
     path.write_text(path.read_text().replace("x <=> y", "(x) = (y)"))
     m = prism.load(path)
     assert sum("same" in lab for lab in m.labels) == 2
+
+
+def _tampered(monkeypatch, change):
+    """Make ``prism.load`` read UMB arrays that ``change(arrays)`` has altered."""
+    from deepqsq.models import prism
+
+    real = prism._umb_arrays
+
+    def fake(model, source):
+        u = real(model, source)
+        change(u)
+        return u
+
+    monkeypatch.setattr(prism, "_umb_arrays", fake)
+
+
+def _flip_bit(data: bytes, i: int) -> bytes:
+    out = bytearray(data)
+    out[i // 8] ^= 1 << (i % 8)
+    return bytes(out)
+
+
+def _move_label(u):
+    """State 2 gains "Goal" (stored as "0x47oal" in the export)."""
+    key = "annotations/aps/0x47oal/states/values.bin"
+    u[key] = _flip_bit(u[key], 2)
+
+
+def _rename_label(u):
+    u["index"]["annotations"]["aps"]["0x47oal"]["alias"] = "Gaol"
+
+
+def _move_start(u):
+    u["state-is-initial.bin"] = _flip_bit(u["state-is-initial.bin"], 1)
+
+
+def _branches(u):
+    ptr = np.frombuffer(u["choice-to-branches.bin"], "<u8").astype(int)
+    prob = np.frombuffer(u["branch-to-probability.bin"], "<f8").copy()
+    # The first choice with two different probabilities.
+    c = next(c for c in range(len(ptr) - 1) if len(set(prob[ptr[c] : ptr[c + 1]])) > 1)
+    return ptr[c], prob
+
+
+def _swap_probabilities(u):
+    b, prob = _branches(u)
+    prob[[b, b + 1]] = prob[[b + 1, b]]
+    u["branch-to-probability.bin"] = prob.tobytes()
+
+
+def _swap_actions(u):
+    """Two choices of one state exchange their action labels (sums stay valid)."""
+    code = np.frombuffer(u["actions/choices/values.bin"], "<u4").copy()
+    ptr = np.frombuffer(u["state-to-choices.bin"], "<u8").astype(int)
+    s = next(s for s in range(len(ptr) - 1) if len(set(code[ptr[s] : ptr[s + 1]])) > 1)
+    lo = ptr[s]
+    j = next(j for j in range(lo + 1, ptr[s + 1]) if code[j] != code[lo])
+    code[[lo, j]] = code[[j, lo]]
+    u["actions/choices/values.bin"] = code.tobytes()
+
+
+def _drop_aliases(u):
+    for meta in u["index"]["annotations"]["aps"].values():
+        del meta["alias"]
+
+
+@needs_stormpy
+@pytest.mark.parametrize(
+    "change, fragment",
+    [
+        (_move_label, "state 2 .*: label 'Goal' is unset in Storm's labeling, set in the import"),
+        (_rename_label, "the import's labels are not Storm's: it lacks 'Goal' and has 'Gaol' instead"),
+        (_move_start, "state 1 .*: not an initial state in Storm's model, one in the import"),
+        (
+            _swap_probabilities,
+            r"state \d+ .*: choice 'Go_1' goes to state \d+ with probability 0.25 in Storm's model, 0.75",
+        ),
+        (_swap_actions, "state 0 .*: choice 'a' goes to state"),
+        # Without aliases the keys are decoded, but "a0x41" (a name, not an escape) decodes to "aA".
+        (_drop_aliases, "it lacks 'a0x41' and has 'aA' instead"),
+    ],
+)
+def test_prism_self_check_names_the_first_difference(tmp_path, monkeypatch, change, fragment):
+    from deepqsq.models import prism
+
+    path = tmp_path / "m.prism"
+    path.write_text(_shapes_program("mdp"))
+    prism.load(path)  # the untouched export passes
+    _tampered(monkeypatch, change)
+    with pytest.raises(ModelError, match=fragment) as info:
+        prism.load(path)
+    assert "\n" not in str(info.value) and "import self-check" in str(info.value)
+
+
+@needs_stormpy
+def test_prism_labels_without_aliases_are_decoded(tmp_path, monkeypatch):
+    from deepqsq.models import prism
+
+    path = tmp_path / "q.prism"
+    path.write_text(QUBIT)
+    _tampered(monkeypatch, _drop_aliases)
+    assert prism.load(path).declared == {"Rzero", "Rone"}
+
+
+@needs_stormpy
+def test_prism_labels_storm_cannot_export(tmp_path, capfd):
+    from deepqsq.models import prism
+
+    path = tmp_path / "c.prism"
+    path.write_text(
+        'mdp\nmodule m\n  s : [0..2];\n  [] true -> (s\'=2);\nendmodule\nlabel "aA" = s=1;\nlabel "a0x41" = s=2;\n'
+    )
+    with pytest.raises(ModelError, match="labels 'a0x41' and 'aA' are both stored as 'a0x41': rename one"):
+        prism.load(path)
+    assert "ERROR" not in capfd.readouterr().err
+
+
+def test_from_arrays_presorted_input_gives_the_same_model():
+    from deepqsq.models.random import random_mdp
+
+    rng = np.random.default_rng(5)
+    m = random_mdp(rng, 40, ["a", "b"])
+    arrays = [m.src.copy(), m.act.copy(), m.dst.copy(), m.prob.copy()]
+    order = rng.permutation(len(m.src))
+    shuffled = ExplicitMDP.from_arrays(m.actions, *(x[order] for x in arrays), m.labels, m.initial, m.n_states)
+    presorted = ExplicitMDP.from_arrays(m.actions, *arrays, list(m.labels), m.initial, m.n_states)
+    for a, b in ((shuffled, m), (presorted, m)):
+        for x, y in ((a.src, b.src), (a.act, b.act), (a.dst, b.dst), (a.prob, b.prob)):
+            assert x.tolist() == y.tolist()
+        assert a.labels == b.labels
+    # The caller's arrays are copied (and stay writable) unless handed over with copy=False.
+    assert all(x.flags.writeable for x in arrays) and presorted.src is not arrays[0]
+    owned = ExplicitMDP.from_arrays(m.actions, *arrays, m.labels, m.initial, m.n_states, copy=False)
+    assert owned.src is arrays[0] and not arrays[0].flags.writeable
+    # Repeated triples are summed on either path.
+    twice = ExplicitMDP.from_arrays(["go"], [0, 0], [0, 0], [0, 0], [0.5, 0.5], [[]], 0, 1)
+    assert twice.successors(0, 0) == [(0, 1.0)]

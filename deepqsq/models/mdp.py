@@ -36,6 +36,10 @@ class ExplicitMDP:
         prob: float64 array, ``p_S(src, act, dst)``.
         state_names: Optional readable names, e.g. ``(row, col)`` for grids (a tuple,
             or a sequence that makes them on access, for large PRISM models).
+        declared: The propositions the model's file declares (every PRISM ``label``; an
+            explicit-MDP file's labels and ``propositions``), a superset of those that
+            label some state; None where nothing is declared (grids, gym envs). A formula
+            over a proposition outside a declared set is a typo, not a question.
 
     """
 
@@ -47,6 +51,7 @@ class ExplicitMDP:
     dst: np.ndarray
     prob: np.ndarray
     state_names: Sequence[str] | None = None
+    declared: frozenset[str] | None = None
 
     @classmethod
     def from_transitions(
@@ -57,6 +62,7 @@ class ExplicitMDP:
         initial: int | Sequence[float] | np.ndarray,
         n_states: int | None = None,
         state_names: Sequence[str] | None = None,
+        declared: Iterable[str] | None = None,
     ) -> ExplicitMDP:
         """Build and validate a model.
 
@@ -68,10 +74,13 @@ class ExplicitMDP:
             initial: A start state index or a distribution over states.
             n_states: Number of states; inferred from the indices when omitted.
             state_names: Optional names.
+            declared: The propositions the model declares (None: not declared); every
+                proposition of ``labels`` must be among them.
 
         Raises:
             ModelError: On out-of-range indices, probabilities outside ``[0, 1]``,
-                distributions not summing to 1, or a state without actions.
+                distributions not summing to 1, a state without actions, or a label
+                that is not declared.
 
         """
         rows = np.array(list(transitions), dtype=np.float64).reshape(-1, 4)
@@ -98,7 +107,7 @@ class ExplicitMDP:
             n_states = max(candidates)
         if n_states <= 0:
             raise ModelError("model has no states")
-        return cls.from_arrays(actions, src, act, dst, prob, labels, initial, n_states, state_names)
+        return cls.from_arrays(actions, src, act, dst, prob, labels, initial, n_states, state_names, declared)
 
     @classmethod
     def from_arrays(
@@ -112,8 +121,16 @@ class ExplicitMDP:
         initial: int | Sequence[float] | np.ndarray,
         n_states: int,
         state_names: Sequence[str] | None = None,
+        declared: Iterable[str] | None = None,
+        *,
+        copy: bool = True,
     ) -> ExplicitMDP:
-        """Build and validate a model from transition arrays (see :meth:`from_transitions`)."""
+        """Build and validate a model from transition arrays (see :meth:`from_transitions`).
+
+        Arrays already sorted by ``(src, act, dst)`` without repeats (as PRISM models
+        arrive) skip the sort. With ``copy=False`` such arrays become the model's own
+        (made read-only, not copied): the caller hands them over and must not keep them.
+        """
         actions = tuple(str(a) for a in actions)
         n_actions = len(actions)
         if n_actions == 0:
@@ -132,22 +149,26 @@ class ExplicitMDP:
             i = int(bad[0])
             raise ModelError(f"transitions[{i}]: probability {prob[i]!r} is not in [0, 1]")
         keep = prob > 0
-        src, act, dst, prob = src[keep], act[keep], dst[keep], prob[keep]
-        # Sort and merge duplicates.
+        if not keep.all():
+            src, act, dst, prob = src[keep], act[keep], dst[keep], prob[keep]
+        # Sort and merge duplicates (nothing to do when strictly increasing already).
         key = (src * n_actions + act) * n_states + dst
-        order = np.argsort(key, kind="stable")
-        key, src, act, dst, prob = key[order], src[order], act[order], dst[order], prob[order]
-        uniq, start = np.unique(key, return_index=True)
-        if len(uniq) != len(key):
-            prob = np.add.reduceat(prob, start)
-            src, act, dst = src[start], act[start], dst[start]
+        if len(key) > 1 and not bool(np.all(key[1:] > key[:-1])):
+            order = np.argsort(key, kind="stable")
+            key, src, act, dst, prob = key[order], src[order], act[order], dst[order], prob[order]
+            start = np.flatnonzero(np.concatenate([[True], key[1:] != key[:-1]]))
+            if len(start) != len(key):
+                prob = np.add.reduceat(prob, start)
+                src, act, dst = src[start], act[start], dst[start]
+        elif copy:  # a private copy, frozen below, whatever the caller holds
+            src, act, dst, prob = src.copy(), act.copy(), dst.copy(), prob.copy()
         sa = src * n_actions + act
-        sa_ids, sa_start = np.unique(sa, return_index=True)
+        sa_start = np.flatnonzero(np.concatenate([[True], sa[1:] != sa[:-1]])) if len(sa) else np.zeros(0, np.int64)
         totals = np.add.reduceat(prob, sa_start) if len(prob) else np.zeros(0)
         bad = np.flatnonzero(np.abs(totals - 1.0) > PROB_TOLERANCE)
         if len(bad):
             i = int(bad[0])
-            s, a = divmod(int(sa_ids[i]), n_actions)
+            s, a = divmod(int(sa[sa_start[i]]), n_actions)
             raise ModelError(f"state {s} action {a} ({actions[a]}): probabilities sum to {totals[i]:.12g}, not 1")
         has_action = np.zeros(n_states, dtype=bool)
         has_action[src] = True
@@ -162,6 +183,8 @@ class ExplicitMDP:
             names = tuple(str(x) for x in state_names) if isinstance(state_names, (list, tuple)) else state_names
             if len(names) != n_states:
                 raise ModelError(f"state_names has {len(names)} entries for {n_states} states")
+        if declared is not None:
+            declared = cls._declared(declared, label_sets)
         for arr in (src, act, dst, prob, init):
             arr.setflags(write=False)
         return cls(
@@ -173,10 +196,33 @@ class ExplicitMDP:
             dst=dst,
             prob=prob,
             state_names=names,
+            declared=declared,
         )
 
     @staticmethod
+    def _declared(declared: Iterable[str], labels: tuple[frozenset[str], ...]) -> frozenset[str]:
+        if isinstance(declared, str):
+            raise ModelError("declared propositions: expected a list of names, got a string")
+        out = frozenset(declared)
+        for p in out:
+            if not isinstance(p, str) or not p:
+                raise ModelError(f"declared propositions: {p!r} is not a non-empty string")
+        used = frozenset().union(*set(labels))
+        extra = sorted(used - out)
+        if extra:
+            raise ModelError(f"labels: proposition {extra[0]!r} is not declared")
+        return out
+
+    @staticmethod
     def _labels(labels, n_states: int) -> tuple[frozenset[str], ...]:
+        if isinstance(labels, (list, tuple)) and len(labels) == n_states and set(map(type, labels)) <= {frozenset}:
+            # Already one frozenset per state (PRISM models, grids): check each distinct set once.
+            for props in set(labels):
+                for p in props:
+                    if not isinstance(p, str) or not p:
+                        s = labels.index(props)
+                        raise ModelError(f"labels: state {s}: proposition {p!r} is not a non-empty string")
+            return tuple(labels)
         out = [frozenset()] * n_states
         items = labels.items() if isinstance(labels, dict) else enumerate(labels)
         for s, props in items:
@@ -294,8 +340,8 @@ class ExplicitMDP:
 
     @cached_property
     def propositions(self) -> frozenset[str]:
-        """Every proposition that labels some state."""
-        return frozenset().union(*self.labels)
+        """Every proposition that labels some state (see also :attr:`declared`)."""
+        return frozenset().union(*set(self.labels))
 
     def letters(self, aps: Sequence[str]) -> np.ndarray:
         """int64 ``(n_states,)``: each state's letter over ``aps`` (bit i = aps[i])."""
