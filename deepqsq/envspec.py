@@ -19,6 +19,7 @@ geometry is :mod:`deepqsq.contract`.
 from __future__ import annotations
 
 import difflib
+from collections.abc import Iterable
 from typing import Any
 
 from deepqsq.errors import DeepqsqError, EnvError, one_line
@@ -105,3 +106,34 @@ def require_model(env, spec: str) -> ExplicitMDP:
     if model is None:
         raise EnvError(f"environment {spec!r} has no exact model (needed for exact evaluation)")
     return model
+
+
+def undeclared(model: ExplicitMDP | None, names: Iterable[str], spec: str) -> str | None:
+    """The propositions among ``names`` that a model declaring its labels does not declare.
+
+    Models read from files declare their labels (``ExplicitMDP.declared``: every PRISM
+    ``label``, an explicit-MDP file's labels and ``propositions``); a name outside them
+    is a typo, not a proposition that happens to be false.
+
+    Returns:
+        None if every name is declared or the model declares nothing (grids, gym envs);
+        else one line for an error message: the names, a did-you-mean suggestion for
+        each that is close to a declared label, and the declared labels.
+
+    """
+    if model is None or model.declared is None:
+        return None
+    missing = sorted(set(names) - model.declared)
+    if not missing:
+        return None
+    declared = sorted(model.declared)
+    parts = []
+    for name in missing:
+        close = difflib.get_close_matches(name, declared, n=1) or difflib.get_close_matches(
+            name.lower(), [d.lower() for d in declared], n=1
+        )
+        if close and close[0] not in declared:  # matched case-insensitively: report the declared spelling
+            close = [next(d for d in declared if d.lower() == close[0])]
+        parts.append(f"{name!r} (did you mean {close[0]!r}?)" if close else repr(name))
+    labels = ", ".join(declared) if declared else "none"
+    return f"{', '.join(parts)}, which {spec} does not declare (its labels: {labels})"

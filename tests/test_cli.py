@@ -41,12 +41,39 @@ def test_pmax_explicit_file_and_warnings(capsys, tmp_path):
     code, out, err = run(capsys, "pmax", "--env", f"explicit:{path}", "--formula", "F goal", "--json", "--per-state")
     data = json.loads(out)
     assert code == 0 and data["pmax"] == pytest.approx(0.7) and data["per_state"]["1"] == 1.0
+    # A label the file declares but no state carries: a warning, and the answer.
+    path.write_text(json.dumps(dict(MODEL, propositions=["nowhere"])))
     code, out, err = run(capsys, "pmax", "--env", f"explicit:{path}", "--formula", "F nowhere")
     assert code == 0
     lines = err.strip().splitlines()
     assert any("never produces nowhere" in ln for ln in lines)
     assert any("Pmax = 0" in ln for ln in lines)
     assert all(ln.startswith("deepqsq: warning:") for ln in lines)
+
+
+def test_pmax_undeclared_proposition_is_an_error(capsys, tmp_path):
+    path = tmp_path / "m.json"
+    path.write_text(json.dumps(MODEL))
+    code, out, err = run(capsys, "pmax", "--env", f"explicit:{path}", "--formula", "F gaol & G !nowhere")
+    assert code == 2 and out == "" and err.count("\n") == 1
+    assert err.startswith("deepqsq: error: the formula uses 'gaol' (did you mean 'goal'?), 'nowhere', which ")
+    assert err.rstrip().endswith("does not declare (its labels: goal, unsafe)")
+    # A model without declared labels (a grid) keeps the warning.
+    code, _, err = run(capsys, "pmax", "--formula", "F nowhere")
+    assert code == 0 and "never produces nowhere" in err
+
+
+@needs_stormpy
+def test_pmax_prism_labels_with_capitals(capsys, tmp_path):
+    """Issue 30: PRISM labels with upper-case letters kept their escaped UMB keys."""
+    from pathlib import Path
+
+    path = Path(__file__).parent / "data" / "prism" / "qubit.prism"
+    for formula in ("(G F Rzero) & (G F Rone)", "F Rzero"):
+        code, out, err = run(capsys, "pmax", "--env", f"prism:{path}", "--formula", formula, "--json")
+        assert code == 0 and err == "" and json.loads(out)["pmax"] == 1.0
+    code, out, err = run(capsys, "pmax", "--env", f"prism:{path}", "--formula", "F rzero")
+    assert code == 2 and "'rzero' (did you mean 'Rzero'?)" in err and "(its labels: Rone, Rzero)" in err
 
 
 @needs_stormpy

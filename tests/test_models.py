@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -15,17 +16,8 @@ from deepqsq.models.mdp import ExplicitMDP
 
 DOC = EXPLICIT_DOC
 
-QUBIT = """mdp
-label "Rzero" = result = 0;
-label "Rone"  = result = 1;
-module qubit
-  state  : [0..3];
-  result : [0..1];
-  [hadamard] true    -> (state' = mod(state+2,4));
-  [measure]  state<2 -> (result' = state);
-  [measure]  state>1 -> 1/2 : (state' = 0) & (result' = 0) + 1/2 : (state' = 1) & (result' = 1);
-endmodule
-"""
+QUBIT = (Path(__file__).parent / "data" / "prism" / "qubit.prism").read_text()
+"""The model of issue 30 (labels with capitals)."""
 
 
 def test_load_roundtrip(tmp_path):
@@ -448,3 +440,38 @@ def test_from_arrays_presorted_input_gives_the_same_model():
     # Repeated triples are summed on either path.
     twice = ExplicitMDP.from_arrays(["go"], [0, 0], [0, 0], [0, 0], [0.5, 0.5], [[]], 0, 1)
     assert twice.successors(0, 0) == [(0, 1.0)]
+
+
+def test_explicit_declared_propositions(tmp_path):
+    m = explicit.from_dict(DOC)
+    assert m.declared == {"goal", "unsafe"} and m.propositions == {"goal", "unsafe"}
+    assert "propositions" not in explicit.to_dict(m)
+    m = explicit.from_dict(dict(DOC, propositions=["crash", "goal"]))
+    assert m.declared == {"crash", "goal", "unsafe"} and m.propositions == {"goal", "unsafe"}
+    explicit.save(m, tmp_path / "m.json")
+    assert json.loads((tmp_path / "m.json").read_text())["propositions"] == ["crash", "goal", "unsafe"]
+    assert explicit.load(tmp_path / "m.json").declared == m.declared
+    for bad_value, fragment in (
+        ("crash", "must be a list"),
+        (["a", "a"], "unique"),
+        ([""], "non-empty"),
+        ([1], "list"),
+    ):
+        with pytest.raises(ModelError, match=fragment):
+            explicit.from_dict(dict(DOC, propositions=bad_value))
+    # Built in code: nothing declared unless given, and what is declared covers every label.
+    assert ExplicitMDP.from_transitions(["a"], [(0, 0, 0, 1.0)], [["p"]], 0).declared is None
+    with pytest.raises(ModelError, match="proposition 'p' is not declared"):
+        ExplicitMDP.from_transitions(["a"], [(0, 0, 0, 1.0)], [["p"]], 0, declared=["q"])
+
+
+@needs_stormpy
+def test_prism_declares_every_label(tmp_path):
+    from deepqsq.models import prism
+
+    m = explicit.from_dict(dict(DOC, propositions=["crash"]))
+    text = prism.to_prism(m)
+    assert 'label "crash" = false;' in text
+    (tmp_path / "m.prism").write_text(text)
+    back = prism.load(tmp_path / "m.prism")
+    assert back.declared == {"crash", "goal", "unsafe"} and back.propositions == {"goal", "unsafe"}

@@ -198,6 +198,27 @@ def test_train_bad_input(tmp_path, capsys, argv, fragment):
     assert not out.exists()  # nothing half-written
 
 
+def test_train_declared_labels(tmp_path, capsys):
+    """A model file declares its labels: an undeclared name is an error, a declared label
+    that holds nowhere a warning (as in deepqsq pmax)."""
+    from conftest import EXPLICIT_DOC
+
+    model = tmp_path / "m.json"
+    model.write_text(json.dumps(dict(EXPLICIT_DOC, propositions=["crash"])))
+    env = ["--set", f"env.id=explicit:{model}", "--set", "train.episodes=2", "--set", "train.runs=1"]
+    for extra, fragment in (
+        (["--set", "task.formula=F gaol"], "task.formula uses 'gaol' (did you mean 'goal'?)"),
+        (["--set", "task.formula=F goal", "--set", "task.unsafe=[crsh]"], "task.unsafe uses 'crsh' (did you mean"),
+    ):
+        code = main(["train", "--out", str(tmp_path / "bad"), "--quiet", *env, *extra])
+        err = capsys.readouterr().err
+        assert code == 2 and err.count("\n") == 1 and fragment in err and "(its labels: crash, goal, unsafe)" in err
+        assert not (tmp_path / "bad").exists()
+    code = main(["train", "--out", str(tmp_path / "ok"), "--quiet", *env, "--set", "task.formula=F goal & G !crash"])
+    err = capsys.readouterr().err
+    assert code == 0 and err.count("\n") == 1 and "deepqsq: warning: the environment never produces crash" in err
+
+
 def test_train_bad_files(tmp_path, capsys):
     bad = tmp_path / "bad.yaml"
     bad.write_text("train: [1, 2\n")

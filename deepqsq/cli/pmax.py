@@ -69,7 +69,8 @@ def _grid_map(env, values: np.ndarray) -> str | None:
 
 def run(args: argparse.Namespace) -> int:
     """Execute the subcommand."""
-    from deepqsq.envspec import make_env, require_model
+    from deepqsq.envspec import make_env, require_model, undeclared
+    from deepqsq.errors import FormulaError
     from deepqsq.exact import pmax
     from deepqsq.exact.evaluate import PmaxZeroWarning, PrecisionWarning
     from deepqsq.product import Task
@@ -78,6 +79,9 @@ def run(args: argparse.Namespace) -> int:
     env = make_env(args.env, kwargs)
     model = require_model(env, args.env)
     task = Task(formula_for(args.env, env, args.formula))
+    unknown = undeclared(model, [*task.ldgba.aps, *task.unsafe], args.env)
+    if unknown:
+        raise FormulaError(f"the formula uses {unknown}")
     missing = task.check_propositions(model.propositions)
     if missing:
         warnings.warn(f"the environment never produces {', '.join(missing)} (used by the formula)", stacklevel=1)

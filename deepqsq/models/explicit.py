@@ -18,6 +18,10 @@ A file is one JSON object::
   available in a state iff it has transitions there, each state needs one, and per
   (state, action) the probabilities sum to 1 within 1e-9.
 * ``state_names`` (optional): a readable name per state.
+* ``propositions`` (optional): propositions the model declares besides those in
+  ``labels``, e.g. a label that holds in no state. The model declares every proposition
+  of ``labels`` and of this list (``ExplicitMDP.declared``); a formula over any other
+  name is refused as a typo.
 
 States are numbered ``0..n-1`` with ``n`` one more than the largest index used.
 """
@@ -34,7 +38,7 @@ from deepqsq.models.mdp import ExplicitMDP
 
 FORMAT = "deepqsq.explicit-mdp/1"
 _REQUIRED = ("format", "actions", "initial_state", "labels", "transitions")
-_OPTIONAL = ("state_names",)
+_OPTIONAL = ("state_names", "propositions")
 
 
 def _is_int(x: Any) -> bool:
@@ -98,8 +102,16 @@ def _from_dict(data: Any) -> ExplicitMDP:
     names = data.get("state_names")
     if names is not None and not (isinstance(names, list) and all(isinstance(x, str) for x in names)):
         raise ModelError("state_names must be a list of strings")
+    extra = data.get("propositions", [])
+    if not (isinstance(extra, list) and all(isinstance(p, str) and p for p in extra)):
+        raise ModelError("propositions must be a list of non-empty names")
+    if len(set(extra)) != len(extra):
+        raise ModelError("propositions: names must be unique")
+    declared = set(extra) | {p for v in labels.values() for p in v if isinstance(p, str)}
     n_states = None if names is None else len(names)
-    return ExplicitMDP.from_transitions(actions, transitions, labels, init, n_states=n_states, state_names=names)
+    return ExplicitMDP.from_transitions(
+        actions, transitions, labels, init, n_states=n_states, state_names=names, declared=declared
+    )
 
 
 def load(path: str | os.PathLike) -> ExplicitMDP:
@@ -121,7 +133,10 @@ def load(path: str | os.PathLike) -> ExplicitMDP:
 
 
 def to_dict(model: ExplicitMDP) -> dict[str, Any]:
-    """The model as an explicit-MDP document (a fixed start state is required)."""
+    """The model as an explicit-MDP document (a fixed start state is required).
+
+    ``propositions`` lists every declared proposition when some of them label no state.
+    """
     starts = model.start_states
     if len(starts) != 1:
         raise ModelError("the explicit-MDP format has one initial state; this model has a distribution")
@@ -137,6 +152,8 @@ def to_dict(model: ExplicitMDP) -> dict[str, Any]:
     }
     if model.state_names is not None:
         doc["state_names"] = list(model.state_names)
+    if model.declared is not None and model.declared != model.propositions:
+        doc["propositions"] = sorted(model.declared)
     return doc
 
 

@@ -542,7 +542,8 @@ def to_prism(model: ExplicitMDP, propositions: Iterable[str] = ()) -> str:
     Args:
         model: The model.
         propositions: Extra labels to declare (as ``false`` where no state has them),
-            so that formulas over them can be checked.
+            so that formulas over them can be checked; the model's declared labels
+            (``ExplicitMDP.declared``) are written in any case.
 
     """
     n = model.n_states
@@ -559,7 +560,7 @@ def to_prism(model: ExplicitMDP, propositions: Iterable[str] = ()) -> str:
         lines.append(f"  [] s={s} -> " + " + ".join(parts) + ";")
     lines.append("endmodule")
     lines.append("")
-    for prop in sorted(model.propositions | set(propositions)):
+    for prop in sorted(model.propositions | (model.declared or frozenset()) | set(propositions)):
         states = [s for s in range(n) if prop in model.labels[s]]
         expr = " | ".join(f"s={s}" for s in states) if states else "false"
         lines.append(f"label {_quote(prop)} = {expr};")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import time
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -57,7 +58,7 @@ def prepare(config: Config) -> Prepared:
 
     """
     from deepqsq.contract import describe
-    from deepqsq.envspec import make_env, require_model
+    from deepqsq.envspec import make_env, require_model, undeclared
     from deepqsq.explore import Schedule, make_selector
     from deepqsq.learners.algorithm1 import TabularRunner
     from deepqsq.product import Task
@@ -95,7 +96,20 @@ def prepare(config: Config) -> Prepared:
     )
     produced = model.propositions if model is not None else view.label_names
     produced = None if produced is None else frozenset(produced)
-    if produced is not None:  # a generic env that declares no label_names is taken on trust
+    if model is not None and model.declared is not None:
+        # A model file declares its labels: an undeclared name is a typo; a declared label
+        # that holds nowhere is the model's answer (a warning, as in ``deepqsq pmax``).
+        for what, names in (("task.formula", task.ldgba.aps), ("task.unsafe", task.unsafe)):
+            unknown = undeclared(model, names, config.env.id)
+            if unknown:
+                raise ConfigError(f"{what} uses {unknown}")
+        never = task.check_propositions(produced)
+        if never:
+            warnings.warn(
+                f"the environment never produces {', '.join(never)} (declared by {config.env.id!r}, used by the task)",
+                stacklevel=2,
+            )
+    elif produced is not None:  # a generic env that declares no label_names is taken on trust
         missing = sorted(set(task.ldgba.aps) - produced)
         if missing:
             raise ConfigError(
