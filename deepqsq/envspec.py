@@ -118,7 +118,8 @@ def undeclared(model: ExplicitMDP | None, names: Iterable[str], spec: str) -> st
     Returns:
         None if every name is declared or the model declares nothing (grids, gym envs);
         else one line for an error message: the names, a did-you-mean suggestion for
-        each that is close to a declared label, and the declared labels.
+        each that is close to a declared label (or, for ``ork`` beside a label ``Fork``,
+        how Spot read it and the quoting that fixes it), and the declared labels.
 
     """
     if model is None or model.declared is None:
@@ -129,6 +130,14 @@ def undeclared(model: ExplicitMDP | None, names: Iterable[str], spec: str) -> st
     declared = sorted(model.declared)
     parts = []
     for name in missing:
+        # Spot reads a name that starts with F, G or X before an identifier as operators:
+        # label "Fork" written bare is F(ork).
+        glued = [d for d in declared if len(d) > len(name) and d.endswith(name) and set(d[: -len(name)]) <= set("FGX")]
+        if glued:
+            d = glued[0]
+            ops = " ".join(d[: -len(name)])
+            parts.append(f'{name!r} (Spot reads {d} as {ops} {name}: write the label in double quotes, "{d}")')
+            continue
         close = difflib.get_close_matches(name, declared, n=1) or difflib.get_close_matches(
             name.lower(), [d.lower() for d in declared], n=1
         )

@@ -76,6 +76,18 @@ def test_pmax_prism_labels_with_capitals(capsys, tmp_path):
     assert code == 2 and "'rzero' (did you mean 'Rzero'?)" in err and "(its labels: Rone, Rzero)" in err
 
 
+def test_pmax_label_spot_reads_as_operators(capsys, tmp_path):
+    """Spot reads a bare label "Fork" as F(ork): the error says so and how to quote it."""
+    path = tmp_path / "m.json"
+    path.write_text(json.dumps(dict(MODEL, labels={"1": ["Fork"], "2": ["GoX"]})))
+    code, _, err = run(capsys, "pmax", "--env", f"explicit:{path}", "--formula", "F Fork & G F GoX")
+    assert code == 2 and err.count("\n") == 1
+    assert "'ork' (Spot reads Fork as F ork: write the label in double quotes, \"Fork\")" in err
+    assert "'oX' (Spot reads GoX as G oX: write the label in double quotes, \"GoX\")" in err
+    code, out, _ = run(capsys, "pmax", "--env", f"explicit:{path}", "--formula", 'F "Fork"', "--json")
+    assert code == 0 and json.loads(out)["pmax"] == pytest.approx(0.7)
+
+
 @needs_stormpy
 def test_pmax_prism(capsys, tmp_path):
     from deepqsq.models import explicit
