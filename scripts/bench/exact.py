@@ -11,9 +11,11 @@ Models (written as PRISM files, then loaded as a user would with ``prism:PATH``)
   (K = 80: 512,000 states, 1.5 million choices), task ``F stop`` (all at K-1).
 
 Prints per model: Storm's own parse + build time, deepqsq's load time (which includes
-Storm's build) and its ratio to Storm's, the product build, the solve (``pmax`` with
-its guaranteed precision), the method used, and the satisfaction of the returned
-policy evaluated on its own.
+Storm's build and the import self-check), the self-check alone (``prism.self_check``
+on a model Storm builds again), the load's ratio to Storm's build, the product build,
+the solve (``pmax`` with its guaranteed precision), the method used, and the
+satisfaction of the returned policy evaluated on its own. ``--sizes`` without values
+skips the lakes.
 """
 
 from __future__ import annotations
@@ -47,7 +49,8 @@ def counters_prism(k: int) -> str:
     return "\n".join(lines) + "\n"
 
 
-def storm_build_seconds(path: Path) -> float:
+def storm_build(path: Path):
+    """Storm's own parse + build (as ``prism.load`` asks for it): ``(seconds, model)``."""
     import stormpy
 
     t0 = time.perf_counter()
@@ -56,13 +59,13 @@ def storm_build_seconds(path: Path) -> float:
     options.set_build_all_labels()
     options.set_build_choice_labels(True)
     options.set_build_state_valuations(True)
-    stormpy.build_model(program, options=options)
-    return time.perf_counter() - t0
+    built = stormpy.build_model(program, options=options)
+    return time.perf_counter() - t0, built
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--sizes", type=int, nargs="+", default=[50, 100])
+    ap.add_argument("--sizes", type=int, nargs="*", default=[50, 100], help="lake sizes (none: no lakes)")
     ap.add_argument("--counters", type=int, default=80, help="counter range K (K^3 states)")
     ap.add_argument("--keep", type=Path, help="write the PRISM files here (default: a temporary folder)")
     args = ap.parse_args()
@@ -78,12 +81,18 @@ def main() -> None:
     path = folder / f"counters{args.counters}.prism"
     path.write_text(counters_prism(args.counters))
     models.append((f"counters {args.counters}", path, "F stop"))
-    header = ("model", "states", "product", "Storm build s", "load s", "load/Storm", "product s", "solve s")
+    header = ("model", "states", "product", "Storm build s", "load s", "self-check s", "load/Storm", "product s")
+    header += ("solve s",)
     print(" | ".join(header) + " | Pmax | precision | method | policy's satisfaction")
     for name, path, formula in models:
-        storm = storm_build_seconds(path)
+        storm, built = storm_build(path)
         t0 = time.perf_counter()
         model = prism.load(path)
+        t1 = time.perf_counter()
+        load = t1 - t0
+        prism.self_check(built, model)
+        check = time.perf_counter() - t1
+        del built
         t1 = time.perf_counter()
         task = Task(formula)
         product = build_product(model, task)
@@ -92,8 +101,8 @@ def main() -> None:
         t3 = time.perf_counter()
         own = policy_satisfaction(product, res.policy, warn=False)
         print(
-            f"{name} | {model.n_states:,} | {product.n_states:,} | {storm:.2f} | {t1 - t0:.2f} | "
-            f"{(t1 - t0) / storm:.2f} | {t2 - t1:.2f} | {t3 - t2:.2f} | {res.pmax:.10f} | {res.precision:.1e} | "
+            f"{name} | {model.n_states:,} | {product.n_states:,} | {storm:.2f} | {load:.2f} | {check:.2f} | "
+            f"{load / storm:.2f} | {t2 - t1:.2f} | {t3 - t2:.2f} | {res.pmax:.10f} | {res.precision:.1e} | "
             f"{res.method} | {own.probability:.10f} ± {own.precision:.1e}",
             flush=True,
         )
