@@ -29,11 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from deepqsq.exact.attractor import ChoiceModel, attractor
-from deepqsq.exact.iterate import (
-    interval_sweeps,
-    prob1_max_kernel,
-    raise_unit_sweeps,
-)
+from deepqsq.exact.certify import chain_bounds, max_reach_bounds, quotient
+from deepqsq.exact.iterate import interval_sweeps, prob1_max_kernel
 from deepqsq.exact.mec import EndComponents, end_components
 from deepqsq.graphs import backward_reachable, strongly_connected
 
@@ -219,9 +216,9 @@ class Reach:
 
 
 ITERATION_FIRST_SWEEPS = 200
-"""Interval iteration runs this many sweeps before policy iteration with a certified upper
-bound takes over (the upper bound of interval iteration can stall for 10^15 sweeps on
-models where some policies drift, e.g. frozen lakes)."""
+"""Interval iteration runs this many sweeps before certified policy iteration takes
+over (the upper bound of interval iteration can stall for 10^15 sweeps on models where
+some policies drift, e.g. frozen lakes)."""
 
 
 def max_reach(
@@ -236,15 +233,16 @@ def max_reach(
        in the probability-1 set exactly 1; the policy there stays in the set and
        moves towards ``target`` (attractor).
     2. Interval iteration (end components collapsed) on the rest, for at most
-       :data:`ITERATION_FIRST_SWEEPS` sweeps; the policy takes choices that justify the lower
-       bound, towards ``target``.
-    3. If the bounds are still wider than ``2 * precision``: policy iteration, each
-       policy's values from a certified sparse LU solve; then a candidate upper bound
-       ``values + eta t + precision / 2`` is raised by Gauss-Seidel sweeps until the
-       Bellman operator cannot raise it, which proves it is an upper bound on Pmax
-       (a pre-fixed point). If that fails, interval iteration goes on until
-       ``max_seconds``.
+       :data:`ITERATION_FIRST_SWEEPS` sweeps; the policy takes choices that justify the
+       lower bound, towards ``target``.
+    3. If the bounds are still wider than ``2 * precision``: policy iteration on the
+       quotient of the undecided states (their end components collapsed) with values
+       in double-double, and an upper bound proved to be a pre-fixed point of the
+       Bellman operator (:func:`deepqsq.exact.certify.max_reach_bounds`); the policy
+       is the optimal one found, realised in the product. If that fails, interval
+       iteration goes on until ``max_seconds``.
 
+    The returned policy's own value is bounded by :func:`chain_reach` on its chain.
     """
     n = p.n_states
     src, dst = p.choice_state[p.tr_choice], p.tr_dst
@@ -261,23 +259,60 @@ def max_reach(
         method = "interval iteration"
         sweeps = _iterate(p, units, lo, hi, precision, max_seconds, ITERATION_FIRST_SWEEPS)
     policy = _justified_policy(p, lo, target, one, maybe, units)
-    own = _policy_bounds(p, policy, target, precision, max_seconds, _QUICK_SWEEPS)
-    if maybe.any() and float(np.max(hi - np.maximum(lo, own.lower))) > 2.0 * precision:
-        policy, own, upper = _policy_iteration(p, policy, own, target, one, maybe, units, precision, deadline)
-        if upper is not None:
-            hi = np.minimum(hi, upper)
+    if units is not None and float(np.max(hi - lo)) > 2.0 * precision:
+        found = _certified(p, units, one, lo, deadline)
+        if found is not None:
+            lower, upper, choice = found
+            lo, hi = np.maximum(lo, lower), np.minimum(hi, upper)
+            policy = _realise(p, units, choice, policy)
             method = "policy iteration, certified"
         elif time.monotonic() < deadline:
             sweeps += _iterate(p, units, lo, hi, precision, deadline - time.monotonic())
-    if own.precision > precision and time.monotonic() < deadline:
-        own = _policy_bounds(p, policy, target, precision, deadline - time.monotonic())
+    own = _policy_bounds(p, policy, target, precision, max(deadline - time.monotonic(), 0.0))
     lo = np.maximum(lo, own.lower)
     return Reach(bounds=Bounds(lower=lo, upper=hi, method=method, sweeps=sweeps), policy=policy, policy_bounds=own)
 
 
-_QUICK_SWEEPS = 500
-"""Interval-iteration sweeps allowed on a policy's chain during policy iteration (its LU
-certificate is what counts; a policy whose chain needs iteration is improved anyway)."""
+def _node_of(units: _Units, n: int) -> np.ndarray:
+    """int64 ``(n,)``: the unit of each undecided state, -1 elsewhere."""
+    node_of = np.full(n, -1, dtype=np.int64)
+    node_of[units.states] = np.repeat(np.arange(len(units.ptr) - 1), np.diff(units.ptr))
+    return node_of
+
+
+def _certified(p: ChoiceModel, units: _Units, one: np.ndarray, lo: np.ndarray, deadline: float):
+    """Certified ``(lower, upper, exit choice per unit)`` per state (on settled states
+    0 and 1, which the caller's bounds already hold), or None.
+    """
+    node_of = _node_of(units, p.n_states)
+    q = quotient(p.choice_state, p.tr_ptr, p.tr_dst, p.tr_prob.astype(np.float64), node_of, one.astype(float))
+    first = np.zeros(q.n_nodes)
+    first[node_of[units.states]] = lo[units.states]
+    found = max_reach_bounds(q, first, deadline)
+    if found is None:
+        return None
+    inside = node_of >= 0
+    lower = np.where(inside, found.lower[np.maximum(node_of, 0)], 0.0)
+    upper = np.where(inside, found.upper[np.maximum(node_of, 0)], 1.0)
+    return lower, upper, q.exits[found.evaluation.sigma]
+
+
+def _realise(p: ChoiceModel, units: _Units, choice: np.ndarray, policy: np.ndarray) -> np.ndarray:
+    """The product policy of a quotient policy: each unit's exit choice at its state,
+    and in a collapsed end component, moves inside it towards that state (attractor).
+    """
+    out = policy.copy()
+    owner = p.choice_state[choice]
+    out[owner] = choice
+    members = np.zeros(p.n_states, dtype=bool)
+    members[units.states] = True
+    exits = np.zeros(p.n_states, dtype=bool)
+    exits[owner] = True
+    todo = members & ~exits
+    if todo.any():
+        inner = attractor(p, units.inner, exits, todo)
+        out[todo] = inner[todo]
+    return out
 
 
 def _justified_policy(p: ChoiceModel, lo: np.ndarray, target, one, maybe, units: _Units | None) -> np.ndarray:
@@ -297,11 +332,9 @@ def _justified_policy(p: ChoiceModel, lo: np.ndarray, target, one, maybe, units:
     return policy
 
 
-def _policy_bounds(
-    p: ChoiceModel, policy: np.ndarray, target, precision: float, max_seconds: float, max_sweeps: int | None = None
-) -> Bounds:
+def _policy_bounds(p: ChoiceModel, policy: np.ndarray, target, precision: float, max_seconds: float) -> Bounds:
     P = _policy_chain(p, policy)
-    return chain_reach(P, target, precision, max(max_seconds, 0.0), max_sweeps)
+    return chain_reach(P, target, precision, max(max_seconds, 0.0))
 
 
 def _policy_chain(p: ChoiceModel, policy: np.ndarray):
@@ -313,113 +346,6 @@ def _policy_chain(p: ChoiceModel, policy: np.ndarray):
     keep = w > 0
     rows = p.choice_state[p.tr_choice][keep]
     return sp.csr_matrix((w[keep], (rows, p.tr_dst[keep])), shape=(p.n_states, p.n_states))
-
-
-_NOISE = 1e-14
-"""Gains below this are not trusted in policy iteration's last rounds."""
-
-RAISE_SWEEPS = 20_000
-"""Gauss-Seidel sweeps allowed to raise a candidate upper bound to a pre-fixed point."""
-
-
-def _policy_iteration(
-    p: ChoiceModel, policy, own: Bounds, target, one, maybe, units: _Units, precision: float, deadline: float
-):
-    """Improve ``policy`` where a choice is better by more than the evaluation error,
-    then certify an upper bound on Pmax from its values. Returns ``(policy, its
-    bounds, upper bound or None)``.
-    """
-    M = _matrix(p)
-    cs = p.choice_state
-    strict = True
-    for _ in range(100):
-        x = own.value
-        q = M @ x
-        # First a gain counts only beyond the certified error of the values it compares
-        # (per state: most values are exact to 1e-17, a few of a drifting chain only to
-        # 1e-12); once nothing passes that, gains beyond 1e-14 (the solve's actual error
-        # is a few 1e-15) count, and a switch is kept only if no value falls by more
-        # than that (true improvements never lower a value).
-        err = own.upper - own.lower
-        noise = M @ err + err[cs] + 4e-16 if strict else _NOISE
-        better = (q - x[cs] > noise) & maybe[cs]
-        if not better.any():
-            if not strict:
-                break
-            strict = False
-            continue
-        if time.monotonic() > deadline:
-            break
-        score = np.where(better, q, -np.inf)
-        pick = np.flatnonzero(better & (score >= _state_max(p, score)[cs]))
-        first = np.unique(cs[pick], return_index=True)[1]
-        candidate = policy.copy()
-        candidate[cs[pick[first]]] = pick[first]
-        evaluated = _policy_bounds(p, candidate, target, precision, deadline - time.monotonic(), _QUICK_SWEEPS)
-        if evaluated.precision > max(own.precision, precision):
-            break  # its chain is ill-conditioned: keep the policy whose values are certified
-        if not strict and np.any(evaluated.value[maybe] < own.value[maybe] - _NOISE):
-            break  # a switch on rounding noise: keep the policy
-        policy, own = candidate, evaluated
-    upper = _certify_upper(p, own, one, maybe, units, precision, deadline)
-    return policy, own, upper
-
-
-def _certify_upper(p: ChoiceModel, own: Bounds, one, maybe, units: _Units, precision: float, deadline: float):
-    """An upper bound on Pmax just above the policy's values, proved to be a pre-fixed
-    point of the Bellman operator, or None.
-
-    The candidate ``own.upper + precision / 4`` is made constant on *groups* and raised
-    by Gauss-Seidel sweeps (:func:`~deepqsq.exact.iterate.raise_unit_sweeps`); None
-    where the raising does not end within :data:`RAISE_SWEEPS` sweeps. Groups are
-    first the collapsed end components of the undecided states (single states
-    otherwise); if that fails, the strongly connected sets of
-    near-tie choices between states of nearly equal value are merged in, which is
-    sound for any grouping but looser.
-    """
-    model = (p.choice_ptr, p.tr_ptr, p.tr_dst, p.tr_prob.astype(np.float64))
-    for loose in (False, True):
-        groups = _groups(p, own, maybe, units, precision, loose)
-        ptr, members, _ = groups
-        u = np.where(one, 1.0, 0.0)
-        u[maybe] = own.upper[maybe] + precision / 4
-        u[members] = np.repeat(np.maximum.reduceat(u[members], ptr[:-1]), np.diff(ptr))
-        u = np.minimum(u, 1.0)
-        for _ in range(RAISE_SWEEPS // _SWEEPS_PER_CALL):
-            _, verified = raise_unit_sweeps(*groups, *model, u, _SWEEPS_PER_CALL)
-            if verified:
-                return u
-            if float(np.max(u[maybe] - own.lower[maybe])) > 2.0 * precision or time.monotonic() > deadline:
-                break
-    return None
-
-
-def _groups(p: ChoiceModel, own: Bounds, maybe, units: _Units, precision: float, loose: bool):
-    """CSR ``(ptr, members, unit_of)`` of the groups on which a candidate upper bound is
-    constant: the collapsed end components of ``units`` (single states otherwise) and,
-    if ``loose``, the near-tie sets described in :func:`_certify_upper` merged in.
-    """
-    states = units.states
-    label = np.full(p.n_states, -1, dtype=np.int64)
-    label[states] = np.repeat(np.arange(len(units.ptr) - 1), np.diff(units.ptr))
-    if loose:
-        cs, tc = p.choice_state, p.tr_choice
-        x = own.value
-        gain = _matrix(p) @ x - x[cs]
-        tie = ((gain >= -precision / 10) & maybe[cs])[tc] & maybe[p.tr_dst]
-        tie &= np.abs(x[p.tr_dst] - x[cs[tc]]) <= precision / 10
-        # Every end component stays inside one group: the units' own links count.
-        same = maybe[p.tr_dst] & maybe[cs[tc]] & (label[p.tr_dst] == label[cs[tc]])
-        link = tie | same
-        _, scc = strongly_connected(p.n_states, cs[tc][link], p.tr_dst[link])
-        label = np.where(maybe, scc, -1)
-    order = np.argsort(label[states], kind="stable")
-    members = states[order]
-    lab = label[members]
-    ptr = np.r_[np.flatnonzero(np.r_[True, lab[1:] != lab[:-1]]), len(members)].astype(np.int64)
-    unit_of = np.full(p.n_states, -1, dtype=np.int64)
-    unit_of[members] = np.repeat(np.arange(len(ptr) - 1), np.diff(ptr))
-    return ptr, members.astype(np.int64), unit_of
 
 
 def mec_policy(p, mecs: EndComponents) -> np.ndarray:
@@ -557,79 +483,24 @@ def chain_reach(
     hi = (one | maybe).astype(np.float64)
     if not maybe.any():
         return Bounds(lower=lo, upper=hi, method="graph")
+    node_of = np.full(n, -1, dtype=np.int64)
+    idx = np.flatnonzero(maybe)
+    node_of[idx] = np.arange(len(idx))
+    q = quotient(np.arange(n), P.indptr.astype(np.int64), P.indices.astype(np.int64), P.data, node_of, lo)
+    certified = chain_bounds(q)
+    if certified is not None:
+        lo[idx], hi[idx] = certified.lower, certified.upper
+        if float(np.max(hi[idx] - lo[idx])) <= 2.0 * precision:
+            return Bounds(lower=lo, upper=hi, method="certified LU")
     # Self-loops of the transient states removed, their rows divided by the other
     # probabilities' sum (not 1 - P(x, x)): the same solution (for the chain whose rows
-    # are divided by their sums), with absorption times counted in moves, so that a
-    # state that stays put with probability 1 - 1e-10 does not widen the bounds 1e10-fold.
+    # are divided by their sums), with absorption times counted in moves.
     loop = (rows == P.indices) & maybe[rows]
     off = np.bincount(rows[~loop], weights=P.data[~loop], minlength=n)
     data = np.where(maybe[rows], P.data / np.where(off > 0, off, 1.0)[rows], P.data)
     data[loop] = 0.0
     P = sp.csr_matrix((data, P.indices, P.indptr), shape=P.shape)
     P.eliminate_zeros()
-    idx = np.flatnonzero(maybe)
-    sub = P[idx]
-    Q = sub[:, idx].tocsr()
-    b = np.asarray(sub[:, np.flatnonzero(one)].sum(axis=1)).ravel()
-    certified = _certified_solve(Q, b)
-    method = "certified LU"
-    if certified is not None:
-        lo[idx], hi[idx] = certified
-    if certified is None or float(np.max(hi[idx] - lo[idx])) > 2.0 * precision:
-        chain = _Chain(np.arange(n + 1, dtype=np.int64), P.indptr.astype(np.int64), P.indices.astype(np.int64), P.data)
-        sweeps = _iterate(chain, _units(chain, maybe, one), lo, hi, precision, max_seconds, max_sweeps)
-        return Bounds(lower=lo, upper=hi, method="interval iteration", sweeps=sweeps)
-    return Bounds(lower=lo, upper=hi, method=method)
-
-
-def _certified_solve(Q, b: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
-    """Bounds ``(l, u)`` on the solution of ``x = b + Q x`` (``Q`` transient), each
-    verified numerically as a post-/pre-fixed point; None if the solve or the check fails.
-
-    The LU factors are computed once in double precision; the solution and the
-    expected absorption times ``t`` are refined with residuals in extended precision
-    (``np.longdouble``), so that ``eta`` (twice the largest residual) is small and the
-    bounds ``x -/+ eta t`` are tight even for chains with long absorption times. The
-    bounds are rounded outwards to float64.
-    """
-    import scipy.sparse as sp
-    import scipy.sparse.linalg as spla
-
-    m = Q.shape[0]
-    A = (sp.identity(m, format="csc") - Q.tocsc()).tocsc()
-    try:
-        lu = spla.splu(A)
-    except (RuntimeError, ValueError):
-        return None
-    ld = np.longdouble
-    Ql = Q.astype(ld)
-
-    def solve(rhs: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        rhs_l = rhs.astype(ld)
-        x = lu.solve(rhs).astype(ld)
-        for _ in range(_REFINEMENTS):
-            r = rhs_l + Ql @ x - x
-            x = x + lu.solve(r.astype(np.float64))
-        return x, rhs_l + Ql @ x - x
-
-    x, r = solve(b)
-    t, r_t = solve(np.ones(m))
-    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(t)) and np.all(t >= 1.0 - 1e-9)):
-        return None
-    if float(np.max(np.abs(r_t))) > 0.25:
-        return None
-    eta = 2.0 * np.max(np.abs(r)) + 16 * np.finfo(ld).eps
-    low = np.maximum(x - eta * t, ld(0))
-    high = np.minimum(x + eta * t, ld(1))
-    bl = b.astype(ld)
-    # The certificate: the operator raises the lower bound and lowers the upper bound.
-    if not (np.all(bl + Ql @ low >= low) and np.all(bl + Ql @ high <= high)):
-        return None
-    low64, high64 = low.astype(np.float64), high.astype(np.float64)
-    low64 = np.where(low64 > low, np.nextafter(low64, -np.inf), low64)
-    high64 = np.where(high64 < high, np.nextafter(high64, np.inf), high64)
-    return np.maximum(low64, 0.0), np.minimum(high64, 1.0)
-
-
-_REFINEMENTS = 3
-"""Iterative-refinement steps of the LU solution (residuals in extended precision)."""
+    chain = _Chain(np.arange(n + 1, dtype=np.int64), P.indptr.astype(np.int64), P.indices.astype(np.int64), P.data)
+    sweeps = _iterate(chain, _units(chain, maybe, one), lo, hi, precision, max_seconds, max_sweeps)
+    return Bounds(lower=lo, upper=hi, method="interval iteration", sweeps=sweeps)
