@@ -26,7 +26,9 @@ Two roundings lie outside the reported precision (strict versions kept as
 ulp apart the value is an endpoint, up to twice the precision from the truth
 (``test_midpoint_rounding_*``); and the figure from the initial distribution is the
 float64 dot product ``initial @ per_state``, whose own rounding is not counted
-(``test_average_rounding_pmax``). The sweeping tests allow exactly these: per state
+(``test_average_rounding_pmax``). A third, on decimal rows only, breaks the bounds
+themselves: interval iteration rounds to nearest (``test_interval_iteration_rounding_pmax``).
+The sweeping tests allow exactly these: per state
 ``precision + ulp(value) / 2`` (what containment in the bounds implies), and from the
 initial distribution that averaged plus the dot product's rounding bound; the bounds
 themselves (``lower``, ``upper``) are checked without any slack.
@@ -514,3 +516,23 @@ def test_midpoint_rounding_round_before_violation():
     truth = ro.horizon_truth(p, np.zeros(p.n_states, dtype=np.int64), 10)
     assert ro.per_start(p, truth["p_round_before_violation"])[1] == Fraction(1, 3)
     assert abs(fr(hm.p_round_before_violation) - Fraction(1, 3)) <= fr(hm.precision)
+
+
+ITERATION_ROUNDING = (
+    "interval iteration sums probabilities times bounds in float64 rounded to nearest, not "
+    "outwards: one state going to c w.p. 0.3 and to two a goals w.p. 3e-7 and 0.6999997 gets "
+    "lower = upper = 0.7 (precision 0.0), but its Pmax is 0.7 + 5.29e-17 with rows divided by "
+    "their sums (0.7 + 4.69e-17 with the rows as stored)"
+)
+
+
+@pytest.mark.xfail(strict=True, reason=ITERATION_ROUNDING)
+def test_interval_iteration_rounding_pmax():
+    rows = [(0, 0, 1, 0.3), (0, 0, 2, 3e-7), (0, 0, 3, 0.6999997), (1, 0, 1, 1.0), (2, 0, 2, 1.0), (3, 0, 3, 1.0)]
+    model = ExplicitMDP.from_transitions(["go"], rows, [[], ["c"], ["a"], ["a"]], 0)
+    res = pmax(model, "GF a & G !c")
+    assert res.method == "interval iteration"
+    x = int(res.product.start[0])
+    truth = ro.pmax_truth(res.product)[x]
+    assert truth == (fr(3e-7) + fr(0.6999997)) / (fr(0.3) + fr(3e-7) + fr(0.6999997))
+    assert fr(res.lower[x]) <= truth <= fr(res.upper[x])
