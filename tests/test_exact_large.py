@@ -90,42 +90,52 @@ def test_corner_lake_layout_matches_the_prism_program():
     assert res.pmax >= 1 - res.precision and res.precision <= 1e-9
 
 
-# (size, layout seed, hole fraction, certified to 1e-9): the old solver's wrong answers
-# are marked. On the uncertified ones near-optimal choices drift among states of
-# slightly different values for ~10^12 steps; no float64 upper bound can be verified
-# there and interval iteration narrows slowly, so the test holds the reported precision
-# to the truth instead.
+# (size, layout seed, hole fraction): the old solvers' wrong answers are marked. On
+# the 12% lakes near-optimal choices drift among states of slightly different values
+# for up to 10^12 moves; before the double-double certificates (docs/evaluation.md)
+# they ended at precisions of 2.7e-4 to 0.5 after 60 s.
 TRAP_CASES = [
-    (10, 0, 0.12, True),
-    (10, 1, 0.12, True),
-    (20, 0, 0.12, False),
-    (20, 1, 0.05, True),  # old: 0.0034 for 1
-    (20, 2, 0.12, False),
-    (30, 1, 0.12, False),
-    (40, 2, 0.05, True),  # old: 0.99977 for 1
-    (50, 0, 0.05, True),  # old: 0.022 for 1
-    (50, 2, 0.05, True),  # old: 0.0010 for 1
+    (10, 0, 0.12),
+    (10, 1, 0.12),
+    (20, 0, 0.12),
+    (20, 1, 0.05),  # first solver: 0.0034 for 1
+    (20, 2, 0.12),
+    (30, 1, 0.12),
+    (40, 2, 0.05),  # first solver: 0.99977 for 1
+    (50, 0, 0.05),  # first solver: 0.022 for 1
+    (50, 2, 0.05),  # first solver: 0.0010 for 1
 ]
 
+# Frozen lakes with 12% holes, 20 to 50 cells a side, seeds 0-2 (those not above).
+GENERATED_LAKES = [(n, seed, 0.12) for n in (20, 30, 40, 50) for seed in (0, 1, 2) if (n, seed, 0.12) not in TRAP_CASES]
 
-@pytest.mark.slow
-@pytest.mark.parametrize("n, seed, holes, certified", TRAP_CASES)
-def test_trap_task_against_hand_built_product(n, seed, holes, certified):
+
+def check_trap_task(n: int, seed: int, holes: float, iterations: int) -> None:
     model = lake(n, seed, holes)
-    res = pmax(model, TRAP_TASK, max_seconds=15, warn=False)
-    if certified:
-        assert res.precision <= 1e-9
-    lower, delta = trap_task_lower_bound(model, iterations=30_000, tol=1e-14)
+    res = pmax(model, TRAP_TASK, warn=False)
+    assert res.precision <= 1e-9, res.method
+    lower, delta = trap_task_lower_bound(model, iterations=iterations, tol=1e-14)
     # The oracle's value is a sound lower bound: ours can never be below it ...
     assert res.pmax + res.precision >= lower - 1e-12
     # ... and where its iteration has converged it is the value, within our precision.
     if delta <= 1e-14:
         assert abs(res.pmax - lower) <= res.precision + 1e-8
-    # The returned policy is within the bounds.
-    sat = policy_satisfaction(res.product, res.policy, max_seconds=15, warn=False)
-    assert sat.probability - sat.precision <= res.pmax + res.precision + 1e-15
-    if certified:
-        assert abs(sat.probability - res.pmax) <= res.precision + sat.precision
+    # The returned policy attains it.
+    sat = policy_satisfaction(res.product, res.policy, warn=False)
+    assert sat.precision <= 1e-9
+    assert abs(sat.probability - res.pmax) <= res.precision + sat.precision
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("n, seed, holes", TRAP_CASES)
+def test_trap_task_against_hand_built_product(n, seed, holes):
+    check_trap_task(n, seed, holes, iterations=30_000)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("n, seed, holes", GENERATED_LAKES)
+def test_generated_lakes_certified(n, seed, holes):
+    check_trap_task(n, seed, holes, iterations=5_000)
 
 
 def random_cases(count: int, sizes, seed: int):
@@ -140,7 +150,8 @@ def random_cases(count: int, sizes, seed: int):
 @pytest.mark.parametrize("n, seed, holes", random_cases(10, [12, 25, 40, 60, 100], seed=10))
 def test_random_lakes_trap_task_never_below_the_oracle(n, seed, holes):
     model = lake(n, seed, holes)
-    res = pmax(model, TRAP_TASK, max_seconds=10, warn=False)
+    res = pmax(model, TRAP_TASK, warn=False)
+    assert res.precision <= 1e-9, res.method
     lower, _ = trap_task_lower_bound(model, iterations=2_000)
     assert res.pmax + res.precision >= lower - 1e-12
 
@@ -154,15 +165,15 @@ def test_random_lakes_recurrence_against_end_components(n, seed, holes):
     model = lake(n, seed, holes)
     for formula in RECURRENCE:
         goals = [g for g in ("g0", "g1", "g2") if f"GF {g}" in formula]
-        res = pmax(model, formula, max_seconds=10, warn=False)
+        res = pmax(model, formula, warn=False)
+        assert res.precision <= 1e-9, formula
         lower, delta = recurrence_lower_bound(model, goals, iterations=20_000, tol=1e-14)
         assert res.pmax + res.precision >= lower - 1e-12, formula
         if delta <= 1e-14:
             assert abs(res.pmax - lower) <= res.precision + 1e-8, formula
-        sat = policy_satisfaction(res.product, res.policy, max_seconds=10, warn=False)
-        assert sat.probability - sat.precision <= res.pmax + res.precision + 1e-15, formula
-        if res.precision <= 1e-9:
-            assert abs(sat.probability - res.pmax) <= res.precision + sat.precision, formula
+        sat = policy_satisfaction(res.product, res.policy, warn=False)
+        assert sat.precision <= 1e-9, formula
+        assert abs(sat.probability - res.pmax) <= res.precision + sat.precision, formula
 
 
 @needs_stormpy

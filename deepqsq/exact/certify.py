@@ -45,6 +45,10 @@ PLATEAUS = (1e-20, 1e-16, 1e-13, 1e-11)
 ties are merged and the looser the bound (by at most the tolerance times a plateau's
 diameter)."""
 
+MAX_MOVES = 1e14
+"""A policy of the slack problem whose expected moves exceed this is numerically
+meaningless in float64 (its nearly closed classes are merged instead)."""
+
 MERGES = 50
 """Rounds of merging closed classes into plateaus before the upper bound gives up."""
 
@@ -489,6 +493,21 @@ def _closed(q: Quotient, sigma: np.ndarray) -> np.ndarray:
     return np.where((out >= 0) & ~bad[np.maximum(out, 0)], out, -1)
 
 
+def _cycles(q: Quotient, sigma: np.ndarray, among: np.ndarray) -> np.ndarray:
+    """int64 ``(n_nodes,)``: a label per strongly connected class (with a cycle) of
+    ``sigma``'s chain restricted to the nodes ``among``, -1 elsewhere.
+    """
+    from deepqsq.graphs import strongly_connected
+
+    P = q.P[sigma].tocoo()
+    keep = among[P.row] & among[P.col]
+    src, dst = P.row[keep], P.col[keep]
+    _, label = strongly_connected(q.n_nodes, src, dst)
+    cyclic = np.zeros(q.n_nodes, dtype=bool)
+    cyclic[label[src[label[src] == label[dst]]]] = True
+    return np.where(among & cyclic[label], label, -1)
+
+
 def slack(q: Quotient, gain: np.ndarray, noise: np.ndarray, sigma: np.ndarray, deadline: float) -> np.ndarray | None:
     """A slack ``w >= 0`` per node with ``w(v) >= gain(c) + noise(c) + P_c w`` for every exit
     ``c`` of ``v``, so that ``x + w`` is a pre-fixed point of the Bellman operator.
@@ -516,8 +535,17 @@ def slack(q: Quotient, gain: np.ndarray, noise: np.ndarray, sigma: np.ndarray, d
         if (closed >= 0).any():
             raise Closed(closed)
         try:
-            w = spla.splu((eye - q.P[sigma].tocsc()).tocsc()).solve(reward[sigma])
+            lu = spla.splu((eye - q.P[sigma].tocsc()).tocsc())
         except (RuntimeError, ValueError):
+            return None
+        w = lu.solve(reward[sigma])
+        moves = lu.solve(np.ones(q.n_nodes))
+        drift = ~np.isfinite(moves) | (moves < 1.0 - 1e-6) | (moves > MAX_MOVES)
+        if drift.any():
+            # A nearly closed class: its numbers are rounding noise. Merge it.
+            merged = _cycles(q, sigma, drift)
+            if (merged >= 0).any():
+                raise Closed(merged)
             return None
         if not np.all(np.isfinite(w)):
             return None
@@ -554,16 +582,20 @@ def plateaus(q: Quotient, ev: Evaluation, gain: np.ndarray, tol: float) -> np.nd
     return label
 
 
-def _upper(q: Quotient, ev: Evaluation, gain: np.ndarray, deadline: float) -> np.ndarray | None:
+def _upper(q: Quotient, ev: Evaluation, gain: np.ndarray, deadline: float, goal: float) -> np.ndarray | None:
     """A certified upper bound per node on maximal reachability, or None.
 
     ``u = x + w``, constant on :func:`plateaus` (their largest value), ``w`` the
     :func:`slack` of the plateau quotient; checked exactly on every exit. Where the
-    slack's policy iteration finds plateaus that hide a closed class, the class is
-    merged into one plateau and the slack computed again.
+    slack's policy iteration finds plateaus that hide a closed (or nearly closed) class,
+    the class is merged into one plateau and the slack computed again. The plateau
+    tolerances are tried in turn until ``u`` is within ``goal`` of the values; the
+    tightest bound found is returned.
     """
+    best, best_width = None, np.inf
     for tol in PLATEAUS:
         group = plateaus(q, ev, gain, tol)
+        upper = None
         for _ in range(MERGES):
             try:
                 upper = _upper_on(q, ev, group, deadline)
@@ -574,11 +606,15 @@ def _upper(q: Quotient, ev: Evaluation, gain: np.ndarray, deadline: float) -> np
                 group = np.where(merged >= 0, fresh + merged, group)
                 _, group = np.unique(group, return_inverse=True)
                 group = group.ravel()
-        else:
-            upper = None
-        if upper is not None or time.monotonic() > deadline:
-            return upper
-    return None
+        if upper is not None:
+            width = float(np.max(upper - ev.xh, initial=0.0))
+            if width < best_width:
+                best, best_width = upper, width
+            if width <= goal:
+                break
+        if time.monotonic() > deadline:
+            break
+    return best
 
 
 def _upper_on(q: Quotient, ev: Evaluation, group: np.ndarray, deadline: float) -> np.ndarray | None:
@@ -597,12 +633,9 @@ def _upper_on(q: Quotient, ev: Evaluation, group: np.ndarray, deadline: float) -
     vh, vl = q2.states_values(xh2, xl2)
     r, err, m = q2.excess(q2.exits, vh, vl)
     gain2, rounding = r / m, err / m
-    # Start the slack's policy iteration from the exits of sigma that leave the groups.
-    sigma2 = np.array(q2.exit_ptr[:-1])
-    row = np.full(len(tr_ptr) - 1, -1, dtype=np.int64)
-    row[q2.exits] = np.arange(len(q2.exits))
-    pos = row[q.exits[ev.sigma]]
-    sigma2[group[pos >= 0]] = pos[pos >= 0]
+    # The slack's policy iteration starts from near-best exits that head for the
+    # settled states (an attractor), not from drifting ones.
+    sigma2 = initial_policy(q2, xh2)
     margin = SLACK_MARGIN
     for _ in range(4):
         w = slack(q2, gain2, rounding + margin, sigma2, deadline)
@@ -616,13 +649,15 @@ def _upper_on(q: Quotient, ev: Evaluation, group: np.ndarray, deadline: float) -
     return None
 
 
-def max_reach_bounds(q: Quotient, lower: np.ndarray, deadline: float) -> Certified | None:
+def max_reach_bounds(q: Quotient, lower: np.ndarray, deadline: float, goal: float = 1e-10) -> Certified | None:
     """Certified bounds on maximal reachability per node, and an optimal policy.
 
     Args:
         q: The quotient (settled values 1 on the target side, 0 elsewhere).
         lower: float64 ``(n_nodes,)``: lower bounds that pick the first policy.
         deadline: ``time.monotonic()`` after which to give up.
+        goal: The width between values and upper bound that ends the search for a
+            tighter upper bound.
 
     Returns:
         The bounds (``lower``: of the returned policy's value; ``upper``: of the
@@ -636,7 +671,7 @@ def max_reach_bounds(q: Quotient, lower: np.ndarray, deadline: float) -> Certifi
     low = _bound(q, ev, q.exits[ev.sigma], ev.moves, -1.0)
     if low is None:
         return None
-    upper = _upper(q, ev, gain, deadline)
+    upper = _upper(q, ev, gain, deadline, goal)
     if upper is None:
         return None
     return Certified(lower=np.maximum(low, 0.0), upper=np.minimum(upper, 1.0), evaluation=ev)

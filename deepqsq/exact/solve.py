@@ -260,7 +260,7 @@ def max_reach(
         sweeps = _iterate(p, units, lo, hi, precision, max_seconds, ITERATION_FIRST_SWEEPS)
     policy = _justified_policy(p, lo, target, one, maybe, units)
     if units is not None and float(np.max(hi - lo)) > 2.0 * precision:
-        found = _certified(p, units, one, lo, deadline)
+        found = _certified(p, units, one, lo, deadline, precision)
         if found is not None:
             lower, upper, choice = found
             lo, hi = np.maximum(lo, lower), np.minimum(hi, upper)
@@ -280,7 +280,7 @@ def _node_of(units: _Units, n: int) -> np.ndarray:
     return node_of
 
 
-def _certified(p: ChoiceModel, units: _Units, one: np.ndarray, lo: np.ndarray, deadline: float):
+def _certified(p: ChoiceModel, units: _Units, one: np.ndarray, lo: np.ndarray, deadline: float, precision: float):
     """Certified ``(lower, upper, exit choice per unit)`` per state (on settled states
     0 and 1, which the caller's bounds already hold), or None.
     """
@@ -288,7 +288,7 @@ def _certified(p: ChoiceModel, units: _Units, one: np.ndarray, lo: np.ndarray, d
     q = quotient(p.choice_state, p.tr_ptr, p.tr_dst, p.tr_prob.astype(np.float64), node_of, one.astype(float))
     first = np.zeros(q.n_nodes)
     first[node_of[units.states]] = lo[units.states]
-    found = max_reach_bounds(q, first, deadline)
+    found = max_reach_bounds(q, first, deadline, precision / 2)
     if found is None:
         return None
     inside = node_of >= 0
