@@ -20,18 +20,16 @@ Guarantees checked:
 * the double-double ``excess`` kernel's rounding bound, and the exact pre-fixed-point
   check of the certificates (a vector below Pmax anywhere is never accepted).
 
-Two roundings lie outside the reported precision (strict versions kept as
-``xfail(strict=True)`` tests at the end): values are the midpoint ``(lower + upper) / 2``
-*rounded to float64* while the precision is ``(upper - lower) / 2``, so with bounds one
-ulp apart the value is an endpoint, up to twice the precision from the truth
-(``test_midpoint_rounding_*``); and the figure from the initial distribution is the
-float64 dot product ``initial @ per_state``, whose own rounding is not counted
-(``test_average_rounding_pmax``). A third, on decimal rows only, breaks the bounds
-themselves: interval iteration rounds to nearest (``test_interval_iteration_rounding_pmax``).
-The sweeping tests allow exactly these: per state
-``precision + ulp(value) / 2`` (what containment in the bounds implies), and from the
-initial distribution that averaged plus the dot product's rounding bound; the bounds
-themselves (``lower``, ``upper``) are checked without any slack.
+Three roundings once lay outside the reported precision and are kept as regression
+tests at the end: values are the midpoint ``(lower + upper) / 2`` rounded to float64,
+so the precision is the value's largest distance to either bound, not ``(upper -
+lower) / 2`` (``test_midpoint_rounding_*``); the figure from the initial distribution is
+a float64 dot product whose rounding the precision covers (``test_average_rounding_pmax``);
+and interval iteration rounds outwards and divides rows by their sums
+(``test_interval_iteration_rounding_pmax``, decimal rows). The sweeping tests allow
+per state ``precision + ulp(value) / 2`` (what containment in the bounds implies), and
+from the initial distribution that averaged plus the dot product's rounding bound; the
+bounds themselves (``lower``, ``upper``) are checked without any slack.
 """
 
 from __future__ import annotations
@@ -286,7 +284,10 @@ def test_methods_exercised():
         sat_methods.add(policy_satisfaction(p, res.policy).method)
     assert {"policy iteration, certified", "interval iteration"} <= pmax_methods
     assert "certified LU" in sat_methods
-    assert all(pmax_case(i)[4].method == "policy iteration, certified" for i in range(N_RANDOM_PMAX, N_PMAX))
+    # (A slow gamble whose only drift is a self-loop is decided by interval iteration,
+    # which counts moves, not steps.)
+    hand_made = [pmax_case(i)[4].method for i in range(N_RANDOM_PMAX, N_PMAX)]
+    assert hand_made.count("policy iteration, certified") >= 3, hand_made
 
 
 def test_pmax_oracle_is_sharp():
@@ -460,39 +461,25 @@ def test_exact_check_rejects_a_lower_bound_above_a_chain_value():
     assert tested >= 10
 
 
-# --------------------------------------------------- the midpoint's rounding (issue)
-MIDPOINT = (
-    "values are (lower + upper) / 2 rounded to float64 and precision is (upper - lower) / 2: with "
-    "adjacent-float bounds around 1/3 the value is the upper bound, 3.7e-17 from 1/3, above the "
-    "precision 2.8e-17 (the bounds themselves hold)"
-)
-
-
-AVERAGE = (
-    "the value from the initial distribution is initial @ per_state in float64, whose rounding the "
-    "precision leaves out: Pmax 1, 1, 0 (graph, precision 0) under 0.1, 0.2, 0.7 is reported as "
-    "0.30000000000000004, not 0.1 + 0.2 as rationals (0.300000000000000016...)"
-)
-
-
-@pytest.mark.xfail(strict=True, reason=AVERAGE)
+# ---------------------------------------- roundings around the bounds (regressions)
 def test_average_rounding_pmax():
+    # Pmax 1, 1, 0 under 0.1, 0.2, 0.7: the float64 average 0.30000000000000004 is not
+    # 0.1 + 0.2 as rationals; the precision must cover the difference.
     rows = [(0, 0, 0, 1.0), (1, 0, 1, 1.0), (2, 0, 2, 1.0)]
     model = ExplicitMDP.from_transitions(["stay"], rows, [["a"], ["a"], ["c"]], [0.1, 0.2, 0.7])
     res = pmax(model, "GF a & G !c")
-    assert res.method == "graph" and res.precision == 0.0
+    assert res.method == "graph"
     assert list(res.per_state) == [1.0, 1.0, 0.0]
-    assert fr(res.pmax) == fr(0.1) + fr(0.2)
+    assert abs(fr(res.pmax) - (fr(0.1) + fr(0.2))) <= fr(res.precision) <= 1e-15
 
 
-@pytest.mark.xfail(strict=True, reason=MIDPOINT)
 def test_midpoint_rounding_pmax():
-    model = ro.slow_gamble(1, 2)  # Pmax = 1/3 (slow), certified policy iteration
+    # With bounds one ulp apart around 1/3 the midpoint is an endpoint.
+    model = ro.slow_gamble(1, 2)  # Pmax = 1/3 (slow)
     res = pmax(model, "(F a) & G !c")
-    assert res.method == "policy iteration, certified"
     x = int(res.product.start[0])
     assert fr(res.lower[x]) <= Fraction(1, 3) <= fr(res.upper[x])
-    assert abs(fr(res.pmax) - Fraction(1, 3)) <= fr(res.precision)
+    assert abs(fr(res.pmax) - Fraction(1, 3)) <= fr(res.precision) <= 1e-15
 
 
 def _third():
@@ -501,7 +488,6 @@ def _third():
     return ExplicitMDP.from_transitions(["go"], rows, [[], ["a"], ["c"]], 0)
 
 
-@pytest.mark.xfail(strict=True, reason=MIDPOINT)
 def test_midpoint_rounding_policy_satisfaction():
     p = build_product(_third(), Task.make("(F a) & G !c"))
     sat = policy_satisfaction(p, np.zeros(p.n_states, dtype=np.int64))
@@ -509,7 +495,6 @@ def test_midpoint_rounding_policy_satisfaction():
     assert abs(fr(sat.probability) - Fraction(1, 3)) <= fr(sat.precision)
 
 
-@pytest.mark.xfail(strict=True, reason=MIDPOINT)
 def test_midpoint_rounding_round_before_violation():
     p = build_product(_third(), Task.make("GF a & G !c"))
     hm = horizon_metrics(p, np.zeros(p.n_states, dtype=np.int64), 10)
@@ -518,15 +503,6 @@ def test_midpoint_rounding_round_before_violation():
     assert abs(fr(hm.p_round_before_violation) - Fraction(1, 3)) <= fr(hm.precision)
 
 
-ITERATION_ROUNDING = (
-    "interval iteration sums probabilities times bounds in float64 rounded to nearest, not "
-    "outwards: one state going to c w.p. 0.3 and to two a goals w.p. 3e-7 and 0.6999997 gets "
-    "lower = upper = 0.7 (precision 0.0), but its Pmax is 0.7 + 5.29e-17 with rows divided by "
-    "their sums (0.7 + 4.69e-17 with the rows as stored)"
-)
-
-
-@pytest.mark.xfail(strict=True, reason=ITERATION_ROUNDING)
 def test_interval_iteration_rounding_pmax():
     rows = [(0, 0, 1, 0.3), (0, 0, 2, 3e-7), (0, 0, 3, 0.6999997), (1, 0, 1, 1.0), (2, 0, 2, 1.0), (3, 0, 3, 1.0)]
     model = ExplicitMDP.from_transitions(["go"], rows, [[], ["c"], ["a"], ["a"]], 0)

@@ -225,9 +225,10 @@ def evaluate(q: Quotient, sigma: np.ndarray) -> Evaluation | None:
     if not np.all(np.isfinite(xh)):
         return None
     step, rel = residual(xh, xl)
+    scale = float(np.max(np.abs(xh), initial=0.0))
     for _ in range(_REFINE):
         size = float(np.max(rel, initial=0.0))
-        if size < 1e-31:
+        if size <= 1e-31 * scale:
             break
         nh, nl = dd_add(xh, xl, lu.solve(step))
         if not np.all(np.isfinite(nh)):
@@ -314,11 +315,9 @@ def _bound(q: Quotient, ev: Evaluation, choices: np.ndarray, t: np.ndarray, sign
     low, high = _eta_range(q, choices, vh, vl, t, sign)
     if not low <= high:
         return None
-    tries = [x for x in (2.0 * low, 16.0 * low, (low + high) / 2) if low < x <= high] or [low]
+    low = max(low, 1e-300)
+    tries = [x for x in (2.0 * low, 16.0 * low, (low + high) / 2, low) if low <= x <= high and np.isfinite(x)]
     for eta in tries:
-        eta = max(eta, 1e-300)
-        if not np.isfinite(eta):
-            continue
         h, lo = dd_scaled(ev.xh, ev.xl, sign * eta, t)
         if sign > 0:
             h, lo = _cap(h, lo)
@@ -412,17 +411,17 @@ def _as_model(q: Quotient) -> _QuotientModel:
     return _QuotientModel(choice_ptr, tr_ptr, dst.astype(np.int64), prob, q.exit_node, rows.astype(np.int64))
 
 
-def initial_policy(q: Quotient, lower: np.ndarray) -> np.ndarray:
+def initial_policy(q: Quotient, lower: np.ndarray, window: float = 1e-12) -> np.ndarray:
     """Per node, an exit whose conditional value under the per-node lower bounds is
-    within ``1e-12`` of the best, chosen by the attractor towards the settled states of
-    value 1 (most probable paths), so that the first policy does not drift.
+    within ``window`` of the best, chosen by the attractor towards the settled states
+    of value 1 (most probable paths), so that the first policy does not drift.
     """
     from deepqsq.exact.attractor import attractor
 
     score = q.b + q.P @ lower
     top = np.full(q.n_nodes, -np.inf)
     np.maximum.at(top, q.exit_node, score)
-    allowed = score >= top[q.exit_node] - 1e-12
+    allowed = score >= top[q.exit_node] - window
     model = _as_model(q)
     goal = np.zeros(q.n_nodes + 1, dtype=bool)
     goal[-1] = True
@@ -442,8 +441,13 @@ def policy_iteration(q: Quotient, sigma: np.ndarray, deadline: float, max_rounds
         failed or the time ran out.
 
     """
-    for _ in range(max_rounds):
+    for rounds in range(max_rounds):
         ev = evaluate(q, sigma)
+        if ev is None and rounds == 0:
+            # The first policy's chain is too ill-conditioned: start again from the
+            # most probable paths towards the settled states of value 1.
+            sigma = initial_policy(q, np.zeros(q.n_nodes), window=np.inf)
+            ev = evaluate(q, sigma)
         if ev is None:
             return None
         gain, noise, rounding = _gains(q, ev)

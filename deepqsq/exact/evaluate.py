@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from deepqsq.exact.dd import EPS
 from deepqsq.exact.product import ExactProduct, build_product
 from deepqsq.exact.solve import (
     DEFAULT_PRECISION,
@@ -34,6 +35,7 @@ from deepqsq.exact.solve import (
     end_components,
     max_reach,
     mec_policy,
+    spread,
 )
 from deepqsq.models.mdp import ExplicitMDP
 from deepqsq.product.task import Task
@@ -47,6 +49,19 @@ def per_start(p: ExactProduct, values: np.ndarray) -> tuple[np.ndarray, float]:
     per_state = np.where(reached, values[np.maximum(p.start, 0)], np.nan)
     init = p.model.initial
     return per_state, float(init[reached] @ per_state[reached])
+
+
+def _with_initial(p: ExactProduct, precision: float, value: float) -> float:
+    """A precision that also covers the average under the initial distribution: the
+    per-state error times the distribution's mass, plus the float64 rounding of a sum
+    of ``k`` non-negative products (at most ``2 k eps`` relative), rounded up.
+    """
+    init = p.model.initial[p.start >= 0]
+    k = int(np.count_nonzero(init))
+    if k <= 1 and precision == 0.0:
+        return 0.0
+    total = precision * float(init.sum()) * (1 + 4 * k * EPS) + 2 * (k + 1) * EPS * abs(value)
+    return float(np.nextafter(max(total, precision), np.inf))
 
 
 class PmaxZeroWarning(UserWarning):
@@ -152,13 +167,16 @@ def pmax(
     inside = mec_policy(p, mecs)
     choice = np.where(target, inside, reach.policy)
     # Pmax and the policy's own value both lie in [policy's lower bound, Pmax's upper bound].
-    upper = reach.bounds.upper
-    lower = np.minimum(reach.policy_bounds.lower, upper)
+    # Both bounds are proofs, so the policy's lower bound never exceeds Pmax's upper
+    # bound; should rounding ever make it, the interval holds both.
+    upper = np.maximum(reach.bounds.upper, reach.policy_bounds.lower)
+    lower = reach.policy_bounds.lower
     values = np.clip((lower + upper) / 2, 0.0, 1.0)
-    reached = float(np.max(upper - lower, initial=0.0) / 2)
+    reached = spread(lower, upper, values)
     policy = np.where(choice >= 0, p.choice_action[np.maximum(choice, 0)], -1)
     policy = np.where(p.collapsed, -1, policy)
     per_state, result = per_start(p, values)
+    reached = _with_initial(p, reached, result)
     if warn and result <= 0.0:
         warnings.warn(PMAX_ZERO_MESSAGE, PmaxZeroWarning, stacklevel=2)
     if warn and reached > precision:
@@ -277,7 +295,7 @@ def policy_satisfaction(
         probability=probability,
         per_state=per_state,
         values=bounds.value,
-        precision=bounds.precision,
+        precision=_with_initial(p, bounds.precision, probability),
         method=bounds.method,
     )
 
@@ -379,7 +397,7 @@ def horizon_metrics(
         p_safe_per_state=safe_s,
         expected_rounds_per_state=rounds_s,
         p_round_before_violation_per_state=first_s,
-        precision=float(np.max(bounds.upper[:n] - bounds.lower[:n], initial=0.0) / 2),
+        precision=_with_initial(p, spread(bounds.lower[:n], bounds.upper[:n], bounds.value[:n]), first_0),
     )
 
 

@@ -3,7 +3,8 @@
 One kernel serves MDPs and Markov chains (a chain is an MDP with one choice per
 state). It runs Gauss-Seidel sweeps of the Bellman operator
 
-    v(x) = max over exit choices c of the states of x's unit of sum_y P(c, y) v(y)
+    v(x) = max over exit choices c of the states of x's unit of
+           sum_{y outside the unit} P(c, y) v(y) / sum_{y outside the unit} P(c, y)
 
 on a lower bound ``lo`` (which starts at a valid lower bound, e.g. 0, and only
 rises) and an upper bound ``hi`` (which starts at a valid upper bound, e.g. 1, and
@@ -11,9 +12,17 @@ only falls), over *units*: a unit is a set of states that share one value (a max
 end component of the undecided states, collapsed as in Haddad and Monmege 2018 and
 Baier et al., CAV 2017) or a single state. Choices that stay inside their unit are
 not exits; without them the operator has a unique fixed point on the undecided
-states, so the upper bound converges too. Each update is the operator applied to
-valid bounds, so ``lo <= value <= hi`` holds after every sweep (up to floating-point
-rounding, about 1e-16 relative per operation).
+states, so the upper bound converges too. Moves back into the unit (self-loops
+included) are left out and the rest divided by their probability: the same values
+(for the model whose rows are divided by their sums), counted in moves, not steps.
+
+Each update is the operator applied to valid bounds and **rounded outwards**: a sum
+of ``k`` non-negative float64 products is within a relative ``2 k eps`` of its exact
+value, the sum of the probabilities within ``k eps``, the quotient within ``eps``
+(``eps = 2^-53``); the lower bound is scaled down by ``(3k + 4) eps``, the upper one up
+(and 1e-300 per term is allowed for underflow). So ``lo <= value <= hi`` holds
+exactly after every sweep, for the model whose rows are the float64 probabilities
+divided by their sums.
 """
 
 from __future__ import annotations
@@ -21,11 +30,14 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+_EPS = 2.0**-53
+
 
 @njit(cache=True)
 def interval_sweeps(
     unit_ptr: np.ndarray,
     unit_states: np.ndarray,
+    unit_of: np.ndarray,
     choice_ptr: np.ndarray,
     tr_ptr: np.ndarray,
     tr_dst: np.ndarray,
@@ -42,10 +54,11 @@ def interval_sweeps(
         unit_ptr, unit_states: CSR of the units: unit ``u`` holds the states
             ``unit_states[unit_ptr[u]:unit_ptr[u + 1]]``; states in no unit keep
             their values.
+        unit_of: int64 per state: its unit (-1 for states in no unit).
         choice_ptr, tr_ptr, tr_dst, tr_prob: the model's CSR over choices and
             transitions (:class:`~deepqsq.exact.product.ExactProduct`).
         exit_ok: bool per choice: the choice counts (it does not stay inside its unit).
-        lo, hi: float64 per state: the bounds, updated in place.
+        lo, hi: float64 per state: the bounds in ``[0, 1]``, updated in place.
         gap_goal: Stop once ``max(hi - lo) <= gap_goal`` over the units' states.
         max_sweeps: Stop after this many sweeps.
 
@@ -60,6 +73,7 @@ def interval_sweeps(
         for u in range(n_units):
             best_lo = 0.0
             best_hi = 0.0
+            unit = unit_of[unit_states[unit_ptr[u]]]
             for k in range(unit_ptr[u], unit_ptr[u + 1]):
                 x = unit_states[k]
                 for c in range(choice_ptr[x], choice_ptr[x + 1]):
@@ -67,14 +81,27 @@ def interval_sweeps(
                         continue
                     s_lo = 0.0
                     s_hi = 0.0
+                    mass = 0.0
+                    terms = 0
                     for t in range(tr_ptr[c], tr_ptr[c + 1]):
                         y = tr_dst[t]
+                        if unit >= 0 and unit_of[y] == unit:
+                            continue
                         s_lo += tr_prob[t] * lo[y]
                         s_hi += tr_prob[t] * hi[y]
-                    if s_lo > best_lo:
-                        best_lo = s_lo
-                    if s_hi > best_hi:
-                        best_hi = s_hi
+                        mass += tr_prob[t]
+                        terms += 1
+                    if terms == 0 or mass <= 0.0:
+                        continue
+                    widen = (3.0 * terms + 4.0) * _EPS
+                    tiny = terms * 1e-300
+                    v_lo = (s_lo / mass) * (1.0 - widen) - tiny / mass
+                    v_hi = (s_hi / mass) * (1.0 + widen) + tiny / mass
+                    if v_lo > best_lo:
+                        best_lo = v_lo
+                    if v_hi > best_hi:
+                        best_hi = v_hi
+            best_hi = min(best_hi, 1.0)
             for k in range(unit_ptr[u], unit_ptr[u + 1]):
                 x = unit_states[k]
                 if best_lo > lo[x]:

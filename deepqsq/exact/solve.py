@@ -71,8 +71,20 @@ class Bounds:
 
     @property
     def precision(self) -> float:
-        """``max (upper - lower) / 2``: the guaranteed absolute error of :attr:`value`."""
-        return float(np.max(self.upper - self.lower, initial=0.0) / 2)
+        """The guaranteed absolute error of :attr:`value`: its largest distance to
+        either bound (``(upper - lower) / 2`` up to the midpoint's rounding).
+        """
+        return spread(self.lower, self.upper, self.value)
+
+
+def spread(lower: np.ndarray, upper: np.ndarray, value: np.ndarray) -> float:
+    """``max(upper - value, value - lower)``: how far ``value`` can be from anything in
+    ``[lower, upper]`` (rounded up, so that it is a bound).
+    """
+    if not len(value):
+        return 0.0
+    d = float(max(np.max(upper - value), np.max(value - lower), 0.0))
+    return float(np.nextafter(d, np.inf)) if d > 0 else 0.0
 
 
 # ------------------------------------------------------------------ qualitative
@@ -180,7 +192,9 @@ def _iterate(
     Between compiled chunks, units already within ``2 * precision`` are dropped from
     the sweeps (their bounds stay valid and only ever tighten).
     """
-    args = (p.choice_ptr, p.tr_ptr, p.tr_dst, p.tr_prob.astype(np.float64), units.exit_ok)
+    unit_of = np.full(p.n_states, -1, dtype=np.int64)
+    unit_of[units.states] = np.repeat(np.arange(len(units.ptr) - 1), np.diff(units.ptr))
+    args = (unit_of, p.choice_ptr, p.tr_ptr, p.tr_dst, p.tr_prob.astype(np.float64), units.exit_ok)
     ptr, states = units.ptr, units.states
     deadline = time.monotonic() + max_seconds
     sweeps = 0
@@ -454,14 +468,14 @@ def chain_reach(
 
     ``target`` states are absorbing. Graph analysis gives exactly 0 (``target``
     unreachable) and exactly 1 (no state that cannot reach ``target`` is reachable
-    without passing ``target``); every other state is transient. There a sparse LU
-    solve gives ``x`` and the expected steps ``t`` to leave them; with ``eta`` twice
-    the largest residual, ``x - eta t`` is a post-fixed point of the chain's operator
-    (a lower bound) and ``x + eta t`` a pre-fixed point (an upper bound, the operator
-    being a contraction on transient states); both properties are checked
-    numerically before they are used. Where the bounds are wider than
-    ``2 * precision`` (ill-conditioned chains, whose absorption times are
-    astronomical), interval iteration narrows them from there.
+    without passing ``target``); every other state is transient. There the values
+    come in double-double from a refined sparse LU solve; with ``t`` the expected
+    moves to leave them and ``eta`` above the residual, ``x - eta t`` is a post-fixed
+    point of the chain's operator (a lower bound) and ``x + eta t`` a pre-fixed point
+    (an upper bound, the operator being a contraction on transient states); both are
+    checked exactly (:mod:`deepqsq.exact.certify`). Where the bounds are wider than
+    ``2 * precision`` (chains whose absorption takes beyond about 10^15 moves),
+    interval iteration (rounded outwards) narrows them from there.
 
     Args:
         P: scipy sparse ``(n, n)``: row-stochastic on non-target states.
@@ -492,15 +506,8 @@ def chain_reach(
         lo[idx], hi[idx] = certified.lower, certified.upper
         if float(np.max(hi[idx] - lo[idx])) <= 2.0 * precision:
             return Bounds(lower=lo, upper=hi, method="certified LU")
-    # Self-loops of the transient states removed, their rows divided by the other
-    # probabilities' sum (not 1 - P(x, x)): the same solution (for the chain whose rows
-    # are divided by their sums), with absorption times counted in moves.
-    loop = (rows == P.indices) & maybe[rows]
-    off = np.bincount(rows[~loop], weights=P.data[~loop], minlength=n)
-    data = np.where(maybe[rows], P.data / np.where(off > 0, off, 1.0)[rows], P.data)
-    data[loop] = 0.0
-    P = sp.csr_matrix((data, P.indices, P.indptr), shape=P.shape)
-    P.eliminate_zeros()
+    # Interval iteration leaves out self-loops and divides by the other probabilities
+    # itself (moves, not steps), rounding outwards.
     chain = _Chain(np.arange(n + 1, dtype=np.int64), P.indptr.astype(np.int64), P.indices.astype(np.int64), P.data)
     sweeps = _iterate(chain, _units(chain, maybe, one), lo, hi, precision, max_seconds, max_sweeps)
     return Bounds(lower=lo, upper=hi, method="interval iteration", sweeps=sweeps)
