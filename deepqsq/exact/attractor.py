@@ -14,6 +14,7 @@ prefers likely moves over slips.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from typing import Protocol
 
 import numpy as np
@@ -40,6 +41,42 @@ class ChoiceModel(Protocol):
 
     @property
     def n_choices(self) -> int: ...
+
+
+@dataclass(frozen=True, eq=False)
+class ChoiceTables:
+    """A :class:`ChoiceModel` from its arrays (a Markov chain as one choice per state,
+    the quotient of :mod:`deepqsq.exact.certify`).
+    """
+
+    choice_ptr: np.ndarray
+    tr_ptr: np.ndarray
+    tr_dst: np.ndarray
+    tr_prob: np.ndarray
+    choice_state: np.ndarray
+    tr_choice: np.ndarray
+
+    @classmethod
+    def chain(cls, P) -> ChoiceTables:
+        """A scipy CSR chain ``(n, n)`` as a model with one choice (its row) per state."""
+        n = P.shape[0]
+        tr_ptr = P.indptr.astype(np.int64)
+        return cls(
+            choice_ptr=np.arange(n + 1, dtype=np.int64),
+            tr_ptr=tr_ptr,
+            tr_dst=P.indices.astype(np.int64),
+            tr_prob=np.asarray(P.data, dtype=np.float64),
+            choice_state=np.arange(n, dtype=np.int64),
+            tr_choice=np.repeat(np.arange(n, dtype=np.int64), np.diff(tr_ptr)),
+        )
+
+    @property
+    def n_states(self) -> int:
+        return len(self.choice_ptr) - 1
+
+    @property
+    def n_choices(self) -> int:
+        return len(self.tr_ptr) - 1
 
 
 def attractor(

@@ -374,29 +374,12 @@ def _best_exits(q: Quotient, score: np.ndarray, allowed: np.ndarray) -> tuple[np
     return nodes, pick[first]
 
 
-@dataclass(frozen=True, eq=False)
-class _QuotientModel:
+def _as_model(q: Quotient):
     """The quotient as a :class:`~deepqsq.exact.attractor.ChoiceModel`: its nodes, one
     extra state for the settled states of value 1, its exits as choices.
     """
+    from deepqsq.exact.attractor import ChoiceTables
 
-    choice_ptr: np.ndarray
-    tr_ptr: np.ndarray
-    tr_dst: np.ndarray
-    tr_prob: np.ndarray
-    choice_state: np.ndarray
-    tr_choice: np.ndarray
-
-    @property
-    def n_states(self) -> int:
-        return len(self.choice_ptr) - 1
-
-    @property
-    def n_choices(self) -> int:
-        return len(self.tr_ptr) - 1
-
-
-def _as_model(q: Quotient) -> _QuotientModel:
     P = q.P.tocsr()
     k = len(q.exits)
     rows = np.repeat(np.arange(k), np.diff(P.indptr))
@@ -408,7 +391,7 @@ def _as_model(q: Quotient) -> _QuotientModel:
     rows, dst, prob = rows[order], dst[order], prob[order]
     tr_ptr = np.r_[0, np.cumsum(np.bincount(rows, minlength=k))].astype(np.int64)
     choice_ptr = np.r_[q.exit_ptr, q.exit_ptr[-1]].astype(np.int64)
-    return _QuotientModel(choice_ptr, tr_ptr, dst.astype(np.int64), prob, q.exit_node, rows.astype(np.int64))
+    return ChoiceTables(choice_ptr, tr_ptr, dst.astype(np.int64), prob, q.exit_node, rows.astype(np.int64))
 
 
 def initial_policy(q: Quotient, lower: np.ndarray, window: float = 1e-12) -> np.ndarray:

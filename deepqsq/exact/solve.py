@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from deepqsq.exact.attractor import ChoiceModel, attractor
+from deepqsq.exact.attractor import ChoiceModel, ChoiceTables, attractor
 from deepqsq.exact.certify import chain_bounds, max_reach_bounds, quotient
 from deepqsq.exact.iterate import interval_sweeps, prob1_max_kernel
 from deepqsq.exact.mec import EndComponents, end_components
@@ -431,32 +431,6 @@ def accepting_bsccs(P, acc) -> np.ndarray:
     return (bottom & has_acc)[labels]
 
 
-@dataclass(frozen=True, eq=False)
-class _Chain:
-    """A Markov chain as a one-choice-per-state model (for the shared kernels)."""
-
-    choice_ptr: np.ndarray
-    tr_ptr: np.ndarray
-    tr_dst: np.ndarray
-    tr_prob: np.ndarray
-
-    @property
-    def n_states(self) -> int:
-        return len(self.choice_ptr) - 1
-
-    @property
-    def n_choices(self) -> int:
-        return len(self.tr_ptr) - 1
-
-    @property
-    def choice_state(self) -> np.ndarray:
-        return np.arange(self.n_states)
-
-    @property
-    def tr_choice(self) -> np.ndarray:
-        return np.repeat(np.arange(self.n_choices), np.diff(self.tr_ptr))
-
-
 def chain_reach(
     P,
     target: np.ndarray,
@@ -508,6 +482,6 @@ def chain_reach(
             return Bounds(lower=lo, upper=hi, method="certified LU")
     # Interval iteration leaves out self-loops and divides by the other probabilities
     # itself (moves, not steps), rounding outwards.
-    chain = _Chain(np.arange(n + 1, dtype=np.int64), P.indptr.astype(np.int64), P.indices.astype(np.int64), P.data)
+    chain = ChoiceTables.chain(P)
     sweeps = _iterate(chain, _units(chain, maybe, one), lo, hi, precision, max_seconds, max_sweeps)
     return Bounds(lower=lo, upper=hi, method="interval iteration", sweeps=sweeps)

@@ -416,6 +416,12 @@ SELF_CHECK_SEED = 20250530
 """The seed of the states :func:`self_check` samples (the same sample at every load)."""
 
 
+def _first_difference(ours: np.ndarray, storm: np.ndarray) -> tuple[int, bool]:
+    """The first state in one sorted state set but not the other, and whether Storm's has it."""
+    s = int(np.setxor1d(ours, storm)[0])
+    return s, bool(np.isin(s, storm))
+
+
 def _set_bits(bits) -> np.ndarray:
     """The set positions of a Storm BitVector, as an int64 array."""
     return np.fromiter(bits, dtype=np.int64, count=bits.get_number_of_set_bits())
@@ -454,8 +460,7 @@ def self_check(model, ours: ExplicitMDP, source: str = "PRISM model") -> None:
         theirs = _set_bits(model.labeling.get_states(name))
         mine = np.flatnonzero(has)
         if not np.array_equal(mine, theirs):
-            s = int(np.setxor1d(mine, theirs)[0])
-            storm_has = bool(np.isin(s, theirs))
+            s, storm_has = _first_difference(mine, theirs)
             raise ModelError(
                 f"{where}: state {s} {ours.name(s)}: label {name!r} is {'set' if storm_has else 'unset'} in Storm's "
                 f"labeling, {'unset' if storm_has else 'set'} in the import"
@@ -464,8 +469,7 @@ def self_check(model, ours: ExplicitMDP, source: str = "PRISM model") -> None:
     start = np.flatnonzero(ours.initial > 0)
     storm_start = np.array(sorted(int(s) for s in model.initial_states), dtype=np.int64)
     if not np.array_equal(start, storm_start):
-        s = int(np.setxor1d(start, storm_start)[0])
-        is_initial = bool(np.isin(s, storm_start))
+        s, is_initial = _first_difference(start, storm_start)
         raise ModelError(
             f"{where}: state {s} {ours.name(s)}: {'an' if is_initial else 'not an'} initial state in Storm's model, "
             f"{'not one' if is_initial else 'one'} in the import"
