@@ -116,6 +116,19 @@ def excess(
     return value, error, mass
 
 
+def two_products(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``a * b = p + e`` exactly, elementwise (Dekker's splitting, vectorised)."""
+    p = a * b
+    split = 134217729.0
+    c = split * a
+    ah = c - (c - a)
+    al = a - ah
+    c = split * b
+    bh = c - (c - b)
+    bl = b - bh
+    return p, ((ah * bh - p) + ah * bl + al * bh) + al * bl
+
+
 def dd_add(ah: np.ndarray, al: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(ah + al) + b`` as double-double arrays (``b`` float64)."""
     s = ah + b
@@ -127,15 +140,7 @@ def dd_add(ah: np.ndarray, al: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, n
 
 def dd_scaled(ah: np.ndarray, al: np.ndarray, eta: float, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(ah + al) + eta * t`` as double-double arrays, the product kept exact."""
-    p = eta * t
-    split = 134217729.0
-    c = split * eta
-    eh = c - (c - eta)
-    el = eta - eh
-    c = split * t
-    th = c - (c - t)
-    tl = t - th
-    perr = ((eh * th - p) + eh * tl + el * th) + el * tl
+    p, perr = two_products(np.full_like(t, eta), t)
     hi, lo = dd_add(ah, al, p)
     return dd_add(hi, lo, perr)
 

@@ -43,25 +43,38 @@ from deepqsq.product.task import Task
 
 def per_start(p: ExactProduct, values: np.ndarray) -> tuple[np.ndarray, float]:
     """Values of the start pairs per environment state (NaN where the product was not
-    built from that state) and their average under the initial distribution.
+    built from that state) and their average under the initial distribution (the
+    exact weighted sum of the float64 inputs, correctly rounded).
     """
     reached = p.start >= 0
     per_state = np.where(reached, values[np.maximum(p.start, 0)], np.nan)
-    init = p.model.initial
-    return per_state, float(init[reached] @ per_state[reached])
+    return per_state, _average(p.model.initial[reached], per_state[reached])[0]
 
 
-def _with_initial(p: ExactProduct, precision: float, value: float) -> float:
-    """A precision that also covers the average under the initial distribution: the
-    per-state error times the distribution's mass, plus the float64 rounding of a sum
-    of ``k`` non-negative products (at most ``2 k eps`` relative), rounded up.
+def _average(weights: np.ndarray, values: np.ndarray) -> tuple[float, float]:
+    """``(sum w v correctly rounded, a bound on its rounding)``: the products are split
+    exactly into two float64 each (Dekker) and summed with ``math.fsum``.
     """
-    init = p.model.initial[p.start >= 0]
-    k = int(np.count_nonzero(init))
-    if k <= 1 and precision == 0.0:
-        return 0.0
-    total = precision * float(init.sum()) * (1 + 4 * k * EPS) + 2 * (k + 1) * EPS * abs(value)
-    return float(np.nextafter(max(total, precision), np.inf))
+    import math
+
+    from deepqsq.exact.dd import two_products
+
+    hi, lo = two_products(np.asarray(weights, dtype=np.float64), np.asarray(values, dtype=np.float64))
+    terms = np.concatenate([hi, lo]).tolist()
+    total = math.fsum(terms)
+    residual = abs(math.fsum([*terms, -total]))
+    return total, float(np.nextafter(residual, np.inf)) if residual > 0 else 0.0
+
+
+def _with_initial(p: ExactProduct, precision: float, values: np.ndarray) -> float:
+    """A precision that also covers the average under the initial distribution: the
+    per-state error times the distribution's mass, plus the average's own rounding.
+    """
+    reached = p.start >= 0
+    init = p.model.initial[reached]
+    _, rounding = _average(init, values[p.start[reached]])
+    total = precision * float(np.sum(init)) * (1 + 4 * len(init) * EPS) + rounding
+    return float(np.nextafter(max(total, precision), np.inf)) if total > precision else precision
 
 
 class PmaxZeroWarning(UserWarning):
@@ -176,7 +189,7 @@ def pmax(
     policy = np.where(choice >= 0, p.choice_action[np.maximum(choice, 0)], -1)
     policy = np.where(p.collapsed, -1, policy)
     per_state, result = per_start(p, values)
-    reached = _with_initial(p, reached, result)
+    reached = _with_initial(p, reached, values)
     if warn and result <= 0.0:
         warnings.warn(PMAX_ZERO_MESSAGE, PmaxZeroWarning, stacklevel=2)
     if warn and reached > precision:
@@ -295,7 +308,7 @@ def policy_satisfaction(
         probability=probability,
         per_state=per_state,
         values=bounds.value,
-        precision=_with_initial(p, bounds.precision, probability),
+        precision=_with_initial(p, bounds.precision, bounds.value),
         method=bounds.method,
     )
 
@@ -397,7 +410,7 @@ def horizon_metrics(
         p_safe_per_state=safe_s,
         expected_rounds_per_state=rounds_s,
         p_round_before_violation_per_state=first_s,
-        precision=_with_initial(p, spread(bounds.lower[:n], bounds.upper[:n], bounds.value[:n]), first_0),
+        precision=_with_initial(p, spread(bounds.lower[:n], bounds.upper[:n], bounds.value[:n]), first),
     )
 
 
