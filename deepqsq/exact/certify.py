@@ -12,23 +12,25 @@ non-singular linear system. Then:
    divided by their sums, moves inside a node dropping out) falls to about 1e-32.
 2. **Policy iteration** switches a node to a better exit where the gain exceeds what
    the values' certified error can explain; it ends at a policy no exit improves.
-3. **Certificates** (*Lyapunov* functions of the quotient). For the expected number
-   of moves ``t`` to leave the nodes under some policy (``t = 1 + P t``), the values
-   ``x + eta t`` satisfy, for the policy's own choices, ``B_c(x + eta t) = x + eta t -
-   eta + residual``. So for ``eta`` above the residual, ``l = x - eta t`` is a
-   post-fixed point of the policy's operator (a lower bound on its value: the chain
-   is transient) and, where every other choice ``c`` is accounted for, ``u = x + eta
-   t`` a pre-fixed point of the Bellman operator ``B(v) = max_c B_c(v)``, so an upper
-   bound on the maximal reachability probability (Knaster-Tarski: it is the least
-   fixed point of ``B``), whatever the end components. Choices whose values tie with
-   the optimum within ``TIE`` are covered by taking ``t`` as the *maximal* expected
-   number of moves over them (with reward 2, so that it drops by at least 1 per
-   move); every other choice is covered by its gap. Both inequalities are checked
-   per choice in double-double with a rigorous rounding bound (``excess + error <=
-   0``): the bounds are proofs, not estimates, for the model as given.
+3. **Lower bound.** With ``t`` the policy's expected number of moves to leave the
+   nodes (``t = 1 + P t``), ``B_sigma(x - eta t) = x - eta t + eta + residual``, so for
+   ``eta`` above the residual ``l = x - eta t`` is a post-fixed point of the policy's
+   operator: below the policy's value (its chain is transient), hence below Pmax.
+4. **Upper bound.** ``u = x + w`` with a *slack* ``w >= 0`` such that
+   ``w(v) >= gain(c) + margin + P_c w`` for every exit ``c`` (:func:`slack`: the value
+   of a total-reward problem with reward ``gain + 2 margin`` per move, in float64,
+   whose values are tiny); then ``B(u) <= u``, a pre-fixed point of the Bellman
+   operator, so an upper bound on the maximal reachability probability
+   (Knaster-Tarski: that is the least fixed point of ``B``), whatever the end
+   components. On *plateaus* of tied values, where tied choices can drift for 10^16
+   moves, ``u`` is constant (:func:`plateaus`): moves inside one drop out of the check.
+5. **The check.** Both inequalities are checked per choice in double-double with a
+   rigorous rounding bound (``excess + error <= 0``, :func:`deepqsq.exact.dd.excess`):
+   the bounds are proofs, not estimates, for the model whose rows are the float64
+   probabilities divided by their sums.
 
-The width of the result is ``eta (t_policy + t_ties)``, about 1e-26 times the moves,
-so drifting chains with 10^12 expected moves are still certified to 1e-14.
+On the frozen lakes of the tests the slack stays below 1e-20 and ``eta t`` below
+1e-25, so the bounds are as tight as float64 can write them.
 """
 
 from __future__ import annotations
