@@ -512,3 +512,56 @@ def test_interval_iteration_rounding_pmax():
     truth = ro.pmax_truth(res.product)[x]
     assert truth == (fr(3e-7) + fr(0.6999997)) / (fr(0.3) + fr(3e-7) + fr(0.6999997))
     assert fr(res.lower[x]) <= truth <= fr(res.upper[x])
+
+
+# ------------------------------------------- counterexamples of a review (regressions)
+def test_drifting_chain_interval_iteration_bound_holds():
+    # After 200 round-to-nearest sweeps interval iteration's upper bound was 2.2e-14
+    # below the exact value, and pmax kept it (min with the certificate).
+    rows = [
+        (0, 0, 0, 0.9999958163911832), (0, 0, 2, 1.2771266558892724e-06), (0, 0, 9, 2.9064821608894372e-06),
+        (1, 0, 2, 1.0), (2, 0, 0, 0.3039611565228688), (2, 0, 6, 0.6960388434771313),
+        (3, 0, 2, 0.9999573718866156), (3, 0, 5, 4.26281133843763e-05), (4, 0, 0, 0.9999999900929327),
+        (4, 0, 2, 6.523706557844607e-14), (4, 0, 5, 9.907002003555918e-09), (5, 0, 3, 0.999999998805221),
+        (5, 0, 10, 1.1947790276041879e-09), (6, 0, 2, 0.9999515064301163), (6, 0, 3, 4.841092607994211e-05),
+        (6, 0, 5, 8.264380378727884e-08), (7, 0, 2, 0.9999943623191377), (7, 0, 5, 5.637680135257545e-06),
+        (7, 0, 8, 7.269515096777488e-13), (8, 0, 0, 0.7079392303316787), (8, 0, 9, 0.2920607696683213),
+        (9, 0, 9, 1.0), (10, 0, 10, 1.0),
+    ]  # fmt: skip
+    labels = [["b", "c"], ["b"], ["c"], ["a", "c"], ["a", "c"], ["b"], ["b"], [], ["a", "c"], ["a", "b"], ["c"]]
+    model = ExplicitMDP.from_transitions(["a0"], rows, labels, 0, n_states=11)
+    res = pmax(model, "F a")
+    truth = ro.pmax_truth(res.product)
+    for x, t in enumerate(truth):
+        assert fr(res.lower[x]) <= t <= fr(res.upper[x]), (x, float(t), float(res.upper[x]))
+
+
+def test_rows_summing_below_one_are_divided_by_their_sums():
+    # Rows summing to 1 - 9e-10 (accepted): Pmax of the normalised model is 0.5; with
+    # raw rows interval iteration gave 0.49999100 "± 3e-17" while the policy's own
+    # certified value was 0.5.
+    n = 20_000
+    goal, fail = n, n + 1
+    rows = [(0, 0, goal, 0.5), (0, 0, fail, 0.5), (goal, 0, goal, 1.0), (fail, 0, fail, 1.0)]
+    rows += [(i, 0, i - 1, 1.0 - 9e-10) for i in range(1, n)]
+    model = ExplicitMDP.from_transitions(["go"], rows, {goal: ["a"]}, n - 1, n_states=n + 2)
+    res = pmax(model, "F a")
+    sat = policy_satisfaction(res.product, res.policy)
+    assert abs(res.pmax - 0.5) <= res.precision <= 1e-9
+    assert abs(sat.probability - 0.5) <= sat.precision <= 1e-9
+
+
+def test_chain_with_a_tiny_value_is_certified():
+    # x -> target 6.7e-21, x -> fail 1: every eta passes, and the certificate must use
+    # one (it once tried none and fell back to round-to-nearest iteration, whose lower
+    # bound lay 4.5e-41 above the exact value).
+    import scipy.sparse as sp
+
+    from deepqsq.exact.solve import chain_reach
+
+    a = 6.7326551858930876e-21
+    P = sp.csr_matrix(np.array([[0.0, a, 1.0], [0, 1, 0], [0, 0, 1]]))
+    res = chain_reach(P, np.array([False, True, False]))
+    exact = Fraction(a) / (Fraction(a) + 1)
+    assert res.method == "certified LU"
+    assert fr(res.lower[0]) <= exact <= fr(res.upper[0])
