@@ -565,3 +565,18 @@ def test_chain_with_a_tiny_value_is_certified():
     exact = Fraction(a) / (Fraction(a) + 1)
     assert res.method == "certified LU"
     assert fr(res.lower[0]) <= exact <= fr(res.upper[0])
+
+
+def test_repeated_transitions_are_not_added_up_in_the_chain():
+    # Two transitions into the collapsed violation sink: scipy's constructor added them
+    # in float64, and the certified chain differed from the product in the last bit
+    # (a lower bound 2e-18 above the exact value).
+    a, b, c = 9.513482646676167e-05, 0.7728982733672191, 0.2270065918063142
+    rows = [(0, 0, 1, a), (0, 0, 2, b), (0, 0, 3, c), (1, 0, 1, 1.0), (2, 0, 2, 1.0), (3, 0, 3, 1.0)]
+    model = ExplicitMDP.from_transitions(["go"], rows, [[], ["c"], ["c"], ["a"]], 0, n_states=4)
+    res = pmax(model, "(F a) & G !c")
+    x = int(res.product.start[0])
+    exact = Fraction(c) / (Fraction(a) + Fraction(b) + Fraction(c))
+    assert fr(res.lower[x]) <= exact <= fr(res.upper[x])
+    sat = policy_satisfaction(res.product, res.policy)
+    assert abs(fr(sat.values[x]) - exact) <= fr(sat.precision)

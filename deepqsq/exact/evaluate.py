@@ -30,8 +30,10 @@ from deepqsq.exact.solve import (
     MAX_SECONDS,
     Bounds,
     accepting_bsccs,
+    chain_entries,
     chain_matrix,
     chain_reach,
+    csr_entries,
     end_components,
     max_reach,
     mec_policy,
@@ -390,12 +392,11 @@ def horizon_metrics(
         rounds = r + P @ rounds
     # One round before violation: reachability of an extra absorbing state "round
     # done" that every round-completing transition enters instead of its target.
-    import scipy.sparse as sp
-
+    # One entry per product transition, as in the chain (no float sums of entries).
     n = p.n_states
-    M = sp.hstack([(P - R).tocsr(), sp.csr_matrix(r.reshape(-1, 1))]).tocsr()
-    M = sp.vstack([M, sp.csr_matrix(([1.0], ([0], [n])), shape=(1, n + 1))]).tocsr()
-    M.data = np.maximum(M.data, 0.0)  # P - R of a round-only transition: exactly 0, or -0.0
+    rows, cols, w, t = chain_entries(p, choice_weights(p, policy))
+    cols = np.where(p.tr_round[t], n, cols)
+    M = csr_entries(np.r_[rows, n], np.r_[cols, n], np.r_[w, 1.0], (n + 1, n + 1))
     done = np.zeros(n + 1, dtype=bool)
     done[n] = True
     bounds = chain_reach(M, done, precision, max_seconds, max_sweeps)

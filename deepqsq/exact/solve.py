@@ -352,14 +352,8 @@ def _policy_bounds(p: ChoiceModel, policy: np.ndarray, target, precision: float,
 
 
 def _policy_chain(p: ChoiceModel, policy: np.ndarray):
-    import scipy.sparse as sp
-
-    weights = np.zeros(p.n_choices)
-    weights[policy[policy >= 0]] = 1.0
-    w = weights[p.tr_choice] * p.tr_prob
-    keep = w > 0
-    rows = p.choice_state[p.tr_choice][keep]
-    return sp.csr_matrix((w[keep], (rows, p.tr_dst[keep])), shape=(p.n_states, p.n_states))
+    rows, cols, w, _ = chain_entries(p, policy)
+    return csr_entries(rows, cols, w, (p.n_states, p.n_states))
 
 
 def mec_policy(p, mecs: EndComponents) -> np.ndarray:
@@ -383,6 +377,37 @@ def mec_policy(p, mecs: EndComponents) -> np.ndarray:
 
 
 # ------------------------------------------------------------------ Markov chains
+def chain_entries(p, policy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The transitions of a policy's chain, one per product transition with positive
+    weight: ``(rows, cols, probabilities, index of the product transition)``.
+
+    ``policy`` is as for :func:`chain_matrix`.
+    """
+    policy = np.asarray(policy)
+    if policy.dtype.kind in "iu":
+        weights = np.zeros(p.n_choices)
+        weights[policy[policy >= 0]] = 1.0
+    else:
+        weights = policy
+    w = weights[p.tr_choice] * p.tr_prob
+    keep = np.flatnonzero(w > 0)
+    return p.choice_state[p.tr_choice[keep]], p.tr_dst[keep], w[keep], keep
+
+
+def csr_entries(rows: np.ndarray, cols: np.ndarray, values: np.ndarray, shape: tuple[int, int]):
+    """A scipy CSR matrix that keeps repeated ``(row, col)`` entries apart.
+
+    scipy's ``(data, (row, col))`` constructor adds them up in float64, which rounds:
+    the chain that is certified would then differ from the model in the last bit (a
+    state with two transitions into the collapsed violation sink, say).
+    """
+    import scipy.sparse as sp
+
+    order = np.argsort(rows, kind="stable")
+    indptr = np.r_[0, np.cumsum(np.bincount(rows, minlength=shape[0]))].astype(np.int64)
+    return sp.csr_matrix((values[order], cols[order].astype(np.int64), indptr), shape=shape)
+
+
 def chain_matrix(p, policy: np.ndarray):
     """The Markov chain of a policy.
 
@@ -393,23 +418,17 @@ def chain_matrix(p, policy: np.ndarray):
 
     Returns:
         ``(P, acc, rnd)``: scipy CSR ``(n, n)`` transition matrix and CSR matrices of
-        the probability of an accepting / round-completing transition per edge.
+        the probability of an accepting / round-completing transition per edge; one
+        entry per product transition (repeated ``(row, col)`` pairs are kept apart,
+        not added up). For a stochastic policy an entry is the float64 product of the
+        choice's weight and the transition's probability.
 
     """
-    import scipy.sparse as sp
-
     n = p.n_states
-    policy = np.asarray(policy)
-    if policy.dtype.kind in "iu":
-        weights = np.zeros(p.n_choices)
-        weights[policy[policy >= 0]] = 1.0
-    else:
-        weights = policy
-    w = weights[p.tr_choice] * p.tr_prob
-    rows = p.choice_state[p.tr_choice]
-    P = sp.csr_matrix((w, (rows, p.tr_dst)), shape=(n, n))
-    acc = sp.csr_matrix((w * p.tr_acc, (rows, p.tr_dst)), shape=(n, n))
-    rnd = sp.csr_matrix((w * p.tr_round, (rows, p.tr_dst)), shape=(n, n))
+    rows, cols, w, t = chain_entries(p, policy)
+    P = csr_entries(rows, cols, w, (n, n))
+    acc = csr_entries(rows, cols, w * p.tr_acc[t], (n, n))
+    rnd = csr_entries(rows, cols, w * p.tr_round[t], (n, n))
     return P, acc, rnd
 
 
