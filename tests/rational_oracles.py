@@ -330,11 +330,14 @@ def reach(P: list[dict], target: set[int]) -> list[Fraction]:
 # ------------------------------------------------------------------- the metrics
 def per_start(p, values: list[Fraction]) -> tuple[list[Fraction | None], Fraction]:
     """Per environment state the value of its start pair (None if not built), and the
-    average under the model's initial distribution (converted exactly).
+    average under the model's initial distribution (converted exactly, and divided by
+    its sum over the start states built, as the evaluator does).
     """
     per = [values[int(x)] if x >= 0 else None for x in p.start]
     init = [Fraction(float(w)) for w in p.model.initial]
-    return per, sum((w * v for w, v in zip(init, per) if w and v is not None), ZERO)
+    pairs = [(w, v) for w, v in zip(init, per) if w and v is not None]
+    mass = sum((w for w, _ in pairs), ZERO)
+    return per, (sum((w * v for w, v in pairs), ZERO) / mass) if mass else ZERO
 
 
 def horizon_truth(p, policy: np.ndarray, horizon: int) -> dict:

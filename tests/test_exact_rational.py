@@ -463,14 +463,16 @@ def test_exact_check_rejects_a_lower_bound_above_a_chain_value():
 
 # ---------------------------------------- roundings around the bounds (regressions)
 def test_average_rounding_pmax():
-    # Pmax 1, 1, 0 under 0.1, 0.2, 0.7: the float64 average 0.30000000000000004 is not
-    # 0.1 + 0.2 as rationals; the precision must cover the difference.
+    # Pmax 1, 1, 0 under 0.1, 0.2, 0.7: the average is taken with the distribution
+    # divided by its sum (as rows are), exactly; the float64 dot product gave
+    # 0.30000000000000004 with precision 0. The precision must cover the rounding.
     rows = [(0, 0, 0, 1.0), (1, 0, 1, 1.0), (2, 0, 2, 1.0)]
     model = ExplicitMDP.from_transitions(["stay"], rows, [["a"], ["a"], ["c"]], [0.1, 0.2, 0.7])
     res = pmax(model, "GF a & G !c")
     assert res.method == "graph"
     assert list(res.per_state) == [1.0, 1.0, 0.0]
-    assert abs(fr(res.pmax) - (fr(0.1) + fr(0.2))) <= fr(res.precision) <= 1e-15
+    exact = (fr(0.1) + fr(0.2)) / (fr(0.1) + fr(0.2) + fr(0.7))
+    assert abs(fr(res.pmax) - exact) <= fr(res.precision) <= 1e-15
 
 
 def test_midpoint_rounding_pmax():

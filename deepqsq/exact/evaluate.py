@@ -45,8 +45,8 @@ from deepqsq.product.task import Task
 
 def per_start(p: ExactProduct, values: np.ndarray) -> tuple[np.ndarray, float]:
     """Values of the start pairs per environment state (NaN where the product was not
-    built from that state) and their average under the initial distribution (the
-    exact weighted sum of the float64 inputs, correctly rounded).
+    built from that state) and their average under the initial distribution (divided
+    by its sum, as rows are: :func:`_average`).
     """
     reached = p.start >= 0
     per_state = np.where(reached, values[np.maximum(p.start, 0)], np.nan)
@@ -54,29 +54,40 @@ def per_start(p: ExactProduct, values: np.ndarray) -> tuple[np.ndarray, float]:
 
 
 def _average(weights: np.ndarray, values: np.ndarray) -> tuple[float, float]:
-    """``(sum w v correctly rounded, a bound on its rounding)``: the products are split
-    exactly into two float64 each (Dekker) and summed with ``math.fsum``.
+    """``(q, error)``: ``q`` the float64 nearest ``sum w v / sum w`` and a bound on
+    ``|sum w v / sum w - q|``, the exact sums taken over the float64 inputs.
+
+    The products are split exactly into two float64 each (Dekker) and summed with
+    ``math.fsum`` (correctly rounded); the residual ``sum w v - q sum w`` is summed the
+    same way, so the error is exact up to a few ulps of itself (0 where ``q`` is exact).
     """
     import math
 
     from deepqsq.exact.dd import two_products
 
-    hi, lo = two_products(np.asarray(weights, dtype=np.float64), np.asarray(values, dtype=np.float64))
+    w = np.asarray(weights, dtype=np.float64)
+    v = np.asarray(values, dtype=np.float64)
+    if not len(w):
+        return 0.0, 0.0
+    hi, lo = two_products(w, v)
     terms = np.concatenate([hi, lo]).tolist()
-    total = math.fsum(terms)
-    residual = abs(math.fsum([*terms, -total]))
-    return total, float(np.nextafter(residual, np.inf)) if residual > 0 else 0.0
+    mass = math.fsum(w.tolist())
+    q = math.fsum(terms) / mass
+    qh, ql = two_products(w, np.full_like(w, q))
+    residual = abs(math.fsum(terms + (-qh).tolist() + (-ql).tolist()))
+    error = residual * (1 + 4 * EPS) / mass
+    return q, float(np.nextafter(error, np.inf)) if error > 0 else 0.0
 
 
 def _with_initial(p: ExactProduct, precision: float, values: np.ndarray) -> float:
     """A precision that also covers the average under the initial distribution: the
-    per-state error times the distribution's mass, plus the average's own rounding.
+    per-state error (an average moves by at most that) plus the average's rounding.
     """
     reached = p.start >= 0
-    init = p.model.initial[reached]
-    _, rounding = _average(init, values[p.start[reached]])
-    total = precision * float(np.sum(init)) * (1 + 4 * len(init) * EPS) + rounding
-    return float(np.nextafter(max(total, precision), np.inf)) if total > precision else precision
+    _, rounding = _average(p.model.initial[reached], values[p.start[reached]])
+    if rounding == 0.0:
+        return precision
+    return float(np.nextafter(precision + rounding, np.inf))
 
 
 class PmaxZeroWarning(UserWarning):
