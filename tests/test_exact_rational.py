@@ -582,3 +582,45 @@ def test_repeated_transitions_are_not_added_up_in_the_chain():
     assert fr(res.lower[x]) <= exact <= fr(res.upper[x])
     sat = policy_satisfaction(res.product, res.policy)
     assert abs(fr(sat.values[x]) - exact) <= fr(sat.precision)
+
+
+def _uniform_policy(p) -> np.ndarray:
+    pol = np.zeros((p.n_states, p.n_actions))
+    for x in range(p.n_states):
+        acts = [int(p.choice_action[c]) for c in range(p.choice_ptr[x], p.choice_ptr[x + 1]) if p.choice_action[c] >= 0]
+        for a in acts:
+            pol[x, a] = 1.0 / len(acts)
+    return pol
+
+
+def test_stochastic_policy_divides_each_row_by_its_own_sum():
+    # a0 reaches the goal surely, a1's row (into a hole) sums to 1 - 9e-10: mixing the
+    # raw rows first moved the value by 2e-10 against a precision of 1e-16.
+    rows = [(0, 0, 1, 1.0), (0, 1, 2, 1 - 9e-10), (1, 0, 1, 1.0), (2, 0, 2, 1.0)]
+    model = ExplicitMDP.from_transitions(["a0", "a1"], rows, [[], ["a"], []], 0, n_states=3)
+    p = build_product(model, Task.make("F a"))
+    sat = policy_satisfaction(p, _uniform_policy(p))
+    assert abs(fr(sat.probability) - Fraction(1, 2)) <= fr(sat.precision) <= 1e-15
+
+
+def test_horizon_metrics_divide_rows_by_their_sums():
+    # A two-cell loop whose row sums to 1 - 9e-10 and nothing to violate: p_safe fell
+    # by 9e-10 per step with the raw rows.
+    model = ExplicitMDP.from_transitions(["go"], [(0, 0, 1, 1 - 9e-10), (1, 0, 0, 1.0)], [[], ["a"]], 0, n_states=2)
+    p = build_product(model, Task.make("GF a & G !c"))
+    policy = np.zeros(p.n_states, dtype=np.int64)
+    hm = horizon_metrics(p, policy, 40)
+    truth = ro.horizon_truth(p, policy, 40)
+    assert abs(fr(hm.p_safe) - ro.per_start(p, truth["p_safe"])[1]) <= 40e-15
+    assert abs(fr(hm.expected_rounds) - ro.per_start(p, truth["expected_rounds"])[1]) <= 40e-15 * 20
+
+
+def test_policy_choice_compares_rows_divided_by_their_sums():
+    # a1 (0.5 / (1 - 9e-10)) beats a0 (0.4); compared on raw rows it was rejected and
+    # pmax ended at precision 0.05 with a0.
+    rows = [(0, 0, 1, 0.4), (0, 0, 2, 0.6), (0, 1, 1, 0.5), (0, 1, 2, 0.5 - 9e-10), (1, 0, 1, 1.0), (2, 0, 2, 1.0)]
+    model = ExplicitMDP.from_transitions(["a0", "a1"], rows, [[], ["a"], []], 0, n_states=3)
+    res = pmax(model, "F a")
+    assert res.precision <= 1e-15
+    exact = Fraction(0.5) / (Fraction(0.5) + Fraction(0.5 - 9e-10))
+    assert abs(fr(res.pmax) - exact) <= fr(res.precision)

@@ -110,8 +110,9 @@ def excess(
         # (two-sum, two-product); what is rounded are the low parts: each term's by
         # at most 6 EPS^2 times its scale, the running low sum by EPS times its size
         # (at most terms * EPS * scale) per addition. The final rounding to float64
-        # costs |e|; underflow in the products at most 1e-300 per term.
-        error[i] = abs(e) + (2.0 * terms * terms + 16.0) * EPS * EPS * scale + (terms + 1) * 1e-300
+        # costs |e|; underflow in the products at most a few subnormal ulps per term
+        # (2^-1070 allowed).
+        error[i] = abs(e) + (2.0 * terms * terms + 16.0) * EPS * EPS * scale + (terms + 1) * 2.0**-1070
         mass[i] = m
     return value, error, mass
 

@@ -195,8 +195,15 @@ def pmax(
     # Pmax and the policy's own value both lie in [policy's lower bound, Pmax's upper bound].
     # Both bounds are proofs, so the policy's lower bound never exceeds Pmax's upper
     # bound; should rounding ever make it, the interval holds both.
-    upper = np.maximum(reach.bounds.upper, reach.policy_bounds.lower)
     lower = reach.policy_bounds.lower
+    if np.any(lower > reach.bounds.upper):
+        warnings.warn(
+            "internal inconsistency: a policy's certified lower bound exceeds Pmax's upper bound; "
+            "the reported interval holds both (please report this model)",
+            RuntimeWarning,
+            stacklevel=2,
+        )
+    upper = np.maximum(reach.bounds.upper, lower)
     values = np.clip((lower + upper) / 2, 0.0, 1.0)
     reached = spread(lower, upper, values)
     policy = np.where(choice >= 0, p.choice_action[np.maximum(choice, 0)], -1)
@@ -393,9 +400,12 @@ def horizon_metrics(
     """
     if horizon < 1:
         raise ValueError(f"horizon must be at least 1, got {horizon}")
-    P, _, R = chain_matrix(p, choice_weights(p, policy))
+    # The finite-horizon metrics step with each chosen row divided by its sum.
+    rows, cols, w, t = chain_entries(p, choice_weights(p, policy), normalise=True)
+    n = p.n_states
+    P = csr_entries(rows, cols, w, (n, n))
     viol = p.violation
-    r = np.asarray(R.sum(axis=1)).ravel()
+    r = np.bincount(rows, weights=w * p.tr_round[t], minlength=n)
     safe = (~viol).astype(float)
     rounds = np.zeros(p.n_states)
     for _ in range(horizon):
@@ -404,7 +414,6 @@ def horizon_metrics(
     # One round before violation: reachability of an extra absorbing state "round
     # done" that every round-completing transition enters instead of its target.
     # One entry per product transition, as in the chain (no float sums of entries).
-    n = p.n_states
     rows, cols, w, t = chain_entries(p, choice_weights(p, policy))
     cols = np.where(p.tr_round[t], n, cols)
     M = csr_entries(np.r_[rows, n], np.r_[cols, n], np.r_[w, 1.0], (n + 1, n + 1))
@@ -441,8 +450,13 @@ def max_expected_rounds(p: ExactProduct, horizon: int) -> tuple[float, np.ndarra
     """
     if horizon < 1:
         raise ValueError(f"horizon must be at least 1, got {horizon}")
-    M = p.matrix
-    gain = np.bincount(p.tr_choice, weights=p.tr_prob * p.tr_round, minlength=p.n_choices)
+    import scipy.sparse as sp
+
+    # Each choice's row divided by its sum (where it is not exactly 1).
+    total = np.bincount(p.tr_choice, weights=p.tr_prob, minlength=p.n_choices)
+    scale = np.where((total > 0) & (total != 1.0), 1.0 / np.where(total > 0, total, 1.0), 1.0)
+    M = sp.diags(scale) @ p.matrix
+    gain = scale * np.bincount(p.tr_choice, weights=p.tr_prob * p.tr_round, minlength=p.n_choices)
     starts = p.choice_ptr[:-1]
     v = np.zeros(p.n_states)
     for _ in range(horizon):

@@ -20,7 +20,8 @@ Each update is the operator applied to valid bounds and **rounded outwards**: a 
 of ``k`` non-negative float64 products is within a relative ``2 k eps`` of its exact
 value, the sum of the probabilities within ``k eps``, the quotient within ``eps``
 (``eps = 2^-53``); the lower bound is scaled down by ``(3k + 4) eps``, the upper one up
-(and 1e-300 per term is allowed for underflow). So ``lo <= value <= hi`` holds
+(and 2^-1070 per term is allowed for underflow, 16 times the most a subnormal
+result can lose). So ``lo <= value <= hi`` holds
 exactly after every sweep, for the model whose rows are the float64 probabilities
 divided by their sums.
 """
@@ -31,6 +32,7 @@ import numpy as np
 from numba import njit
 
 _EPS = 2.0**-53
+_UNDERFLOW = 2.0**-1070
 
 
 @njit(cache=True)
@@ -94,7 +96,7 @@ def interval_sweeps(
                     if terms == 0 or mass <= 0.0:
                         continue
                     widen = (3.0 * terms + 4.0) * _EPS
-                    tiny = terms * 1e-300
+                    tiny = terms * _UNDERFLOW
                     v_lo = (s_lo / mass) * (1.0 - widen) - tiny / mass
                     v_hi = (s_hi / mass) * (1.0 + widen) + tiny / mass
                     if v_lo > best_lo:

@@ -334,8 +334,18 @@ def _justified_policy(p: ChoiceModel, lo: np.ndarray, target, one, maybe, units:
     choice whose value under ``lo`` is at least ``lo`` (or one inside a collapsed
     end component), towards ``target``; elsewhere the first choice.
     """
-    cs = p.choice_state
-    q_lo = _matrix(p) @ lo
+    cs, tc = p.choice_state, p.tr_choice
+    # Conditional values: moves back into the unit (self-loops included) left out and
+    # the rest divided by its probability, as the model's rows are divided by their sums.
+    unit_of = np.full(p.n_states, -1, dtype=np.int64)
+    if units is not None:
+        unit_of[units.states] = np.repeat(np.arange(len(units.ptr) - 1), np.diff(units.ptr))
+    owner = np.where(unit_of[cs[tc]] >= 0, unit_of[cs[tc]], -2 - cs[tc])
+    dest = np.where(unit_of[p.tr_dst] >= 0, unit_of[p.tr_dst], -2 - p.tr_dst)
+    out = owner != dest
+    mass = np.bincount(tc[out], weights=p.tr_prob[out], minlength=p.n_choices)
+    q_lo = np.bincount(tc[out], weights=p.tr_prob[out] * lo[p.tr_dst[out]], minlength=p.n_choices)
+    q_lo = np.where(mass > 0, q_lo / np.where(mass > 0, mass, 1.0), -np.inf)
     allowed = np.where(one[cs], _stays(p, one), q_lo >= lo[cs] - 1e-12)
     if units is not None:
         allowed |= units.inner
@@ -377,19 +387,30 @@ def mec_policy(p, mecs: EndComponents) -> np.ndarray:
 
 
 # ------------------------------------------------------------------ Markov chains
-def chain_entries(p, policy: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def chain_entries(p, policy: np.ndarray, normalise: bool = False) -> tuple:
     """The transitions of a policy's chain, one per product transition with positive
     weight: ``(rows, cols, probabilities, index of the product transition)``.
 
-    ``policy`` is as for :func:`chain_matrix`.
+    ``policy`` is as for :func:`chain_matrix`. A deterministic policy's entries are the
+    model's probabilities as stored (the solvers divide rows by their sums exactly);
+    for a stochastic policy, or with ``normalise``, each choice's row is divided by its
+    own sum first (where it is not exactly 1) and weighted, in float64.
     """
     policy = np.asarray(policy)
-    if policy.dtype.kind in "iu":
+    if policy.dtype.kind in "iu" and not normalise:
         weights = np.zeros(p.n_choices)
         weights[policy[policy >= 0]] = 1.0
+        w = weights[p.tr_choice] * p.tr_prob
     else:
-        weights = policy
-    w = weights[p.tr_choice] * p.tr_prob
+        if policy.dtype.kind in "iu":
+            weights = np.zeros(p.n_choices)
+            weights[policy[policy >= 0]] = 1.0
+        else:
+            weights = policy
+        # Each choice's row divided by its own sum before the choices are mixed.
+        total = np.bincount(p.tr_choice, weights=p.tr_prob, minlength=p.n_choices)
+        share = weights / np.where(total > 0, total, 1.0)
+        w = np.where(total[p.tr_choice] == 1.0, weights[p.tr_choice] * p.tr_prob, share[p.tr_choice] * p.tr_prob)
     keep = np.flatnonzero(w > 0)
     return p.choice_state[p.tr_choice[keep]], p.tr_dst[keep], w[keep], keep
 
@@ -421,7 +442,7 @@ def chain_matrix(p, policy: np.ndarray):
         the probability of an accepting / round-completing transition per edge; one
         entry per product transition (repeated ``(row, col)`` pairs are kept apart,
         not added up). For a stochastic policy an entry is the float64 product of the
-        choice's weight and the transition's probability.
+        choice's weight and the transition's probability divided by the choice's row sum.
 
     """
     n = p.n_states
