@@ -183,8 +183,6 @@ class Evaluation:
     Attributes:
         sigma: int64 ``(n_nodes,)``: the policy, an index into ``Quotient.exits`` per node.
         xh, xl: float64 ``(n_nodes,)``: the values, ``xh + xl``.
-        residual: float64 ``(n_nodes,)``: a bound on the policy's Bellman residual at the
-            values, per unit of probability of leaving (``|B_sigma(x) - x|``).
         estimate: float64 ``(n_nodes,)``: the residual as computed (without the bound
             on its rounding): the values are within about ``estimate * moves`` of the
             policy's true values.
@@ -196,7 +194,6 @@ class Evaluation:
     sigma: np.ndarray
     xh: np.ndarray
     xl: np.ndarray
-    residual: np.ndarray
     estimate: np.ndarray
     moves: np.ndarray
     lu: object
@@ -246,9 +243,7 @@ def evaluate(q: Quotient, sigma: np.ndarray) -> Evaluation | None:
     moves = moves + lu.solve(1.0 - A @ moves)
     if not (np.all(np.isfinite(moves)) and np.all(moves >= 1.0 - 1e-6)):
         return None
-    return Evaluation(
-        sigma=sigma, xh=xh, xl=xl, residual=rel, estimate=np.abs(step), moves=np.maximum(moves, 1.0), lu=lu
-    )
+    return Evaluation(sigma=sigma, xh=xh, xl=xl, estimate=np.abs(step), moves=np.maximum(moves, 1.0), lu=lu)
 
 
 def _eta_range(q: Quotient, choices: np.ndarray, vh, vl, t: np.ndarray, sign: float) -> tuple[float, float]:

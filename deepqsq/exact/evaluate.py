@@ -400,8 +400,9 @@ def horizon_metrics(
     """
     if horizon < 1:
         raise ValueError(f"horizon must be at least 1, got {horizon}")
+    weights = choice_weights(p, policy)
     # The finite-horizon metrics step with each chosen row divided by its sum.
-    rows, cols, w, t = chain_entries(p, choice_weights(p, policy), normalise=True)
+    rows, cols, w, t = chain_entries(p, weights, normalise=True)
     n = p.n_states
     P = csr_entries(rows, cols, w, (n, n))
     viol = p.violation
@@ -414,7 +415,7 @@ def horizon_metrics(
     # One round before violation: reachability of an extra absorbing state "round
     # done" that every round-completing transition enters instead of its target.
     # One entry per product transition, as in the chain (no float sums of entries).
-    rows, cols, w, t = chain_entries(p, choice_weights(p, policy))
+    rows, cols, w, t = chain_entries(p, weights)
     cols = np.where(p.tr_round[t], n, cols)
     M = csr_entries(np.r_[rows, n], np.r_[cols, n], np.r_[w, 1.0], (n + 1, n + 1))
     done = np.zeros(n + 1, dtype=bool)

@@ -117,21 +117,6 @@ def prob1_max(p: ChoiceModel, target: np.ndarray) -> np.ndarray:
     )
 
 
-def _state_max(p: ChoiceModel, q: np.ndarray) -> np.ndarray:
-    """Per state, the max of a per-choice vector (-inf for states without choices)."""
-    ptr = p.choice_ptr
-    has = np.diff(ptr) > 0
-    out = np.full(p.n_states, -np.inf)
-    out[has] = np.maximum.reduceat(q, ptr[:-1][has])
-    return out
-
-
-def _matrix(p: ChoiceModel):
-    import scipy.sparse as sp
-
-    return sp.csr_matrix((p.tr_prob, p.tr_dst, p.tr_ptr), shape=(p.n_choices, p.n_states))
-
-
 # ------------------------------------------------------------ interval iteration
 @dataclass(frozen=True, eq=False)
 class _Units:
@@ -149,6 +134,12 @@ class _Units:
     states: np.ndarray
     exit_ok: np.ndarray
     inner: np.ndarray
+
+    def unit_of(self, n: int) -> np.ndarray:
+        """int64 ``(n,)``: the unit of each undecided state, -1 elsewhere."""
+        out = np.full(n, -1, dtype=np.int64)
+        out[self.states] = np.repeat(np.arange(len(self.ptr) - 1), np.diff(self.ptr))
+        return out
 
 
 def _units(p: ChoiceModel, maybe: np.ndarray, settled: np.ndarray) -> _Units:
@@ -192,9 +183,7 @@ def _iterate(
     Between compiled chunks, units already within ``2 * precision`` are dropped from
     the sweeps (their bounds stay valid and only ever tighten).
     """
-    unit_of = np.full(p.n_states, -1, dtype=np.int64)
-    unit_of[units.states] = np.repeat(np.arange(len(units.ptr) - 1), np.diff(units.ptr))
-    args = (unit_of, p.choice_ptr, p.tr_ptr, p.tr_dst, p.tr_prob.astype(np.float64), units.exit_ok)
+    args = (units.unit_of(p.n_states), p.choice_ptr, p.tr_ptr, p.tr_dst, p.tr_prob.astype(np.float64), units.exit_ok)
     ptr, states = units.ptr, units.states
     deadline = time.monotonic() + max_seconds
     sweeps = 0
@@ -287,18 +276,11 @@ def max_reach(
     return Reach(bounds=Bounds(lower=lo, upper=hi, method=method, sweeps=sweeps), policy=policy, policy_bounds=own)
 
 
-def _node_of(units: _Units, n: int) -> np.ndarray:
-    """int64 ``(n,)``: the unit of each undecided state, -1 elsewhere."""
-    node_of = np.full(n, -1, dtype=np.int64)
-    node_of[units.states] = np.repeat(np.arange(len(units.ptr) - 1), np.diff(units.ptr))
-    return node_of
-
-
 def _certified(p: ChoiceModel, units: _Units, one: np.ndarray, lo: np.ndarray, deadline: float, precision: float):
     """Certified ``(lower, upper, exit choice per unit)`` per state (on settled states
     0 and 1, which the caller's bounds already hold), or None.
     """
-    node_of = _node_of(units, p.n_states)
+    node_of = units.unit_of(p.n_states)
     q = quotient(p.choice_state, p.tr_ptr, p.tr_dst, p.tr_prob.astype(np.float64), node_of, one.astype(float))
     first = np.zeros(q.n_nodes)
     first[node_of[units.states]] = lo[units.states]
@@ -337,9 +319,7 @@ def _justified_policy(p: ChoiceModel, lo: np.ndarray, target, one, maybe, units:
     cs, tc = p.choice_state, p.tr_choice
     # Conditional values: moves back into the unit (self-loops included) left out and
     # the rest divided by its probability, as the model's rows are divided by their sums.
-    unit_of = np.full(p.n_states, -1, dtype=np.int64)
-    if units is not None:
-        unit_of[units.states] = np.repeat(np.arange(len(units.ptr) - 1), np.diff(units.ptr))
+    unit_of = units.unit_of(p.n_states) if units is not None else np.full(p.n_states, -1, dtype=np.int64)
     owner = np.where(unit_of[cs[tc]] >= 0, unit_of[cs[tc]], -2 - cs[tc])
     dest = np.where(unit_of[p.tr_dst] >= 0, unit_of[p.tr_dst], -2 - p.tr_dst)
     out = owner != dest
@@ -397,20 +377,18 @@ def chain_entries(p, policy: np.ndarray, normalise: bool = False) -> tuple:
     own sum first (where it is not exactly 1) and weighted, in float64.
     """
     policy = np.asarray(policy)
-    if policy.dtype.kind in "iu" and not normalise:
+    deterministic = policy.dtype.kind in "iu"
+    if deterministic:
         weights = np.zeros(p.n_choices)
         weights[policy[policy >= 0]] = 1.0
-        w = weights[p.tr_choice] * p.tr_prob
     else:
-        if policy.dtype.kind in "iu":
-            weights = np.zeros(p.n_choices)
-            weights[policy[policy >= 0]] = 1.0
-        else:
-            weights = policy
+        weights = policy
+    w = weights[p.tr_choice] * p.tr_prob
+    if normalise or not deterministic:
         # Each choice's row divided by its own sum before the choices are mixed.
         total = np.bincount(p.tr_choice, weights=p.tr_prob, minlength=p.n_choices)
         share = weights / np.where(total > 0, total, 1.0)
-        w = np.where(total[p.tr_choice] == 1.0, weights[p.tr_choice] * p.tr_prob, share[p.tr_choice] * p.tr_prob)
+        w = np.where(total[p.tr_choice] == 1.0, w, share[p.tr_choice] * p.tr_prob)
     keep = np.flatnonzero(w > 0)
     return p.choice_state[p.tr_choice[keep]], p.tr_dst[keep], w[keep], keep
 
