@@ -22,8 +22,8 @@ worlds) share :class:`LabelMaskRows`: the mask is looked up in tables built once
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-from typing import Protocol
+from collections.abc import Callable, Sequence
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -206,11 +206,11 @@ def make_batch_env(env, task, n: int) -> BatchEnv:
 
     An environment that implements ``batched`` (:mod:`deepqsq.contract`: the grid
     worlds, explicit models and the navigation world) makes its own array copies; any
-    other registered gymnasium environment runs as ``n`` copies made from its spec
-    (:class:`GymBatchEnv`, labels in ``info["labels"]``).
+    other gymnasium environment runs as ``n`` copies (:class:`GymBatchEnv`, labels in
+    ``info["labels"]``), made by :func:`copier`.
 
     Raises:
-        EnvError: For an environment without a spec to copy, or with a non-numeric
+        EnvError: For an environment that cannot be copied, or with a non-numeric
             observation or non-discrete action space.
 
     """
@@ -220,15 +220,34 @@ def make_batch_env(env, task, n: int) -> BatchEnv:
     batch = view.batched(task.ldgba.aps, task.unsafe, n) if view.batched is not None else None
     if batch is not None:
         return batch
-    spec = env.spec
-    if spec is None:
-        raise EnvError("deep training on a generic environment needs a registered gymnasium id to copy it")
-    import gymnasium as gym
-
-    def factory():
-        return gym.make(spec, disable_env_checker=True)
-
+    factory = copier(env)
     return GymBatchEnv([factory() for _ in range(n)], task.ldgba.aps, task.unsafe, task.ldgba.letter, factory)
+
+
+def copier(env) -> Callable[[], Any]:
+    """A function that makes one more copy of ``env``: ``gymnasium.make`` of its spec
+    when it was made from a registered id, else a deep copy of the object as it was
+    handed over (a user's own environment class needs no registration).
+
+    Raises:
+        EnvError: If the environment has no spec and cannot be deep-copied.
+
+    """
+    spec = getattr(env, "spec", None)
+    if spec is not None:
+        import gymnasium as gym
+
+        return lambda: gym.make(spec, disable_env_checker=True)
+    import copy
+
+    try:
+        template = copy.deepcopy(env)
+    except Exception as exc:  # noqa: BLE001 - any failure to copy is the same problem for the user
+        raise EnvError(
+            f"cannot copy the environment {type(env).__name__} for vectorised training ({type(exc).__name__}: "
+            f"{exc}); pass a factory (a function that makes one) instead"
+        ) from None
+    return lambda: copy.deepcopy(template)
 
 
 class GymBatchEnv:

@@ -50,8 +50,14 @@ def _formula(config: Config, view) -> str:
     return view.default_formula
 
 
-def prepare(config: Config) -> Prepared:
+def prepare(config: Config, env: Any = None) -> Prepared:
     """Build env, task and runner from a validated config.
+
+    Args:
+        config: The configuration.
+        env: A made environment to use instead of making ``config.env.id`` (the
+            model classes of :mod:`deepqsq.agents` pass a user's own object here;
+            ``config.env.id`` then only names it in messages and summaries).
 
     Raises:
         ConfigError, EnvError, FormulaError, ModelError, LayoutError: bad input, named.
@@ -63,7 +69,8 @@ def prepare(config: Config) -> Prepared:
     from deepqsq.learners.algorithm1 import TabularRunner
     from deepqsq.product import Task
 
-    env = make_env(config.env.id, config.env.kwargs)
+    if env is None:
+        env = make_env(config.env.id, config.env.kwargs)
     view = describe(env)
     model = view.model if config.agent.kind == "dqn" else require_model(env, config.env.id)
     if config.agent.kind == "dqn" and view.label_noise > 0:
