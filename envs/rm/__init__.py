@@ -1,4 +1,24 @@
-"""The worlds of the Reward Machines benchmark (Toro Icarte et al., JAIR 2022)."""
+"""The worlds of the Reward Machines benchmark (Toro Icarte et al., JAIR 2022).
+
+The published Water and Craft maps are package data, ``envs/rm/maps/water.json`` and
+``envs/rm/maps/craft.json`` (read by :func:`load_maps`; :mod:`envs.rm.water_maps` and
+:mod:`envs.rm.craft_maps` give them in the form the worlds take).
+"""
+
+from __future__ import annotations
+
+import json
+from importlib.resources import files
+
+
+def load_maps(world: str) -> list:
+    """The ``maps`` list of the package data file ``envs/rm/maps/<world>.json``.
+
+    Args:
+        world: ``"water"`` or ``"craft"``.
+
+    """
+    return json.loads((files(__name__) / "maps" / f"{world}.json").read_text(encoding="utf-8"))["maps"]
 
 
 def published_map(world: str, index, other, other_name: str, maps, error: type[Exception]):

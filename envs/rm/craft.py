@@ -3,7 +3,7 @@
 The 41 × 41 Minecraft-like world of Toro Icarte et al. (Reward Machines, JAIR 2022;
 repository RodrigoToroIcarte/reward_machines): a walled square with objects ``a`` ...
 ``h`` (five or two of each), deterministic moves, walls that keep the agent in place,
-every episode starting in the centre. The 11 published maps are data in
+every episode starting in the centre. The 11 published maps are package data read by
 :mod:`envs.rm.craft_maps`; the benchmark trains on maps 1-10.
 
 The keyword arguments are:
