@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from deepqsq.config import load_config
-from deepqsq.explore.bonus import count_bonus, intrinsic_update
+from deepqsq.learners.bonus import count_bonus, intrinsic_update
 from deepqsq.training.run import prepare, train
 
 RIGHT = 3  # GridWorld actions: up, down, left, right

@@ -25,8 +25,8 @@ import numpy as np
 from numba import njit, prange
 
 from deepqsq.config.schema import Config
-from deepqsq.explore.bonus import NONE, BonusParams, bonus_params, bonus_update, new_intrinsic
 from deepqsq.explore.selectors import Selector, select_one, uniform_available
+from deepqsq.learners.bonus import NONE, BonusParams, bonus_params, bonus_update, new_intrinsic
 from deepqsq.learners.planning import plan
 from deepqsq.learners.scoring import eq25_row, eq25_scores
 from deepqsq.learners.tabular import LEARNING_RATES, QTable, new_table, q_update
@@ -240,7 +240,7 @@ def run_steps(
         Q: Q-table (Eq. 24).
         S, SP: Safety tables and parameters (Eq. 17-21).
         X: Counterfactual updates and the exploration bonus
-            (:mod:`deepqsq.explore.bonus`).
+            (:mod:`deepqsq.learners.bonus`).
         qi: ``Q_int`` (a placeholder without a bonus).
         sel_kind, sel_param, sel_table: The selector, its parameter and table for this episode.
         paper_eps: Take an ε-action whenever one is available (Alg. 1 line 18).
