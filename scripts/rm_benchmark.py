@@ -23,18 +23,81 @@ adds the medians and every run's value at those env steps. ``--shortest 1:38,2:3
 (Water) divides each map by the best of those episode lengths and its runs' own, so that
 reports on different sets of runs share one normaliser. Water curves are
 divided by the best episode of each map over every run given (the published export's
-normaliser). The work is in :mod:`deepqsq.benchmarks.report`.
+normaliser). The directories are read here (:func:`load_runs`, :func:`load_comparison`);
+the pooling, tables and figures are :mod:`deepqsq.benchmarks.report`.
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
+import json
 import sys
 from pathlib import Path
 
+import yaml
+
 from deepqsq.benchmarks import report
+from deepqsq.benchmarks.report import RunLog
+from deepqsq.benchmarks.rm_metric import Setting
+from deepqsq.compare.spec import Variant
 
 PUBLISHED = Path(__file__).resolve().parents[1] / "deepqsq" / "benchmarks" / "published"
+
+
+def load_runs(directory: str | Path) -> list[RunLog]:
+    """Every run of one run directory (``benchmark.metric: rm``).
+
+    Raises:
+        ValueError: When the directory holds no benchmark metric.
+
+    """
+    d = Path(directory)
+    try:
+        summary = json.loads((d / "summary.json").read_text())
+        s = summary["normalized_setting"]
+    except (OSError, ValueError, KeyError):
+        raise ValueError(f"{d}: no benchmark metric (train with benchmark.metric: rm)") from None
+    setting = Setting(s["window"], s["total_steps"], s["ticks"])
+    config = yaml.safe_load((d / "config.yaml").read_text())
+    kwargs = config.get("env", {}).get("kwargs") or {}
+    env_map = int(kwargs.get("map", 1 if "Office" in str(config.get("env", {}).get("id", "")) else 0))
+    n = len(summary["normalized_reward"])
+    tick = setting.total_steps / setting.ticks
+    curves: list[list[float | None]] = [[None] * setting.ticks for _ in range(n)]
+    with open(d / "normalized.csv") as f:
+        for row in csv.DictReader(f):
+            curves[int(row["run"])][int(round(int(row["env_steps"]) / tick)) - 1] = float(row["normalized_reward"])
+    optimal = summary.get("normalized_optimal", 1.0)
+    block_steps = setting.total_steps // max(1, int(summary.get("episodes", 1)))
+    runs = [RunLog(d, r, env_map, setting, curves[r], optimal=optimal, block_steps=block_steps) for r in range(n)]
+    if (d / "episodes.csv").exists():
+        with open(d / "episodes.csv") as f:
+            rows = sorted(csv.DictReader(f), key=lambda e: (int(e["run"]), int(e["index"])))
+        for e in rows:
+            log = runs[int(e["run"])]
+            log.lengths.append(int(e["env_steps"]))
+            log.blocks.append(int(e["block"]))
+            log.rewards.append(1.0 if e["outcome"] == "done" else 0.0)
+    return runs
+
+
+def load_comparison(out: str | Path) -> dict[str, list[RunLog]]:
+    """The runs of a ``deepqsq compare`` directory, by learner: a variant named
+    ``"<learner> / M<map>"`` joins ``<learner>``'s runs (any other name is a learner
+    of its own).
+    """
+    out = Path(out)
+    spec = yaml.safe_load((out / "spec.yaml").read_text())
+    groups: dict[str, list[RunLog]] = {}
+    for v in spec["variants"]:
+        name = str(v["name"])
+        learner = name.rsplit(" / ", 1)[0] if " / M" in name else name
+        variant_dir = out / "runs" / Variant(name, ()).slug
+        for run_dir in sorted(variant_dir.glob("run-*")):
+            if (run_dir / "summary.json").exists():
+                groups.setdefault(learner, []).extend(load_runs(run_dir))
+    return groups
 
 
 def _steps_list(text: str) -> list[int]:
@@ -115,13 +178,13 @@ def main() -> int:
             raise ValueError("--profile-at picks the steps of the profile: give --profile too")
         groups: dict[str, list] = {}
         if args.dirs:
-            groups[args.label] = [r for d in args.dirs for r in report.load_runs(d)]
+            groups[args.label] = [r for d in args.dirs for r in load_runs(d)]
         for label, *dirs in args.runs:
             if not dirs:
                 raise ValueError(f"--runs {label}: give the learner's name, then its run directories")
-            groups.setdefault(label, []).extend(r for d in dirs for r in report.load_runs(Path(d)))
+            groups.setdefault(label, []).extend(r for d in dirs for r in load_runs(Path(d)))
         for out in args.compare:
-            for name, runs in report.load_comparison(out).items():
+            for name, runs in load_comparison(out).items():
                 groups.setdefault(name, []).extend(runs)
         if not groups:
             raise ValueError("give run directories or --compare")

@@ -20,6 +20,19 @@ from deepqsq.benchmarks.rm_metric import (
 SMALL = Setting(window=2, total_steps=100, ticks=10)  # ticks of 10 steps
 
 
+def _rm_benchmark():
+    """``scripts/rm_benchmark.py`` as a module: it reads the run and comparison
+    directories (``load_runs``, ``load_comparison``) for :mod:`deepqsq.benchmarks.report`."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[1] / "scripts" / "rm_benchmark.py"
+    spec = importlib.util.spec_from_file_location("rm_benchmark", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
 def test_tick_values_by_hand():
     # (length, reward); optimal 0.25, so a 4-step success is worth 1.0
     log = [(4, 0), (4, 1), (4, 1), (6, 0), (2, 1), (25, 1), (50, 0), (10, 1)]
@@ -307,7 +320,7 @@ def test_the_report_pools_a_comparison_by_learner_and_renormalizes_water(tmp_pat
         for k in range(2):
             shutil.copytree(tmp_path / "one", cmp / "runs" / slug / f"run-{k}")
     (cmp / "spec.yaml").write_text("variants:\n" + "".join(f"  - name: {n}\n    set: []\n" for n in names))
-    groups = report.load_comparison(cmp)
+    groups = _rm_benchmark().load_comparison(cmp)
     assert sorted(groups) == ["A", "B"] and len(groups["A"]) == 4 and len(groups["B"]) == 2
     res = report.summarize("A", groups["A"])
     assert res.rows and all(r[1] == r[2] == r[3] for r in res.rows)  # four copies of one run
@@ -426,7 +439,8 @@ def test_the_report_cuts_a_longer_run_to_the_run_a_smaller_budget_makes(tmp_path
             tmp_path / f"b{blocks}",
             progress=False,
         )
-    short, long = report.load_runs(tmp_path / "b2"), report.load_runs(tmp_path / "b4")
+    load_runs = _rm_benchmark().load_runs
+    short, long = load_runs(tmp_path / "b2"), load_runs(tmp_path / "b4")
     assert long[0].setting.total_steps == 2_000 and len(long[0].lengths) > len(short[0].lengths)
     groups = {"long": long}
     report.truncate(groups, 1_000)
@@ -434,9 +448,9 @@ def test_the_report_cuts_a_longer_run_to_the_run_a_smaller_budget_makes(tmp_path
         assert b.lengths == a.lengths and b.rewards == a.rewards and b.setting == a.setting
         assert b.curve == pytest.approx(a.curve)
     with pytest.raises(ValueError, match="not 3,000"):
-        report.truncate({"x": report.load_runs(tmp_path / "b4")}, 3_000)
+        report.truncate({"x": load_runs(tmp_path / "b4")}, 3_000)
     with pytest.raises(ValueError, match="whole number"):
-        report.truncate({"x": report.load_runs(tmp_path / "b4")}, 1_250)
+        report.truncate({"x": load_runs(tmp_path / "b4")}, 1_250)
 
 
 def test_the_tail_column_reads_the_runs_budget_not_their_last_common_tick(tmp_path):

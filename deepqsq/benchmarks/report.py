@@ -1,10 +1,10 @@
 """Our Reward Machines benchmark runs against the published curves: tables, figures and
 aggregate statistics (what ``scripts/rm_benchmark.py`` prints and draws).
 
-Input: run directories trained with ``benchmark.metric: rm`` (each holds one or more
-runs: ``summary.json``, ``normalized.csv``, ``episodes.csv``, ``config.yaml``), or the
-output of ``deepqsq compare`` on a spec of ``configs/benchmarks/`` whose variants are
-named ``"<learner> / M<map>"`` (:func:`load_comparison` groups them by learner).
+Input: runs in memory (:class:`RunLog`: a run's map, budget, curve and episode log),
+grouped by learner. This module reads no directory layout: ``scripts/rm_benchmark.py``
+builds the runs from run directories trained with ``benchmark.metric: rm`` and from the
+output of ``deepqsq compare`` (its ``load_runs`` and ``load_comparison``).
 
 Per learner (:class:`LearnerResult`): the median and 25th / 75th percentile curves over
 its runs (maps × seeds, as the published summaries pool them), where the median first
@@ -20,8 +20,6 @@ across all learners given, as the published export takes the best over its agent
 
 from __future__ import annotations
 
-import csv
-import json
 from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -80,67 +78,6 @@ class RunLog:
             return self.final
         n = int(steps // (self.setting.total_steps / self.setting.ticks))
         return next((v for v in reversed(self.curve[:n]) if v is not None), 0.0)
-
-
-def load_runs(directory: str | Path) -> list[RunLog]:
-    """Every run of one run directory (``benchmark.metric: rm``).
-
-    Raises:
-        ValueError: When the directory holds no benchmark metric.
-
-    """
-    import yaml
-
-    d = Path(directory)
-    try:
-        summary = json.loads((d / "summary.json").read_text())
-        s = summary["normalized_setting"]
-    except (OSError, ValueError, KeyError):
-        raise ValueError(f"{d}: no benchmark metric (train with benchmark.metric: rm)") from None
-    setting = Setting(s["window"], s["total_steps"], s["ticks"])
-    config = yaml.safe_load((d / "config.yaml").read_text())
-    kwargs = config.get("env", {}).get("kwargs") or {}
-    env_map = int(kwargs.get("map", 1 if "Office" in str(config.get("env", {}).get("id", "")) else 0))
-    n = len(summary["normalized_reward"])
-    tick = setting.total_steps / setting.ticks
-    curves: list[list[float | None]] = [[None] * setting.ticks for _ in range(n)]
-    with open(d / "normalized.csv") as f:
-        for row in csv.DictReader(f):
-            curves[int(row["run"])][int(round(int(row["env_steps"]) / tick)) - 1] = float(row["normalized_reward"])
-    optimal = summary.get("normalized_optimal", 1.0)
-    block_steps = setting.total_steps // max(1, int(summary.get("episodes", 1)))
-    runs = [RunLog(d, r, env_map, setting, curves[r], optimal=optimal, block_steps=block_steps) for r in range(n)]
-    if (d / "episodes.csv").exists():
-        with open(d / "episodes.csv") as f:
-            rows = sorted(csv.DictReader(f), key=lambda e: (int(e["run"]), int(e["index"])))
-        for e in rows:
-            log = runs[int(e["run"])]
-            log.lengths.append(int(e["env_steps"]))
-            log.blocks.append(int(e["block"]))
-            log.rewards.append(1.0 if e["outcome"] == "done" else 0.0)
-    return runs
-
-
-def load_comparison(out: str | Path) -> dict[str, list[RunLog]]:
-    """The runs of a ``deepqsq compare`` directory, by learner: a variant named
-    ``"<learner> / M<map>"`` joins ``<learner>``'s runs (any other name is a learner
-    of its own).
-    """
-    import yaml
-
-    from deepqsq.compare.spec import Variant
-
-    out = Path(out)
-    spec = yaml.safe_load((out / "spec.yaml").read_text())
-    groups: dict[str, list[RunLog]] = {}
-    for v in spec["variants"]:
-        name = str(v["name"])
-        learner = name.rsplit(" / ", 1)[0] if " / M" in name else name
-        variant_dir = out / "runs" / Variant(name, ()).slug
-        for run_dir in sorted(variant_dir.glob("run-*")):
-            if (run_dir / "summary.json").exists():
-                groups.setdefault(learner, []).extend(load_runs(run_dir))
-    return groups
 
 
 def truncate(groups: dict[str, list[RunLog]], budget: int) -> None:
