@@ -15,8 +15,9 @@ from pathlib import Path
 
 import numpy as np
 
+from deepqsq.figures import pyplot as _plt
+from deepqsq.figures import save_png as _save
 from deepqsq.quantum.distribution import CircuitSampler, outcome_table
-from deepqsq.training.plots import _plt, _save
 
 
 def _labels(n: int) -> list[str]:

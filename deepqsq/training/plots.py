@@ -25,28 +25,10 @@ from pathlib import Path
 import numpy as np
 
 import deepqsq.learners.evaluation as learner_eval
+from deepqsq.figures import pyplot as _plt
+from deepqsq.figures import save_png as _save
 
 ARROWS = {0: (0, -0.35), 1: (0, 0.35), 2: (-0.35, 0), 3: (0.35, 0)}  # up, down, left, right (dx, dy)
-
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def _save(fig, path: Path) -> None:
-    import io
-
-    from deepqsq.io import write_bytes_atomic
-
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
-    write_bytes_atomic(path, buf.getvalue())
-    _plt().close(fig)
 
 
 def _grid_of(geo, values: np.ndarray) -> np.ndarray:
