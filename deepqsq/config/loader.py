@@ -205,6 +205,9 @@ def _check_ranges(c: Config) -> None:
     for h in s.network_hidden:
         need(1 <= h <= 4096, "safety.network_hidden", f"= {list(s.network_hidden)}: sizes must lie in [1, 4096]")
     _check_kind_keys(c)
+    from deepqsq.ppo.config import check_ppo
+
+    check_ppo(c)
     if c.benchmark.metric == "rm":
         need(
             c.train.autoreset,
@@ -326,7 +329,7 @@ ONLY_FOR_KIND: dict[str, tuple[tuple[str, str, str], ...]] = {
         ("safety", "shield_confidence", "the deep runner has no shield"),
         ("safety", "noisy_labels", "learned safety values read the labels the environment reports"),
     ),
-    "dqn": (
+    "dqn ppo": (
         ("safety", "network_hidden", "tabular safety values come from transition counts"),
         ("safety", "network_lr", "tabular safety values come from transition counts"),
         ("safety", "mixture_components", "tabular safety values come from transition counts"),
@@ -335,8 +338,9 @@ ONLY_FOR_KIND: dict[str, tuple[tuple[str, str, str], ...]] = {
         ("safety", "observed", "tabular safety values already use the observed statuses (Eq. 17)"),
     ),
 }
-"""Keys of shared sections that only one ``agent.kind`` reads, with the reason the other
-one does not: set to anything but the default for the other kind, they are refused.
+"""Keys of shared sections that only some ``agent.kind`` read (the dictionary key: those
+kinds, separated by spaces), with the reason the others do not: set to anything but the
+default for another kind, they are refused (PPO's own refusals: :mod:`deepqsq.ppo.config`).
 Whole sections of a component that is not selected (``dqn`` with the tabular agent,
 ``quantum`` without ``explore.kind: quantum``) are not read and not refused, so that a
 comparison can switch components on one base file."""
@@ -344,15 +348,15 @@ comparison can switch components on one base file."""
 
 def _check_kind_keys(c: Config) -> None:
     defaults = Config()
-    for kind, keys in ONLY_FOR_KIND.items():
-        if c.agent.kind == kind:
+    for kinds, keys in ONLY_FOR_KIND.items():
+        if c.agent.kind in kinds.split():
             continue
         for section, key, why in keys:
             value = getattr(getattr(c, section), key)
             if value != getattr(getattr(defaults, section), key):
                 raise ConfigError(
                     f"{section}.{key} = {_show(value)} is not used by agent.kind: {c.agent.kind} ({why}); "
-                    f"it applies to agent.kind: {kind}"
+                    f"it applies to agent.kind: {' or '.join(kinds.split())}"
                 )
 
 

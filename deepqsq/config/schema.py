@@ -51,8 +51,9 @@ class TaskConfig:
 class AgentConfig:
     """The learner."""
 
-    kind: Literal["tabular", "dqn"] = "tabular"
-    """Learner: tabular Q-learning over product states (Algorithm 1), or Double DQN (section dqn)."""
+    kind: Literal["tabular", "dqn", "ppo"] = "tabular"
+    """Learner: tabular Q-learning over product states (Algorithm 1), Double DQN (section dqn)
+    or PPO (section ppo)."""
     learning_rate: Literal["count", "power", "constant"] = "count"
     """Tabular: learning rate 1/Count(x, u) (Algorithm 1), Count(x, u)^-alpha (power) or alpha (constant)."""
     alpha: float = 0.1
@@ -219,6 +220,44 @@ class DQNConfig:
 
 
 @dataclass(frozen=True)
+class PPOConfig:
+    """PPO over the product (agent.kind: ppo; docs/ppo.md): a masked categorical policy
+    over the environment's actions and the ε-actions (a squashed Gaussian for a Box
+    environment action), clipped surrogate and GAE with the product's discount (Eq. 12).
+    """
+
+    n_envs: int = 16
+    """Environment copies per run, stepped together."""
+    rollout_steps: int = 128
+    """Vector steps per copy between updates (a rollout holds rollout_steps x n_envs steps)."""
+    epochs: int = 4
+    """Passes over each rollout."""
+    minibatch_size: int = 256
+    """Steps per gradient step (at most rollout_steps x n_envs)."""
+    lr: float = 3e-4
+    """Adam learning rate of the policy and value networks."""
+    clip: float = 0.2
+    """Clipping range of the probability ratio, in (0, 1)."""
+    gae_lambda: float = 0.95
+    """GAE's lambda, in [0, 1]; the discount of each step is the product's (Eq. 12)."""
+    entropy_coef: float = 0.01
+    """Weight of the entropy bonus (0 or more)."""
+    value_coef: float = 0.5
+    """Weight of the value loss (positive)."""
+    max_grad_norm: float = 0.5
+    """Gradient-norm clipping (0: none)."""
+    normalize_advantage: bool = True
+    """Normalise the advantages of each minibatch to mean 0 and standard deviation 1."""
+    hidden: tuple[int, ...] = (64, 64)
+    """Hidden layer sizes of the policy network and, separately, of the value network (tanh)."""
+    log_std_init: float = 0.0
+    """Box environment actions: the initial log standard deviation of the Gaussian
+    before squashing (a learned parameter per action dimension)."""
+    device: Literal["cpu", "cuda", "auto"] = "cpu"
+    """Torch device; auto uses a GPU when there is one."""
+
+
+@dataclass(frozen=True)
 class QuantumConfig:
     """Quantum action selection (Algorithm 2); the noise level p follows the explore schedule."""
 
@@ -340,6 +379,8 @@ class Config:
     """The learner."""
     dqn: DQNConfig = field(default_factory=DQNConfig)
     """Double DQN (agent.kind: dqn)."""
+    ppo: PPOConfig = field(default_factory=PPOConfig)
+    """PPO (agent.kind: ppo)."""
     explore: ExploreConfig = field(default_factory=ExploreConfig)
     """The action selector."""
     bonus: BonusConfig = field(default_factory=BonusConfig)

@@ -72,11 +72,12 @@ def prepare(config: Config, env: Any = None) -> Prepared:
     if env is None:
         env = make_env(config.env.id, config.env.kwargs)
     view = describe(env)
-    model = view.model if config.agent.kind == "dqn" else require_model(env, config.env.id)
-    if config.agent.kind == "dqn" and view.label_noise > 0:
+    deep = config.agent.kind in ("dqn", "ppo")
+    model = view.model if deep else require_model(env, config.env.id)
+    if deep and view.label_noise > 0:
         raise ConfigError(
             f"environment {config.env.id!r} has label_noise {view.label_noise}: noisy safety labels are "
-            "simulated by the tabular learner only (agent.kind: dqn does not honour them)"
+            f"simulated by the tabular learner only (agent.kind: {config.agent.kind} does not honour them)"
         )
     if model is not None and config.train.eval_episodes != type(config.train)().eval_episodes:
         raise ConfigError(
@@ -141,6 +142,10 @@ def prepare(config: Config, env: Any = None) -> Prepared:
         from deepqsq.deep.runner import DQNRunner
 
         runner = DQNRunner(env, task, config, selector)
+    elif config.agent.kind == "ppo":
+        from deepqsq.ppo.runner import PPORunner
+
+        runner = PPORunner(env, task, config)  # samples its policy (deepqsq.explore.explorer)
     else:
         runner = TabularRunner(model, task, config, selector, label_noise=view.label_noise)
     return Prepared(config=config, env=env, model=model, task=task, runner=runner)

@@ -1,0 +1,18 @@
+"""PPO over the product (agent.kind: ppo), on torchrl's clipped loss and GAE.
+
+One file per idea:
+
+* :mod:`deepqsq.ppo.config`: the ``ppo`` section's ranges and the keys PPO refuses;
+* :mod:`deepqsq.ppo.policy`: the policy heads (masked categorical over the
+  environment's actions and the ε-actions; squashed Gaussian for a Box environment
+  action beside a categorical choice among move and ε-actions) and the value network;
+* :mod:`deepqsq.ppo.rollout`: rollout storage and GAE with the product's per-step
+  discount (Eq. 12);
+* :mod:`deepqsq.ppo.update`: the epochs of minibatch steps on torchrl's ``ClipPPOLoss``;
+* :mod:`deepqsq.ppo.run_state`: one run (environment copies, networks, storage,
+  learned safety values, random stream) and its checkpoint;
+* :mod:`deepqsq.ppo.runner`: :class:`~deepqsq.ppo.runner.PPORunner`, the
+  :class:`~deepqsq.learners.base.Learner` the trainer drives.
+
+Importing this package loads nothing heavy (torch comes with the submodules).
+"""

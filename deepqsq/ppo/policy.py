@@ -1,0 +1,106 @@
+"""PPO's networks: the policy head over product actions and the value network.
+
+Product actions are the environment's ``A`` actions followed by the automaton's
+``k`` ε-actions; the available ones are the product's mask ``U(x)``
+(:meth:`~deepqsq.product.vector.VectorProduct.action_mask`).
+
+* :class:`CategoricalPolicy`: logits over all ``A + k`` product actions; the
+  distribution is torchrl's ``MaskedCategorical`` over ``U(x)``. The logits are
+  ``f_theta(x) + offset`` where ``offset`` is a constant input per state (learned
+  safety values, docs/ppo.md "Safety values on the policy"; zeros without them).
+* The value network is a separate MLP ``V_phi(x)`` (as Stable-Baselines3's
+  ``MlpPolicy`` for PPO: no shared layers, tanh, orthogonal initialisation).
+
+Both are wrapped for torchrl's ``ClipPPOLoss`` by :func:`torchrl_modules`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import torch
+from torch import nn
+
+
+def mlp(n_in: int, hidden: Sequence[int], n_out: int, out_gain: float) -> nn.Sequential:
+    """A tanh MLP with orthogonal weights (gain sqrt(2) on hidden layers, ``out_gain``
+    on the last) and zero biases, as Stable-Baselines3 initialises PPO's networks.
+    """
+    layers: list[nn.Module] = []
+    last = n_in
+    for h in hidden:
+        layer = nn.Linear(last, h)
+        nn.init.orthogonal_(layer.weight, gain=math.sqrt(2))
+        nn.init.zeros_(layer.bias)
+        layers += [layer, nn.Tanh()]
+        last = h
+    out = nn.Linear(last, n_out)
+    nn.init.orthogonal_(out.weight, gain=out_gain)
+    nn.init.zeros_(out.bias)
+    layers.append(out)
+    return nn.Sequential(*layers)
+
+
+class CategoricalPolicy(nn.Module):
+    """Logits ``f_theta(x) + offset`` over the ``n_actions`` product actions.
+
+    Args:
+        obs_dim: Network input size (the product's flattened observation).
+        n_actions: Product actions (environment actions, then ε-actions).
+        hidden: Hidden layer sizes.
+
+    """
+
+    def __init__(self, obs_dim: int, n_actions: int, hidden: Sequence[int]) -> None:
+        super().__init__()
+        self.net = mlp(obs_dim, hidden, n_actions, 0.01)
+
+    def forward(self, obs: torch.Tensor, offset: torch.Tensor) -> torch.Tensor:
+        return self.net(obs) + offset
+
+
+def masked_log_probs(logits: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
+    """``log pi(u | x)`` over the available actions ``mask`` (``-inf`` elsewhere):
+    the log-probabilities of ``MaskedCategorical(logits, mask)``.
+    """
+    return torch.log_softmax(logits.masked_fill(~mask, float("-inf")), dim=-1)
+
+
+def value_net(obs_dim: int, hidden: Sequence[int]) -> nn.Sequential:
+    """``V_phi(x)``: a tanh MLP with one output."""
+    return mlp(obs_dim, hidden, 1, 1.0)
+
+
+def torchrl_modules(policy: nn.Module, critic: nn.Module, box: bool = False):
+    """The policy as a torchrl ``ProbabilisticActor`` and the value network as a
+    ``ValueOperator`` (input keys ``observation``, ``offset``, ``mask``; the action
+    under ``action`` and its log-probability under ``action_log_prob``).
+
+    Args:
+        policy: :class:`CategoricalPolicy` or, with ``box``,
+            :class:`~deepqsq.ppo.gaussian.SquashedGaussianPolicy`.
+        critic: The value network.
+        box: A Box environment action (the composite distribution of
+            :mod:`deepqsq.ppo.gaussian`).
+
+    """
+    from tensordict.nn import TensorDictModule
+    from torchrl.modules import MaskedCategorical, ProbabilisticActor, ValueOperator
+
+    if box:
+        from deepqsq.ppo.gaussian import MoveOrEpsilon
+
+        module = TensorDictModule(policy, in_keys=["observation", "offset"], out_keys=["logits", "loc", "scale"])
+        actor = ProbabilisticActor(
+            module,
+            in_keys=["logits", "mask", "loc", "scale"],
+            distribution_class=MoveOrEpsilon,
+            return_log_prob=True,
+        )
+    else:
+        module = TensorDictModule(policy, in_keys=["observation", "offset"], out_keys=["logits"])
+        actor = ProbabilisticActor(
+            module, in_keys=["logits", "mask"], distribution_class=MaskedCategorical, return_log_prob=True
+        )
+    return actor, ValueOperator(critic, in_keys=["observation"])

@@ -1,0 +1,281 @@
+"""One PPO run: its environment copies, networks, rollout, safety model and random
+stream, one vector step of collection, and its checkpoint form.
+
+Randomness, per vector step: one uniform per copy for the explorer's draw, then the
+product step's draws, all from the run's own generator (which also draws the
+minibatch permutations of the update). Network initialisation is seeded by the run's
+seed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from deepqsq.deep.run_state import (
+    ACCEPTING,
+    DISC_RETURN,
+    ENV_STEPS,
+    N_ACC,
+    RETURN,
+    ROUNDS,
+    STEPS,
+    UNSAFE,
+    VALUE,
+    VIOLATION_STEPS,
+)
+from deepqsq.errors import ConfigError
+from deepqsq.learners.scoring import eq25_scores
+from deepqsq.ppo.policy import CategoricalPolicy, masked_log_probs, torchrl_modules, value_net
+from deepqsq.ppo.rollout import Rollout
+from deepqsq.product.batch_env import make_batch_env
+from deepqsq.product.vector import VectorProduct
+from deepqsq.rng import make_generator
+
+
+class PPORun:
+    """The state of one run.
+
+    Args:
+        env: The made environment (copied ``ppo.n_envs`` times).
+        task: The task.
+        config: The configuration.
+        seed: The run's seed.
+        device: Where the networks live.
+        explorer: Draws the actions from the policy's probabilities
+            (:class:`~deepqsq.explore.explorer.Explorer`).
+
+    Raises:
+        ConfigError: Learned safety values on an environment without geometry.
+
+    """
+
+    def __init__(self, env, task, config, seed: int, device: torch.device, explorer) -> None:
+        from torchrl.objectives import ClipPPOLoss
+
+        p = config.ppo
+        self.cfg = p
+        self.device = device
+        self.explorer = explorer
+        self.rng = make_generator(seed)
+        self.env = make_batch_env(env, task, p.n_envs)
+        self.product = VectorProduct(self.env, task)
+        self.box = False
+        torch.manual_seed(seed)
+        self.policy = CategoricalPolicy(self.product.obs_dim, self.product.n_actions, p.hidden).to(device)
+        self.critic = value_net(self.product.obs_dim, p.hidden).to(device)
+        self.actor, value_op = torchrl_modules(self.policy, self.critic, box=self.box)
+        self.loss = ClipPPOLoss(
+            self.actor,
+            value_op,
+            clip_epsilon=p.clip,
+            entropy_coeff=p.entropy_coef,
+            critic_coeff=p.value_coef,
+            loss_critic_type="l2",
+            normalize_advantage=p.normalize_advantage,
+        )
+        self.params = [*self.policy.parameters(), *self.critic.parameters()]
+        self.opt = torch.optim.Adam(self.params, lr=p.lr, eps=1e-5)
+        self.rollout = Rollout(p.rollout_steps, self.env.n, self.product.obs_dim, self.product.n_actions)
+        sc = config.safety
+        self.safety = None
+        if sc.enabled and self.env.kind not in ("grid", "continuous"):
+            raise ConfigError(
+                "safety.enabled: learned safety values need a grid or the navigation world "
+                f"(this environment is {self.env.kind!r}); set safety.enabled=false"
+            )
+        if sc.enabled and sc.observed and self.env.kind != "grid":
+            raise ConfigError(
+                "safety.observed: observed safety statuses are kept per cell of a grid world "
+                f"(this environment is {self.env.kind!r}); set safety.observed=false"
+            )
+        if sc.enabled:
+            from deepqsq.deep.safety import LearnedSafety
+
+            self.safety = LearnedSafety(
+                self.env,
+                sc.network_hidden,
+                sc.network_lr,
+                sc.mixture_components,
+                sc.samples,
+                sc.refresh_interval,
+                device,
+                seed,
+                observed=sc.observed,
+            )
+        self.beta = float(sc.beta) if sc.enabled else 0.0
+        n = self.env.n
+        self.active = np.zeros(n, dtype=bool)
+        self.acc = np.zeros(N_ACC)
+        self.disc = np.ones(n)
+        self.violated = np.zeros(n, dtype=bool)
+        self.env_steps = 0
+        self.vector_steps = 0
+        self.updates = 0
+        self.ep = np.zeros((n, 3))
+        """``train.autoreset``: each copy's running episode (product steps, env steps, reward)."""
+        self.started = False
+        self.last_update: dict[str, float] = {}
+
+    # ------------------------------------------------------------ the policy
+    def offset(self, env=None, generator: torch.Generator | None = None) -> np.ndarray:
+        """float32 ``(n, U)``: what the learned safety values add to the logits,
+        ``beta Q_s(s, a)`` for environment actions and ``beta u_s(s)`` for ε-actions
+        (Eq. 25 applied to the logits, docs/ppo.md); zeros without safety values.
+        """
+        env = self.env if env is None else env
+        n, width = env.n, self.product.n_actions
+        if self.safety is None or self.beta <= 0:
+            return np.zeros((n, width), dtype=np.float32)
+        qs, u = self.safety.values(env, generator)
+        return eq25_scores(np.zeros((n, width)), qs, u, self.beta).astype(np.float32)
+
+    @torch.no_grad()
+    def log_probs(self, obs: np.ndarray, mask: np.ndarray, offset: np.ndarray | None = None) -> np.ndarray:
+        """float64 ``(n, U)``: ``log pi(u | x)`` of the policy network (with ``offset``
+        added to its logits; default none), ``-inf`` where ``mask`` is False.
+        """
+        o = torch.as_tensor(obs, device=self.device)
+        off = torch.zeros((len(obs), self.product.n_actions), device=self.device) if offset is None else offset
+        off = torch.as_tensor(off, device=self.device)
+        logits = self.policy(o, off)
+        return masked_log_probs(logits, torch.as_tensor(mask, device=self.device)).double().cpu().numpy()
+
+    @torch.no_grad()
+    def value(self, obs: np.ndarray) -> np.ndarray:
+        """float ``(n,)``: ``V_phi(x)``."""
+        return self.critic(torch.as_tensor(obs, device=self.device)).squeeze(-1).cpu().numpy()
+
+    # ------------------------------------------------------------ collection
+    def collect_step(self):
+        """Advance every active copy by one product step and store it in the rollout.
+
+        Returns:
+            The :class:`~deepqsq.product.vector.VectorStep` and the rows that were active.
+
+        """
+        prod, env = self.product, self.env
+        obs = prod.observe()
+        mask = prod.action_mask()
+        offset = self.offset()
+        probs = np.exp(self.log_probs(obs, mask, offset))
+        choice = self.explorer.choose(probs, mask, self.rng.random((env.n, self.explorer.n_uniforms)))
+        actions = np.maximum(choice.actions, 0)
+        before = env.snapshot() if self.safety is not None else None
+        active = self.active.copy()
+        out = prod.step(actions, active, self.rng)
+        move = out.valid & ~out.epsilon
+        self.rollout.add(
+            obs=obs,
+            next_obs=prod.observe(),
+            mask=mask,
+            offset=offset,
+            action=actions,
+            log_prob=np.log(np.maximum(choice.prob, 1e-38)),
+            reward=out.reward,
+            discount=out.discount,
+            done=out.terminated | out.truncated,
+            terminated=out.terminated,
+            valid=active & (choice.actions >= 0),
+            env_move=move & active,
+            safe_next=(~env.unsafe()).astype(np.float32),
+            **self._displacement(before),
+        )
+        rows = np.flatnonzero(active)
+        if self.safety is not None and self.safety.observed:
+            self.safety.see(env.state[rows], ~env.unsafe()[rows])
+        self._count(out, rows, active, move[rows])
+        return out, rows
+
+    def _displacement(self, before: dict | None) -> dict[str, np.ndarray]:
+        """What the safety networks learn from: the displacement class on grids, the
+        displacement vector in the navigation world.
+        """
+        n = self.env.n
+        disp, cls = np.zeros((n, 2), np.float32), np.zeros(n, np.int64)
+        if before is not None and self.env.kind == "grid":
+            cls = self.env.displacement_class(before["state"], self.env.state)
+        elif before is not None and self.env.kind == "continuous":
+            disp = (self.env.pos - before["pos"]).astype(np.float32)
+        return {"displacement": disp, "disp_class": cls}
+
+    def _count(self, out, rows: np.ndarray, active: np.ndarray, move: np.ndarray) -> None:
+        """The episode metrics: totals over the run's copies (as the DQN runner counts)."""
+        acc = self.acc
+        acc[RETURN] += out.reward[rows].sum()
+        acc[DISC_RETURN] += (self.disc[rows] * out.reward[rows]).sum()
+        self.disc[rows] *= out.discount[rows]
+        acc[STEPS] += len(rows)
+        acc[ENV_STEPS] += int(move.sum())
+        acc[UNSAFE] += int(out.unsafe.sum())
+        acc[ROUNDS] += int(out.round_completed.sum())
+        acc[ACCEPTING] += int(out.accepting.sum())
+        acc[VIOLATION_STEPS] += int((out.violated & active).sum())
+        self.violated = out.violated.copy()
+        self.active &= ~(out.terminated | out.truncated)
+        self.env_steps += int(move.sum())
+        self.vector_steps += 1
+
+    # ------------------------------------------------------------ episodes
+    def reset(self, keep_going: bool = False) -> None:
+        """Start an episode: every copy anew (its last stored step ends its trajectory),
+        accumulators cleared; ``keep_going`` (``train.autoreset`` after the first
+        episode): the copies go on, only the sums restart.
+        """
+        self.acc[:] = 0.0
+        self.disc[:] = 1.0
+        if not keep_going:
+            self.restart_rows(np.arange(self.env.n))
+            self.violated[:] = False
+            self.started = True
+        self.acc[VALUE] = float(self.value(self.product.observe()).mean())
+
+    def restart_rows(self, rows: np.ndarray) -> None:
+        """Start the copies ``rows`` anew (their trajectories in the rollout end)."""
+        self.rollout.cut(rows)
+        self.product.reset(rows, self.rng)
+        self.active[rows] = True
+        self.ep[rows] = 0.0
+        self.disc[rows] = 1.0
+        if self.safety is not None and self.safety.observed:
+            self.safety.see(self.env.state[rows], ~self.env.unsafe()[rows])
+
+    # ------------------------------------------------------------ checkpoints
+    def state_dict(self) -> dict:
+        """Everything needed to continue exactly."""
+        return {
+            "rng": self.rng.bit_generator.state,
+            "env": self.env.snapshot(),
+            "e": self.product.e.copy(),
+            "tphi": self.product.tphi.copy(),
+            "policy": self.policy.state_dict(),
+            "critic": self.critic.state_dict(),
+            "opt": self.opt.state_dict(),
+            "rollout": self.rollout.state_dict(),
+            "safety": None if self.safety is None else self.safety.state_dict(),
+            "active": self.active.copy(),
+            "acc": self.acc.copy(),
+            "disc": self.disc.copy(),
+            "violated": self.violated.copy(),
+            "counters": (self.env_steps, self.vector_steps, self.updates),
+            "episodes": (self.ep.copy(), self.started),
+        }
+
+    def load_state_dict(self, s: dict) -> None:
+        """Restore :meth:`state_dict`."""
+        self.rng.bit_generator.state = s["rng"]
+        self.env.restore(s["env"])
+        self.product.e[...] = s["e"]
+        self.product.tphi[...] = s["tphi"]
+        self.policy.load_state_dict(s["policy"])
+        self.critic.load_state_dict(s["critic"])
+        self.opt.load_state_dict(s["opt"])
+        self.rollout.load_state_dict(s["rollout"])
+        if self.safety is not None:
+            self.safety.load_state_dict(s["safety"])
+        self.active[...] = s["active"]
+        self.acc[...] = s["acc"]
+        self.disc[...] = s["disc"]
+        self.violated[...] = s["violated"]
+        self.env_steps, self.vector_steps, self.updates = s["counters"]
+        self.ep[...], self.started = s["episodes"]

@@ -1,0 +1,189 @@
+"""PPO over the product: config validation, GAE by hand, the explorer, training,
+resume, and (slow) learning on the 20 x 20 grid and the navigation world."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from deepqsq.config import load_config
+from deepqsq.errors import ConfigError
+from deepqsq.training.run import train
+
+ROOT = Path(__file__).resolve().parents[1]
+TINY = [
+    "agent.kind=ppo",
+    "train.runs=1",
+    "train.episodes=4",
+    "train.steps_per_episode=30",
+    "ppo.n_envs=4",
+    "ppo.rollout_steps=16",
+    "ppo.minibatch_size=16",
+    "train.plots=false",
+]
+
+
+# ------------------------------------------------------------------ config
+@pytest.mark.parametrize(
+    "overrides, message",
+    [
+        (["ppo.clips=0.1"], "unknown key ppo.clips (did you mean ppo.clip?)"),
+        (["ppo.epochs=two"], "ppo.epochs = 'two' must be an integer"),
+        (["ppo.clip=1.5"], "ppo.clip = 1.5 must lie in (0, 1)"),
+        (["ppo.gae_lambda=-0.1"], "ppo.gae_lambda = -0.1 must lie in [0, 1]"),
+        (["ppo.value_coef=0"], "ppo.value_coef = 0.0 must be positive"),
+        (["ppo.hidden=[]"], "ppo.hidden needs at least one layer"),
+        (["ppo.device=tpu"], "ppo.device = 'tpu'; choose one of cpu, cuda, auto"),
+        (
+            ["ppo.rollout_steps=4", "ppo.n_envs=2", "ppo.minibatch_size=16"],
+            "ppo.minibatch_size = 16 is more than a rollout holds (ppo.rollout_steps x ppo.n_envs = 8)",
+        ),
+        (["agent.kind=ppo", "agent.counterfactual=true"], "agent.counterfactual = True is not used by agent.kind: ppo"),
+        (["agent.kind=ppo", "explore.kind=boltzmann"], "explore.kind = boltzmann is not used by agent.kind: ppo"),
+        (["agent.kind=ppo", "agent.alpha=0.5"], "agent.alpha = 0.5 is not used by agent.kind: ppo"),
+        (["agent.kind=ppo", "bonus.kind=rnd"], "bonus.kind = rnd is not used by agent.kind: ppo"),
+        (["agent.kind=ppo", "dqn.n_step=3"], None),  # the dqn section is not read, not refused
+        (["agent.kind=ppo", "safety.network_lr=0.01"], None),  # learned safety values are read
+        (["safety.network_lr=0.01"], "it applies to agent.kind: dqn or ppo"),
+    ],
+)
+def test_config_errors_are_one_line_and_name_the_key(overrides, message):
+    if message is None:
+        load_config(None, overrides)
+        return
+    with pytest.raises(ConfigError) as err:
+        load_config(None, overrides)
+    text = str(err.value)
+    assert message in text
+    assert "\n" not in text
+
+
+def test_bad_ppo_key_through_the_cli_exits_2(capsys):
+    from deepqsq.cli import main
+
+    code = main(["train", "--set", "agent.kind=ppo", "--set", "ppo.epochs=0", "--out", "unused"])
+    assert code == 2
+    assert "ppo.epochs = 0 must be at least 1" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------------ GAE
+def test_gae_with_a_discount_per_step_matches_a_hand_computation():
+    from deepqsq.ppo.rollout import gae
+
+    # Two copies, four steps. Copy 0: accepting step at t=1 (discount r_F = 0.9, reward
+    # 0.1), cut (truncated) after t=2, so t=2 bootstraps from next_value and t=3 starts
+    # afresh. Copy 1: terminal at t=1 (no bootstrap), then a new trajectory.
+    reward = torch.tensor([[0.0, 0.0], [0.1, 0.0], [0.0, 0.0], [0.1, 0.0]])
+    discount = torch.tensor([[0.99, 0.99], [0.9, 0.99], [0.99, 0.99], [0.9, 0.99]])
+    value = torch.tensor([[0.5, 0.2], [0.4, 0.3], [0.6, 0.1], [0.7, 0.2]])
+    next_value = torch.tensor([[0.4, 0.3], [0.6, 0.9], [0.8, 0.2], [0.3, 0.5]])
+    done = torch.tensor([[False, False], [False, True], [True, False], [False, False]])
+    terminated = torch.tensor([[False, False], [False, True], [False, False], [False, False]])
+    lam = 0.8
+    # by hand, copy 0 (trajectory t=0..2 ends by a cut; t=3 alone)
+    d00 = 0.0 + 0.99 * 0.4 - 0.5
+    d01 = 0.1 + 0.9 * 0.6 - 0.4
+    d02 = 0.0 + 0.99 * 0.8 - 0.6
+    d03 = 0.1 + 0.9 * 0.3 - 0.7
+    a02 = d02
+    a01 = d01 + 0.9 * lam * a02
+    a00 = d00 + 0.99 * lam * a01
+    a03 = d03
+    # copy 1 (t=0..1 ends terminal: no bootstrap at t=1; t=2..3 a new trajectory)
+    d10 = 0.0 + 0.99 * 0.3 - 0.2
+    d11 = 0.0 - 0.3
+    d12 = 0.0 + 0.99 * 0.2 - 0.1
+    d13 = 0.0 + 0.99 * 0.5 - 0.2
+    a11 = d11
+    a10 = d10 + 0.99 * lam * a11
+    a13 = d13
+    a12 = d12 + 0.99 * lam * a13
+    expected = torch.tensor([[a00, a10], [a01, a11], [a02, a12], [a03, a13]])
+    adv, target = gae(reward, discount, value, next_value, done, terminated, lam)
+    assert torch.allclose(adv, expected, atol=1e-6)
+    assert torch.allclose(target, expected + value, atol=1e-6)
+
+
+# ------------------------------------------------------------------ explorer
+def test_categorical_explorer_draws_the_masked_distribution_and_reports_its_probability():
+    from deepqsq.explore.explorer import CategoricalExplorer, Explorer
+
+    ex = CategoricalExplorer()
+    assert isinstance(ex, Explorer) and ex.takes == "probabilities"
+    probs = np.array([0.2, 0.5, 0.1, 0.2])
+    mask = np.array([True, True, False, True])
+    rng = np.random.default_rng(0)
+    n = 200_000
+    choice = ex.choose(np.tile(probs, (n, 1)), np.tile(mask, (n, 1)), rng.random((n, 1)))
+    want = np.where(mask, probs, 0) / probs[mask].sum()
+    freq = np.bincount(choice.actions, minlength=4) / n
+    assert np.abs(freq - want).max() < 0.005
+    assert np.allclose(choice.prob, want[choice.actions])
+    # no action available: -1 with probability 0
+    empty = ex.choose(np.ones((1, 3)), np.zeros((1, 3), dtype=bool), np.zeros((1, 1)))
+    assert empty.actions[0] == -1 and empty.prob[0] == 0
+    # a uniform at the top never lands on a masked action
+    top = ex.choose(probs[None], mask[None], np.full((1, 1), np.nextafter(1.0, 0)))
+    assert top.actions[0] == 3
+
+
+# ------------------------------------------------------------------ training
+def test_ppo_trains_through_deepqsq_train_and_is_evaluated_exactly(tmp_path):
+    from deepqsq.api import train as api_train
+
+    result = api_train(ROOT / "configs" / "deep" / "grid20_ppo.yaml", tmp_path / "run", overrides=TINY)
+    summary = result.summary
+    assert summary["episodes_done"] == 4
+    assert "max_expected_rounds" in summary and "safe_horizon_metrics_mean" in summary
+    assert (tmp_path / "run" / "metrics.csv").exists()
+
+
+def test_update_changes_the_policy_and_log_probs_are_normalised(tmp_path):
+    from deepqsq.training.run import prepare
+
+    config = load_config(ROOT / "configs" / "deep" / "grid20_ppo.yaml", TINY)
+    runner = prepare(config).runner
+    run = runner.state[0]
+    runner.begin_episode(1)
+    before = [p.detach().clone() for p in run.policy.parameters()]
+    runner.advance(16)  # exactly one full rollout
+    assert run.updates == 1 and run.rollout.t == 0
+    assert any(not torch.equal(a, b) for a, b in zip(before, run.policy.parameters(), strict=True))
+    s = np.arange(10)
+    e = np.zeros(10, dtype=np.int64)
+    logp = runner.q_values(0, s, e)
+    assert np.allclose(np.exp(logp).sum(axis=1), 1.0, atol=1e-5)
+
+
+def test_ppo_resume_equals_uninterrupted(tmp_path, monkeypatch):
+    from deepqsq.training import trainer as trainer_mod
+    from deepqsq.training.trainer import Interrupted, Trainer
+
+    config = load_config(None, [*TINY, "train.episodes=4", "train.steps_per_episode=40"])
+    full = train(config, tmp_path / "full", progress=False)
+    monkeypatch.setattr(trainer_mod, "CHUNK", 15)
+    original = trainer_mod.Trainer._loop
+    calls = {"n": 0}
+
+    def stopping_loop(self, bar):
+        advance = self.runner.advance
+
+        def counted(n):
+            advance(n)
+            calls["n"] += 1
+            if calls["n"] == 5:  # mid-rollout and mid-episode
+                self._stop = True
+
+        self.runner.advance = counted
+        return original(self, bar)
+
+    monkeypatch.setattr(trainer_mod.Trainer, "_loop", stopping_loop)
+    with pytest.raises(Interrupted):
+        train(config, tmp_path / "cut", progress=False)
+    monkeypatch.setattr(trainer_mod.Trainer, "_loop", original)
+    resumed = train(config, tmp_path / "cut", progress=False, resume=Trainer.read_checkpoint(tmp_path / "cut"))
+    assert (tmp_path / "cut" / "metrics.csv").read_text() == (tmp_path / "full" / "metrics.csv").read_text()
+    assert resumed["policy_satisfaction"] == full["policy_satisfaction"]
