@@ -10,6 +10,9 @@ re-exported lazily:
 * :func:`deepqsq.pmax`, :func:`deepqsq.policy_satisfaction`,
   :func:`deepqsq.horizon_metrics`: exact evaluation (:mod:`deepqsq.exact`);
 * :class:`deepqsq.ExplicitMDP`: exact models (:mod:`deepqsq.models`);
+* :class:`deepqsq.QLearning`, :class:`deepqsq.DQN`, :class:`deepqsq.PPO`: learners as
+  models (learn, predict, save, load) and :func:`deepqsq.evaluate_policy`
+  (:mod:`deepqsq.agents`);
 * :func:`deepqsq.train`: a training run from Python, as ``deepqsq train`` runs it
   (:mod:`deepqsq.api`), with :class:`deepqsq.Callback` hooks and
   :class:`deepqsq.TensorBoardLogger`.
@@ -38,6 +41,10 @@ _LAZY = {
     "train": "deepqsq.api",
     "TrainingResult": "deepqsq.api",
     "Callback": "deepqsq.training.callbacks",
+    "QLearning": "deepqsq.agents",
+    "DQN": "deepqsq.agents",
+    "PPO": "deepqsq.agents",
+    "evaluate_policy": "deepqsq.agents",
     "TensorBoardLogger": "deepqsq.training.callbacks",
 }
 

@@ -77,10 +77,14 @@ class _ModelMixin:
         return ModelBatchEnv(self.model, aps, unsafe, n, np.eye(self.model.n_states, dtype=np.float32))
 
     def state_info(self, state: int) -> dict[str, Any]:
-        """The info of a single state."""
+        """The info of a single state: its labels, their bit mask, the available
+        actions and ``state``, the model state (what :meth:`deepqsq.agents.Model.predict`
+        scores when the observation is not the state index).
+        """
         return {
             "labels": self._label_tuples[state],
             "label_mask": int(self._label_mask[state]),
+            "state": int(state),
             "action_mask": self.model.available[state].copy(),
         }
 
@@ -184,6 +188,7 @@ class ModelVectorEnv(_ModelMixin, VectorEnv):
         return {
             "label_mask": self._label_mask[self.states],
             "action_mask": self.model.available[self.states],
+            "state": self.states.copy(),
         }
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):

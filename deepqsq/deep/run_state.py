@@ -264,7 +264,8 @@ class DeepRun:
         self.product.e[...] = s["e"]
         self.product.tphi[...] = s["tphi"]
         self.dqn.load_state_dict(s["dqn"])
-        self.buffer.load_state_dict(s["buffer"])
+        if s["buffer"] is not None:  # None: a saved model (deepqsq.agents), whose replay buffer is left out
+            self.buffer.load_state_dict(s["buffer"])
         if self.safety is not None:
             self.safety.load_state_dict(s["safety"])
         if self.plan is not None:

@@ -357,6 +357,13 @@ class GymBatchEnv:
     def truncated(self) -> np.ndarray:
         return self.last_truncated.copy()
 
+    def place(self, features: np.ndarray) -> None:
+        """Show the rows as being in the states with these features (float32
+        ``(n, feature_dim)``), for scoring them (:meth:`deepqsq.agents.Model.predict`);
+        the copies themselves are not moved.
+        """
+        self._feats[...] = features
+
     def resized(self, n: int) -> GymBatchEnv:
         """``n`` fresh copies from the factory."""
         if self._factory is None:

@@ -44,6 +44,11 @@ class NavBatchEnv(LabelMaskRows):
     def features(self) -> np.ndarray:
         return self.pos.astype(np.float32)
 
+    def place(self, features: np.ndarray) -> None:
+        """Put the rows at the positions ``features`` (their observations), for scoring."""
+        self.pos[...] = features
+        self._mask[...] = self.world.label_mask(self.pos)
+
     def unsafe_at(self, pos: np.ndarray) -> np.ndarray:
         """bool: positions that are unsafe (for Monte Carlo checks)."""
         return self.unsafe_of[self.world.label_mask(pos)]
