@@ -166,7 +166,7 @@ def train(
 
     overrides = list(overrides)
     if isinstance(config, Config):
-        resolved = from_dict(apply_overrides(to_dict(config), overrides)) if overrides else config
+        resolved = from_dict(apply_overrides(to_dict(config), overrides))  # validated, as a YAML file is
     elif isinstance(config, Mapping):
         resolved = from_dict(apply_overrides(dict(config), overrides))
     else:

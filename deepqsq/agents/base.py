@@ -20,7 +20,8 @@ The saved file (docs/models-api.md, "File format") is a zip archive:
   is loaded for the same environment and task;
 * ``config.yaml``: the resolved configuration (``deepqsq train`` reads it as it is);
 * ``state.pt``: ``torch.save`` of the learner's state (its networks as torch
-  ``state_dict`` s, its tables as arrays; the replay buffer is left out) and the
+  ``state_dict`` s, its tables as arrays; the replay buffer and the environment
+  copies are left out) and the
   training progress, so that :meth:`Model.learn` goes on where it stopped.
 """
 
@@ -242,6 +243,7 @@ class Model:
                 self.out_dir,
                 dump_yaml(self.config),
                 checkpoint_every=self.config.train.checkpoint_every,
+                checkpoints=False,
                 evaluate=Evaluation(self.learner, self.config).periodic,
                 eval_every=self.config.train.eval_every,
                 evaluation_columns=COLUMNS,
@@ -478,6 +480,7 @@ class Model:
             self.out_dir,
             dump_yaml(self.config),
             checkpoint_every=self.config.train.checkpoint_every,
+            checkpoints=False,
             evaluate=Evaluation(self.learner, self.config).periodic,
             eval_every=self.config.train.eval_every,
             evaluation_columns=COLUMNS,
@@ -486,12 +489,15 @@ class Model:
 
 
 def _without_buffers(state: dict) -> dict:
-    """The learner state without replay buffers (a deep run's ``buffer`` entry)."""
+    """The learner state without replay buffers and environment copies (a deep run's
+    ``buffer`` and ``env`` entries: the first is large, the second would pickle the
+    user's environment class into the file).
+    """
     runs = state.get("runs")
     if not isinstance(runs, list):
         return state
     out = dict(state)
-    out["runs"] = [{**r, "buffer": None} if isinstance(r, dict) and "buffer" in r else r for r in runs]
+    out["runs"] = [{**r, "buffer": None, "env": None} if isinstance(r, dict) and "buffer" in r else r for r in runs]
     return out
 
 

@@ -117,6 +117,8 @@ class Trainer:
         eval_every: Episodes between periodic evaluations (0: none).
         evaluation_columns: The columns of ``evaluations.csv``.
         info: What :meth:`Callback.on_training_start` receives (config, learner, ...).
+        checkpoints: Write ``checkpoint.pkl`` (False: a model of :mod:`deepqsq.agents`,
+            which is saved by its own ``save``; Ctrl-C then just stops).
 
     """
 
@@ -134,6 +136,7 @@ class Trainer:
         eval_every: int = 0,
         evaluation_columns: Sequence[str] = (),
         info: RunInfo | None = None,
+        checkpoints: bool = True,
     ) -> None:
         self.runner = runner
         self.episodes = episodes
@@ -147,6 +150,7 @@ class Trainer:
         self.eval_every = eval_every
         self.evaluation_columns = tuple(evaluation_columns)
         self.info = info
+        self.checkpoints = checkpoints
         self.progress = Progress()
         self._stop = False
 
@@ -156,7 +160,9 @@ class Trainer:
         return self.out / "checkpoint.pkl"
 
     def write_checkpoint(self) -> None:
-        """Atomically pickle the runner and the progress."""
+        """Atomically pickle the runner and the progress (unless ``checkpoints`` is off)."""
+        if not self.checkpoints:
+            return
         blob = {
             "version": CHECKPOINT_VERSION,
             "config": self.config_text,
