@@ -269,3 +269,47 @@ def test_readme_own_env_example_runs(tmp_path, monkeypatch):
     assert dqn_eval.success_rate.estimate >= 0.9
     assert dqn_eval.violation_rate.estimate <= 0.05
     assert (tmp_path / "ledge.zip").exists()
+
+
+# ------------------------------------------------------------ configs and CLI
+def test_a_config_file_maps_onto_its_model_and_the_cli_saves_one(tmp_path):
+    """``deepqsq train --save-model`` writes the model ``from_config`` would build and
+    train: the same class, config and, with the same seed, the same greedy actions."""
+    from deepqsq.cli import main
+
+    m = deepqsq.agents.from_config(ROOT / QUICK, steps_per_episode=100, episodes=50)
+    assert isinstance(m, deepqsq.QLearning) and m.config.agent.planning_sweeps == 2
+    m.learn(50 * 100)
+    out, path = tmp_path / "run", tmp_path / "q.zip"
+    rc = main(
+        [
+            "train",
+            str(ROOT / QUICK),
+            "--out",
+            str(out),
+            "--quiet",
+            "--save-model",
+            str(path),
+            "--set",
+            "train.runs=1",
+            "--set",
+            "train.episodes=50",
+            "--set",
+            "train.steps_per_episode=100",
+        ]
+    )
+    assert rc == 0 and path.exists()
+    cli = deepqsq.QLearning.load(path)
+    assert cli.config.agent == m.config.agent and cli.config.train.episodes == 50
+    prod = _product(m)
+    live = np.flatnonzero(prod.env_state >= 0)
+    auto = m.task.automaton
+    obs = {
+        "env": prod.env_state[live],
+        "automaton": auto.q[prod.eldgba[live]],
+        "frontier": auto.frontier_bits[prod.eldgba[live]],
+    }
+    info = {"state": prod.env_state[live]}
+    assert np.array_equal(cli.predict(obs, info)[0], m.predict(obs, info)[0])
+    assert main(["train", str(ROOT / QUICK), "--save-model", str(tmp_path / "x.zip")]) == 2
+    assert not (tmp_path / "x.zip").exists()

@@ -183,8 +183,11 @@ class Model:
     def _prepare(self, config) -> None:
         from deepqsq.training.run import prepare
 
-        prep = prepare(config, self._env)
-        self.config, self._prep = config, prep
+        self._adopt(prepare(config, self._env))
+
+    def _adopt(self, prep) -> None:
+        """Take over what :func:`~deepqsq.training.run.prepare` built."""
+        self.config, self._prep = prep.config, prep
         self.env = prep.env
         self.task = prep.task
         self.learner = prep.runner
@@ -200,6 +203,21 @@ class Model:
     def num_env_steps(self) -> int:
         """Environment steps trained so far (ε-moves do not count)."""
         return 0 if self._trainer is None else int(sum(self._trainer.progress.env_steps))
+
+    @classmethod
+    def from_prepared(cls, prep, out_dir: str | os.PathLike) -> Model:
+        """The model of a run ``deepqsq train`` made (``train.runs`` 1): what
+        ``deepqsq train --save-model`` saves.
+        """
+        from deepqsq.config import to_dict
+
+        if prep.config.train.runs != 1:
+            raise ConfigError(f"train.runs = {prep.config.train.runs}: a model file holds one run")
+        model = cls.__new__(cls)
+        model._document, model._env = to_dict(prep.config), prep.env
+        model.out_dir, model._planned, model._trainer = Path(out_dir), None, None
+        model._adopt(prep)
+        return model
 
     # ----------------------------------------------------------- learn
     def learn(self, total_env_steps: int, callbacks: Sequence[Any] = (), progress_bar: bool = False) -> Model:
@@ -497,7 +515,8 @@ def _without_buffers(state: dict) -> dict:
     if not isinstance(runs, list):
         return state
     out = dict(state)
-    out["runs"] = [{**r, "buffer": None, "env": None} if isinstance(r, dict) and "buffer" in r else r for r in runs]
+    dropped = ("buffer", "env")
+    out["runs"] = [{**r, **{k: None for k in dropped if k in r}} if isinstance(r, dict) else r for r in runs]
     return out
 
 

@@ -1,5 +1,7 @@
 """The model classes: one per learner, each a :class:`~deepqsq.agents.base.Model`
-naming its learner and the configuration section it owns.
+naming its learner and the configuration section it owns, registered by its
+``agent.kind`` (:func:`register_model`), so that a configuration file maps one to one
+onto a model (:func:`from_config`, ``deepqsq train --save-model``).
 """
 
 from __future__ import annotations
@@ -46,3 +48,52 @@ class PPO(Model):
         p /= p.sum(axis=1, keepdims=True)
         u = rng.random(len(p))[:, None]
         return np.minimum((p.cumsum(axis=1) < u).sum(axis=1), p.shape[1] - 1)
+
+
+MODELS: dict[str, type[Model]] = {}
+"""The model class of each ``agent.kind``."""
+
+
+def register_model(cls: type[Model]) -> type[Model]:
+    """Register a model class under its ``algorithm`` (usable as a class decorator)."""
+    MODELS[cls.algorithm] = cls
+    return cls
+
+
+for _cls in (QLearning, DQN, PPO):
+    register_model(_cls)
+
+
+def model_class(kind: str) -> type[Model]:
+    """The model class of ``agent.kind`` ``kind``.
+
+    Raises:
+        ConfigError: For a kind without a model class.
+
+    """
+    from deepqsq.errors import ConfigError
+
+    try:
+        return MODELS[kind]
+    except KeyError:
+        raise ConfigError(f"agent.kind = {kind!r} has no model class (known: {', '.join(sorted(MODELS))})") from None
+
+
+def from_config(config, env=None, **settings) -> Model:
+    """The model a configuration describes: the class of its ``agent.kind``, the
+    environment of its ``env`` section (or ``env``), its task, every other section as
+    the model's settings.
+
+    Args:
+        config: A :class:`~deepqsq.config.Config`, a YAML path or a mapping.
+        env: An environment object or factory to use instead of ``env.id``.
+        **settings: Further settings, as the model classes take them.
+
+    """
+    from deepqsq.agents.settings import base_document
+
+    doc = base_document(config)
+    kind = doc.get("agent", {}).get("kind", "tabular")
+    cls = model_class(kind)
+    env_arg = env if env is not None else doc.get("env", {}).get("id", "deepqsq/SafeAbsorbingGrid-v0")
+    return cls(env_arg, config=doc, **settings)

@@ -1,4 +1,4 @@
-"""``deepqsq train``: train the tabular safe Q-learner (Algorithm 1) from a config."""
+"""``deepqsq train``: train a learner (Algorithm 1, DQN, PPO) from a config."""
 
 from __future__ import annotations
 
@@ -28,6 +28,11 @@ def register(sub) -> None:
     p.add_argument("--json", action="store_true", help="print the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument("--print-config", action="store_true", help="print the resolved config (with docs) and exit")
+    p.add_argument(
+        "--save-model",
+        metavar="PATH",
+        help="also save the trained learner as a model file (train.runs=1), loadable by deepqsq.QLearning/DQN/PPO.load",
+    )
     p.set_defaults(run=run)
 
 
@@ -61,12 +66,18 @@ def run(args: argparse.Namespace) -> int:
             return 0
         if (out / "checkpoint.pkl").exists():
             raise UsageError(f"train: {out} already holds a run; use --resume {out} or another --out")
+    if args.save_model and config.train.runs != 1:
+        raise UsageError(f"train: --save-model saves one run; this config has train.runs={config.train.runs}")
     prep = prepare(config)  # every input problem is reported before anything is written
     try:
         summary = train(prep, out, progress=not args.quiet and sys.stderr.isatty(), resume=resume)
     except Interrupted:
         print(f"deepqsq: interrupted; checkpoint written, continue with: deepqsq train --resume {out}", file=sys.stderr)
         return 130
+    if args.save_model:
+        from deepqsq.agents import model_class
+
+        model_class(config.agent.kind).from_prepared(prep, out).save(args.save_model)
     if args.json:
         print(dumps(summary))
     else:

@@ -264,7 +264,8 @@ class PPORun:
     def load_state_dict(self, s: dict) -> None:
         """Restore :meth:`state_dict`."""
         self.rng.bit_generator.state = s["rng"]
-        self.env.restore(s["env"])
+        if s["env"] is not None:  # None: a saved model (deepqsq.agents), whose env copies start afresh
+            self.env.restore(s["env"])
         self.product.e[...] = s["e"]
         self.product.tphi[...] = s["tphi"]
         self.policy.load_state_dict(s["policy"])
