@@ -190,4 +190,4 @@ class ObservationReader:
             env_mask = self.model.available[state]
         else:
             env_mask = np.ones((n, self.n_env_actions), dtype=bool)
-        return np.concatenate([env_mask, self._eps_available[e]], axis=1)
+        return self.task.action_mask(env_mask, e)

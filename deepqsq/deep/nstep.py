@@ -157,7 +157,7 @@ class NStepQueue:
             reward=ret,
             discount=disc,
             next_obs=product.observe(e, next_features),
-            next_mask=np.concatenate([next_available, auto.eps_available[e]], axis=1),
+            next_mask=product.task.action_mask(next_available, e),
             terminal=terminal,
             env_move=np.zeros(m, dtype=bool),
             displacement=np.zeros((m, 2), np.float32),

@@ -81,7 +81,7 @@ class ModelPlan:
         s = cells[rng.integers(0, len(cells), size=n)]
         e = self.live_e[rng.integers(0, len(self.live_e), size=n)]
         obs = product.observe(e, self.env.table[s])
-        mask = np.concatenate([self.env.model.available[s], product.auto.eps_available[e]], axis=1)
+        mask = product.task.action_mask(self.env.model.available[s], e)
         return (
             torch.as_tensor(obs, device=device),
             torch.as_tensor(self.q[s, e], dtype=torch.float32, device=device),

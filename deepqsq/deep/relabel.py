@@ -71,7 +71,7 @@ def store_counterfactual(
             reward=task.reward_table[e_c, letters],
             discount=task.discount_table[e_c, letters],
             next_obs=product.observe(e1, env.features()[r]),
-            next_mask=np.concatenate([env.available()[r], auto.eps_available[e1]], axis=1),
+            next_mask=task.action_mask(env.available()[r], e1),
             terminal=task.terminal[e1],
             **_no_move(len(r)),
         )
@@ -91,7 +91,7 @@ def store_counterfactual(
                 reward=np.zeros(len(r)),
                 discount=np.full(len(r), task.gamma_F),
                 next_obs=product.observe(e1, feats[r]),
-                next_mask=np.concatenate([env_avail[r], auto.eps_available[e1]], axis=1),
+                next_mask=task.action_mask(env_avail[r], e1),
                 terminal=np.zeros(len(r), dtype=bool),
                 **_no_move(len(r)),
             )

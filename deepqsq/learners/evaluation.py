@@ -26,7 +26,7 @@ def _all_pairs(learner) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _mask(learner, s: np.ndarray, e: np.ndarray) -> np.ndarray:
-    return np.concatenate([learner.model.available[s], learner.task.automaton.eps_available[e]], axis=-1)
+    return learner.task.action_mask(learner.model.available[s], e)
 
 
 def product_scores(learner, run: int, s: np.ndarray, e: np.ndarray, safe: bool) -> np.ndarray:

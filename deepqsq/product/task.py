@@ -120,6 +120,18 @@ class Task:
             return task
         return cls(formula=task, **kwargs)
 
+    def action_mask(self, env_available: np.ndarray, e: np.ndarray | int) -> np.ndarray:
+        """``U(x)`` of Definition 4 at product states ``x = (s, e)``: the actions the
+        environment offers at ``s`` (``env_available``, bool ``(..., A)``), then the
+        ε-actions the E-LDGBA offers at ``e`` (one per limit-deterministic component).
+        The one place the product's action set is computed.
+
+        Returns:
+            bool ``(..., A + n_eps)``.
+
+        """
+        return np.concatenate([np.asarray(env_available, dtype=bool), self.automaton.eps_available[e]], axis=-1)
+
     # -------------------------------------------------------------- tables
     @cached_property
     def reward_table(self) -> np.ndarray:
