@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import pytest
 import torch
@@ -187,3 +188,142 @@ def test_ppo_resume_equals_uninterrupted(tmp_path, monkeypatch):
     resumed = train(config, tmp_path / "cut", progress=False, resume=Trainer.read_checkpoint(tmp_path / "cut"))
     assert (tmp_path / "cut" / "metrics.csv").read_text() == (tmp_path / "full" / "metrics.csv").read_text()
     assert resumed["policy_satisfaction"] == full["policy_satisfaction"]
+
+
+# ------------------------------------------------------------------ Box actions
+class PointLine(gym.Env):
+    """A point on [0, 1] moved by a Box action in [-1, 1] (0.1 per unit, a little
+    noise); ``goal`` beyond 0.85, ``hazard`` below 0.15; starts in [0.35, 0.65]; cut
+    after 40 steps."""
+
+    def __init__(self) -> None:
+        self.observation_space = gym.spaces.Box(0.0, 1.0, shape=(1,), dtype=np.float32)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+        self.x, self.t = 0.5, 0
+
+    def _labels(self):
+        return ("goal",) if self.x > 0.85 else ("hazard",) if self.x < 0.15 else ()
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.x, self.t = float(self.np_random.uniform(0.35, 0.65)), 0
+        return np.array([self.x], np.float32), {"labels": self._labels()}
+
+    def step(self, action):
+        a = float(np.clip(np.asarray(action).ravel()[0], -1, 1))
+        self.x = float(np.clip(self.x + 0.1 * a + 0.01 * self.np_random.normal(), 0.0, 1.0))
+        self.t += 1
+        return np.array([self.x], np.float32), 0.0, False, self.t >= 40, {"labels": self._labels()}
+
+
+def test_squashed_gaussian_log_prob_matches_an_independent_computation():
+    from scipy.stats import norm
+
+    from deepqsq.ppo.gaussian import MoveOrEpsilon
+
+    torch.manual_seed(0)
+    logits = torch.randn(5, 3, dtype=torch.float64)
+    mask = torch.tensor([[True, True, True], [True, False, True], [True, True, False], [True] * 3, [True] * 3])
+    loc = torch.randn(5, 2, dtype=torch.float64)
+    scale = torch.rand(5, 2, dtype=torch.float64) + 0.3
+    choice = torch.tensor([0, 2, 1, 0, 0], dtype=torch.float64)
+    z = torch.tensor([[0.3, -1.2], [5.0, 5.0], [0.0, 0.0], [2.5, -0.7], [-3.0, 0.1]], dtype=torch.float64)
+    dist = MoveOrEpsilon(logits, mask, loc, scale)
+    got = dist.log_prob(torch.cat([choice.unsqueeze(-1), z], dim=-1)).numpy()
+    for i in range(5):
+        lg = logits[i].numpy().copy()
+        m = mask[i].numpy()
+        p = np.exp(lg[m] - lg[m].max())
+        p = p / p.sum()
+        logp_choice = np.log(dict(zip(np.flatnonzero(m), p, strict=True))[int(choice[i])])
+        want = logp_choice
+        if int(choice[i]) == 0:  # the density of a = tanh(z): N(z) / (1 - tanh(z)^2)
+            zi = z[i].numpy()
+            want += (norm.logpdf(zi, loc[i].numpy(), scale[i].numpy()) - np.log(1 - np.tanh(zi) ** 2)).sum()
+        assert got[i] == pytest.approx(want, abs=1e-9)
+    # entropy: categorical entropy plus P(move) times the Gaussian's
+    probs = torch.softmax(logits.masked_fill(~mask, float("-inf")), -1)
+    cat_h = -(probs * torch.log(probs.clamp_min(1e-300))).sum(-1)
+    gauss_h = (0.5 * np.log(2 * np.pi * np.e) + torch.log(scale)).sum(-1)
+    assert torch.allclose(dist.entropy(), cat_h + probs[:, 0] * gauss_h, atol=1e-9)
+
+
+def test_box_product_env_has_a_dict_action_space_and_steps():
+    import gymnasium as gym
+
+    from deepqsq.product.env import ProductEnv
+
+    env = ProductEnv(PointLine(), "F goal & G !hazard")
+    assert isinstance(env.action_space, gym.spaces.Dict)
+    assert env.action_space["epsilon"].n == 1 + env.n_eps
+    env.reset(seed=0)
+    x0 = env.unwrapped.x
+    _, _, _, _, info = env.step({"env": np.array([1.0], np.float32), "epsilon": 0})
+    assert env.unwrapped.x > x0 + 0.05 and info["action_mask"].shape == (1 + env.n_eps,)
+    with pytest.raises(ValueError, match="mapping"):
+        env.step(0)
+
+
+def test_box_rollout_stores_the_log_prob_the_loss_recomputes(tmp_path):
+    from deepqsq.training.run import prepare
+
+    config = load_config(None, [*TINY, "safety.enabled=false", "env.id=pointline", "task.formula=F goal & G !hazard"])
+    runner = prepare(config, env=PointLine()).runner
+    run = runner.state[0]
+    assert run.box and run.product.action_dim == 1
+    runner.begin_episode(1)
+    for _ in range(3):
+        run.collect_step()
+    data = {k: torch.as_tensor(v[: run.rollout.t]) for k, v in run.rollout.data.items()}
+    obs = data["obs"].reshape(-1, data["obs"].shape[-1])
+    action = torch.cat(
+        [data["action"].reshape(-1, 1).double(), data["env_action"].reshape(-1, 1).double()], dim=-1
+    ).float()
+    td = {"observation": obs, "offset": data["offset"].reshape(obs.shape[0], -1)}
+    with torch.no_grad():
+        dist = run.actor.get_dist(
+            __import__("tensordict").TensorDict(
+                {**td, "mask": data["mask"].reshape(obs.shape[0], -1)}, batch_size=[obs.shape[0]]
+            )
+        )
+        lp = dist.log_prob(action)
+    assert torch.allclose(lp, data["log_prob"].reshape(-1), atol=1e-4)
+
+
+@pytest.mark.slow
+def test_box_gaussian_head_learns_to_reach_the_goal(tmp_path):
+    from deepqsq.training.run import prepare
+
+    torch.set_num_threads(1)
+    config = load_config(
+        None,
+        [
+            "agent.kind=ppo",
+            "env.id=pointline",
+            "task.formula=F goal & G !hazard",
+            "task.r_F=0.9",
+            "task.gamma_F=0.95",
+            "safety.enabled=false",
+            "train.runs=1",
+            "train.episodes=40",
+            "train.steps_per_episode=40",
+            "train.seed=0",
+            "train.plots=false",
+            "ppo.n_envs=16",
+            "ppo.rollout_steps=64",
+            "ppo.minibatch_size=256",
+            "ppo.lr=0.001",
+        ],
+    )
+    summary = train(prepare(config, env=PointLine()), tmp_path / "run", progress=False)
+    mc = summary["monte_carlo_mean"]
+    # a random policy (sigma = 1 before squashing) reaches the goal first in about half the episodes
+    assert mc["p_round_before_violation"] >= 0.95, mc
+
+
+def test_dqn_refuses_a_box_action_space_in_one_line():
+    from deepqsq.training.run import prepare
+
+    config = load_config(None, ["agent.kind=dqn", "safety.enabled=false", "task.formula=F goal & G !hazard"])
+    with pytest.raises(ConfigError, match="Box action space: agent.kind: dqn needs discrete actions"):
+        prepare(config, env=PointLine())

@@ -153,9 +153,12 @@ def test_any_gymnasium_env_with_labeler(formula):
         bare.reset(seed=0)
 
 
-def test_rejects_continuous_actions():
-    with pytest.raises(EnvError, match="Discrete"):
-        ProductEnv(gym.make("Pendulum-v1"), "F a")
+def test_rejects_actions_neither_discrete_nor_box():
+    base = gym.make("Pendulum-v1")
+    assert isinstance(ProductEnv(base, "F a").action_space, gym.spaces.Dict)  # Box: docs/ppo.md
+    base.unwrapped.action_space = gym.spaces.MultiDiscrete([2, 2])
+    with pytest.raises(EnvError, match="Discrete or Box"):
+        ProductEnv(base, "F a")
 
 
 @pytest.mark.parametrize("shaping", [False, True])

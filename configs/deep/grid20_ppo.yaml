@@ -1,6 +1,7 @@
 # PPO with learned safety values on the policy (docs/ppo.md) on the 20 x 20 slippery
 # grid of grid20_dqn.yaml (sideways slips: 0.85 intended, 0.075 to each side), task
-# GF goal1 & GF goal2 & G !unsafe with r_F = 0.9 and gamma_F = 0.99.
+# GF goal1 & GF goal2 & G !unsafe with r_F = 0.9 and gamma_F = 0.99. Budget: 16 envs x
+# 400 steps x 60 episodes = 384,000 env steps.
 env:
   id: deepqsq/LargeSlipperyGrid-v0
   kwargs: {size: 20, seed: 0, dynamics: sideways, p: 0.85, random_start: true, observation: rowcol}
@@ -16,7 +17,7 @@ ppo:
   rollout_steps: 128
   epochs: 4
   minibatch_size: 256
-  lr: 0.0003
+  lr: 0.001
   clip: 0.2
   gae_lambda: 0.95
   entropy_coef: 0.01
@@ -29,6 +30,6 @@ safety:
   beta: 1.0
 train:
   runs: 1
-  episodes: 40
+  episodes: 60
   steps_per_episode: 400
   seed: 0

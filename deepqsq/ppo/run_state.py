@@ -60,9 +60,16 @@ class PPORun:
         self.rng = make_generator(seed)
         self.env = make_batch_env(env, task, p.n_envs)
         self.product = VectorProduct(self.env, task)
-        self.box = False
+        self.box = self.product.action_dim > 0
         torch.manual_seed(seed)
-        self.policy = CategoricalPolicy(self.product.obs_dim, self.product.n_actions, p.hidden).to(device)
+        if self.box:  # a Box environment action: move (squashed Gaussian) or an ε-action
+            from deepqsq.ppo.gaussian import SquashedGaussianPolicy
+
+            self.policy = SquashedGaussianPolicy(
+                self.product.obs_dim, self.product.n_actions, self.product.action_dim, p.hidden, p.log_std_init
+            ).to(device)
+        else:
+            self.policy = CategoricalPolicy(self.product.obs_dim, self.product.n_actions, p.hidden).to(device)
         self.critic = value_net(self.product.obs_dim, p.hidden).to(device)
         self.actor, value_op = torchrl_modules(self.policy, self.critic, box=self.box)
         self.loss = ClipPPOLoss(
@@ -76,7 +83,9 @@ class PPORun:
         )
         self.params = [*self.policy.parameters(), *self.critic.parameters()]
         self.opt = torch.optim.Adam(self.params, lr=p.lr, eps=1e-5)
-        self.rollout = Rollout(p.rollout_steps, self.env.n, self.product.obs_dim, self.product.n_actions)
+        self.rollout = Rollout(
+            p.rollout_steps, self.env.n, self.product.obs_dim, self.product.n_actions, self.product.action_dim
+        )
         sc = config.safety
         self.safety = None
         if sc.enabled and self.env.kind not in ("grid", "continuous"):
@@ -135,11 +144,23 @@ class PPORun:
         """float64 ``(n, U)``: ``log pi(u | x)`` of the policy network (with ``offset``
         added to its logits; default none), ``-inf`` where ``mask`` is False.
         """
+        logits = self._forward(obs, offset)[0]
+        return masked_log_probs(logits, torch.as_tensor(mask, device=self.device)).double().cpu().numpy()
+
+    def _forward(self, obs: np.ndarray, offset: np.ndarray | None) -> tuple[torch.Tensor, ...]:
+        """The policy network's outputs: ``(logits,)``, or ``(logits, loc, scale)`` for Box actions."""
         o = torch.as_tensor(obs, device=self.device)
         off = torch.zeros((len(obs), self.product.n_actions), device=self.device) if offset is None else offset
-        off = torch.as_tensor(off, device=self.device)
-        logits = self.policy(o, off)
-        return masked_log_probs(logits, torch.as_tensor(mask, device=self.device)).double().cpu().numpy()
+        out = self.policy(o, torch.as_tensor(off, device=self.device))
+        return out if isinstance(out, tuple) else (out,)
+
+    @torch.no_grad()
+    def greedy_env_action(self, obs: np.ndarray) -> np.ndarray:
+        """Box actions: float ``(n, action_dim)``, the squashed mean ``tanh(mu(x))`` on the Box's scale."""
+        from deepqsq.ppo.gaussian import squash
+
+        loc = self._forward(obs, None)[1].double().cpu().numpy()
+        return squash(loc, self.env.action_low, self.env.action_high)
 
     @torch.no_grad()
     def value(self, obs: np.ndarray) -> np.ndarray:
@@ -158,12 +179,27 @@ class PPORun:
         obs = prod.observe()
         mask = prod.action_mask()
         offset = self.offset()
-        probs = np.exp(self.log_probs(obs, mask, offset))
-        choice = self.explorer.choose(probs, mask, self.rng.random((env.n, self.explorer.n_uniforms)))
+        with torch.no_grad():
+            heads = self._forward(obs, offset)
+        logp = masked_log_probs(heads[0], torch.as_tensor(mask, device=self.device)).double().cpu().numpy()
+        choice = self.explorer.choose(np.exp(logp), mask, self.rng.random((env.n, self.explorer.n_uniforms)))
         actions = np.maximum(choice.actions, 0)
+        log_prob = np.log(np.maximum(choice.prob, 1e-38))
+        extra, env_actions = {}, None
+        if self.box:  # z = mu + sigma * noise from the run's stream; the env gets the squashed z
+            from deepqsq.ppo.gaussian import squash, tanh_log_det
+
+            loc, scale = (h.double().cpu().numpy() for h in heads[1:])
+            noise = self.rng.standard_normal(loc.shape)
+            z = loc + scale * noise
+            gauss = -0.5 * noise**2 - np.log(scale) - 0.5 * np.log(2 * np.pi)
+            gauss = (gauss - tanh_log_det(torch.as_tensor(z)).numpy()).sum(axis=1)
+            log_prob = log_prob + np.where(actions == 0, gauss, 0.0)
+            env_actions = squash(z, env.action_low, env.action_high)
+            extra["env_action"] = z
         before = env.snapshot() if self.safety is not None else None
         active = self.active.copy()
-        out = prod.step(actions, active, self.rng)
+        out = prod.step(actions, active, self.rng, env_actions)
         move = out.valid & ~out.epsilon
         self.rollout.add(
             obs=obs,
@@ -171,7 +207,7 @@ class PPORun:
             mask=mask,
             offset=offset,
             action=actions,
-            log_prob=np.log(np.maximum(choice.prob, 1e-38)),
+            log_prob=log_prob,
             reward=out.reward,
             discount=out.discount,
             done=out.terminated | out.truncated,
@@ -180,6 +216,7 @@ class PPORun:
             env_move=move & active,
             safe_next=(~env.unsafe()).astype(np.float32),
             **self._displacement(before),
+            **extra,
         )
         rows = np.flatnonzero(active)
         if self.safety is not None and self.safety.observed:

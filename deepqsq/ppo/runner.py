@@ -138,15 +138,41 @@ class PPORunner:
         return safety if safety is not None and safety.kind == "grid" else None
 
     def rollout_env(self, run: int, n: int):
-        return self.state[run].env.resized(n)
+        """``n`` fresh copies; for a Box environment action wrapped in
+        :class:`GreedyBoxActions`, which moves by the policy's squashed mean.
+        """
+        env = self.state[run].env.resized(n)
+        return GreedyBoxActions(env) if self.state[run].box else env
 
     def rollout_scores(self, run: int, product, safe: bool, generator: torch.Generator) -> np.ndarray:
         """``log pi(u | x)`` in the current rows of ``product``; with ``safe``, plus
         ``beta Q_s`` (Eq. 25 on the log-probabilities: the mode of the training policy).
         """
         r = self.state[run]
-        logp = r.log_probs(product.observe(), product.action_mask())
+        obs = product.observe()
+        logp = r.log_probs(obs, product.action_mask())
+        if isinstance(product.env, GreedyBoxActions):
+            product.env.pending = r.greedy_env_action(obs)
         if not (safe and r.safety is not None and self.beta > 0):
             return logp
         qs, u = r.safety.values(product.env, generator)
         return eq25_scores(logp, qs, u, self.beta)
+
+
+class GreedyBoxActions:
+    """A batched environment with a Box action whose moves take the values the policy
+    set last (:attr:`pending`, written by :meth:`PPORunner.rollout_scores`: the
+    squashed Gaussian mean ``tanh(mu(x))``), so that the shared evaluation rollouts
+    (:func:`deepqsq.learners.evaluation.monte_carlo`), which choose only the discrete
+    product action, move it by the greedy continuous action.
+    """
+
+    def __init__(self, env) -> None:
+        self.env = env
+        self.pending = np.zeros((env.n, env.action_dim))
+
+    def __getattr__(self, name: str):
+        return getattr(self.env, name)
+
+    def step(self, actions, rows, rng, env_actions=None) -> None:
+        self.env.step(actions, rows, rng, self.pending if env_actions is None else env_actions)

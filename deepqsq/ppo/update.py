@@ -55,7 +55,9 @@ def update(run, cfg) -> dict[str, float]:
     run.rollout.clear()
     if n == 0:
         return {}
-    action = flat["env_action_full"] if run.box else flat["action"]
+    action = flat["action"]
+    if run.box:  # the composite action (choice, z) of deepqsq.ppo.gaussian
+        action = torch.cat([action.to(flat["env_action"].dtype).unsqueeze(-1), flat["env_action"]], dim=-1)
     td = TensorDict(
         {
             "observation": flat["obs"],
@@ -97,7 +99,7 @@ def _safety_batch(flat: dict[str, torch.Tensor], idx: torch.Tensor) -> SimpleNam
     return SimpleNamespace(
         obs=flat["obs"][idx],
         next_obs=flat["next_obs"][idx],
-        action=flat["env_index"][idx] if "env_index" in flat else flat["action"][idx],
+        action=flat["action"][idx],
         env_move=flat["env_move"][idx],
         safe_next=flat["safe_next"][idx],
         disp_class=flat["disp_class"][idx],

@@ -211,7 +211,7 @@ def make_batch_env(env, task, n: int) -> BatchEnv:
 
     Raises:
         EnvError: For an environment that cannot be copied, or with a non-numeric
-            observation or non-discrete action space.
+            observation space, or an action space neither Discrete nor a bounded Box.
 
     """
     from deepqsq.contract import describe
@@ -254,7 +254,7 @@ class GymBatchEnv:
     """Copies of any gymnasium environment with numeric observations and labels in ``info``.
 
     The bring-your-own-environment path of deep mode: each copy is a plain
-    ``gymnasium.Env`` with a ``Discrete`` action space whose ``reset`` and ``step``
+    ``gymnasium.Env`` with a ``Discrete`` or a ``Box`` action space whose ``reset`` and ``step``
     put the labels of the state entered in ``info["labels"]`` (an iterable of
     proposition names). Observations become features: ``Discrete`` one-hot, ``Box``
     and ``MultiBinary`` flattened to float32. The copies are stepped one after another
@@ -268,6 +268,12 @@ class GymBatchEnv:
     met never will be). A *truncated* copy shows in :attr:`last_truncated`, which the
     product reports as a cut-off (no terminal flag, the run waits for the next episode).
 
+    A ``Box`` action space (continuous actions, PPO's squashed Gaussian head) shows as
+    one environment action, "move" (``n_actions = 1``), whose value comes separately:
+    :attr:`action_dim` is the Box's size (0 for ``Discrete``), :attr:`action_low` and
+    :attr:`action_high` its bounds, and :meth:`step` takes the values of the rows in
+    ``env_actions`` (float ``(n, action_dim)``, in the Box's own scale).
+
     Args:
         envs: ``n`` environment copies.
         aps: The task's propositions; unsafe: its unsafe labels.
@@ -276,7 +282,7 @@ class GymBatchEnv:
             evaluation); ``None``: resizing is unavailable.
 
     Raises:
-        EnvError: For a non-discrete action space or a non-numeric observation space.
+        EnvError: For an action space neither Discrete nor a bounded Box, or a non-numeric observation space.
 
     """
 
@@ -291,8 +297,11 @@ class GymBatchEnv:
         self.n = len(self.envs)
         space = self.envs[0].observation_space
         act = self.envs[0].action_space
-        if not isinstance(act, gym.spaces.Discrete):
-            raise EnvError(f"deep mode needs a Discrete action space, got {type(act).__name__}")
+        box = isinstance(act, gym.spaces.Box)
+        if not (isinstance(act, gym.spaces.Discrete) or box):
+            raise EnvError(f"deep mode needs a Discrete or Box action space, got {type(act).__name__}")
+        if box and not (np.isfinite(act.low).all() and np.isfinite(act.high).all()):
+            raise EnvError("deep mode needs a Box action space with finite bounds (the Gaussian head is squashed)")
         if isinstance(space, gym.spaces.Discrete):
             self._encode = lambda obs: np.eye(space.n, dtype=np.float32)[int(obs) - space.start]
             self.feature_dim = int(space.n)
@@ -303,8 +312,12 @@ class GymBatchEnv:
             raise EnvError(
                 f"observation space {type(space).__name__} is not numeric; deep mode needs Discrete, Box or MultiBinary"
             )
-        self.n_actions = int(act.n)
-        self._offset = int(act.start)
+        self.n_actions = 1 if box else int(act.n)
+        self._offset = 0 if box else int(act.start)
+        self.action_dim = int(np.prod(act.shape)) if box else 0
+        self.action_low = act.low.ravel().astype(np.float64) if box else None
+        self.action_high = act.high.ravel().astype(np.float64) if box else None
+        self._action_shape = act.shape
         self._letter = letter
         self._aps = tuple(aps)
         self._unsafe = frozenset(unsafe)
@@ -332,12 +345,20 @@ class GymBatchEnv:
         self.absorbed[rows] = False
         self.last_truncated[rows] = False
 
-    def step(self, actions: np.ndarray, rows: np.ndarray, rng: np.random.Generator) -> None:
+    def step(
+        self, actions: np.ndarray, rows: np.ndarray, rng: np.random.Generator, env_actions: np.ndarray | None = None
+    ) -> None:
+        if self.action_dim and env_actions is None:
+            raise EnvError("this environment has a Box action space: step needs env_actions")
         self.last_truncated[:] = False
         for i in rows:
             if self.absorbed[i]:
                 continue  # stutter: the terminal state repeats
-            obs, _, term, trunc, info = self.envs[i].step(int(actions[i]) + self._offset)
+            if self.action_dim:
+                value = np.asarray(env_actions[i], dtype=np.float64).reshape(self._action_shape)
+                obs, _, term, trunc, info = self.envs[i].step(value.astype(self.envs[i].action_space.dtype))
+            else:
+                obs, _, term, trunc, info = self.envs[i].step(int(actions[i]) + self._offset)
             self._record(int(i), obs, info)
             self.absorbed[i] = bool(term)
             self.last_truncated[i] = bool(trunc) and not term

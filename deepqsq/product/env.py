@@ -22,6 +22,12 @@ limit-deterministic component). An ε-action moves only the automaton (the env i
 not stepped, nothing is earned). ``info["action_mask"]`` says which actions are
 available; an unavailable one is a no-op (``info["action_valid"]`` is False).
 
+An environment with a ``Box`` action space (continuous actions) gets the action space
+``Dict(env=Box, epsilon=Discrete(1 + n_eps))``: ``epsilon = 0`` moves the environment
+with the value under ``"env"``, ``epsilon = k >= 1`` takes ε-action ``k`` (the value
+under ``"env"`` is then ignored). The product's discrete actions are then ``0`` (move)
+and ``1..n_eps``, and ``info["action_mask"]`` has ``1 + n_eps`` entries in that order.
+
 ``info`` after every step (and reset): ``labels``, ``automaton_state``,
 ``eldgba_state``, ``frontier`` (bit mask), ``accepting`` (this step removed an
 accepting set: reward ``1 - r_F``), ``round_completed`` (``B``), ``violated`` (the
@@ -61,7 +67,7 @@ class ProductEnv(gym.Wrapper):
     """``M x A_phi`` as a gymnasium environment.
 
     Args:
-        env: A gymnasium env with a ``Discrete`` action space.
+        env: A gymnasium env with a ``Discrete`` or ``Box`` action space.
         task: A :class:`Task` or an LTL formula (then ``task_kwargs`` build the task:
             ``r_F``, ``gamma_F``, ``shaping``, ``on_violation``, ``unsafe``).
         labeler: Computes the labels of a state from ``(obs, info)``; default: read
@@ -69,7 +75,7 @@ class ProductEnv(gym.Wrapper):
         flatten: Return one float32 vector instead of a Dict.
 
     Raises:
-        EnvError: If the action space is not ``Discrete``.
+        EnvError: If the action space is neither ``Discrete`` nor ``Box``.
 
     """
 
@@ -83,14 +89,15 @@ class ProductEnv(gym.Wrapper):
         **task_kwargs: Any,
     ) -> None:
         super().__init__(env)
-        if not isinstance(env.action_space, gym.spaces.Discrete):
-            raise EnvError(f"the product needs a Discrete action space, got {env.action_space}")
+        self.box = isinstance(env.action_space, gym.spaces.Box)
+        if not (isinstance(env.action_space, gym.spaces.Discrete) or self.box):
+            raise EnvError(f"the product needs a Discrete or Box action space, got {env.action_space}")
         self.task = Task.make(task, **task_kwargs)
         self.labeler = labeler
         self.flatten = flatten
         auto = self.task.automaton
         self.automaton = auto
-        self.n_env_actions = int(env.action_space.n)
+        self.n_env_actions = 1 if self.box else int(env.action_space.n)
         self.n_eps = auto.n_eps
         produced = env_propositions(env)
         if produced is not None:
@@ -119,7 +126,12 @@ class ProductEnv(gym.Wrapper):
                 self.observation_space = gym.spaces.Box(0.0, 1.0, shape=(dim,), dtype=np.float32)
         else:
             self.observation_space = self._dict_space
-        self.action_space = gym.spaces.Discrete(self.n_env_actions + self.n_eps)
+        if self.box:
+            self.action_space = gym.spaces.Dict(
+                {"env": env.action_space, "epsilon": gym.spaces.Discrete(1 + self.n_eps)}
+            )
+        else:
+            self.action_space = gym.spaces.Discrete(self.n_env_actions + self.n_eps)
         self._letters: dict[Any, int] = {}
         self._unsafe = frozenset(self.task.unsafe)
         self._e = 0
@@ -201,14 +213,21 @@ class ProductEnv(gym.Wrapper):
 
     def step(self, action):
         """One product step: the law of :func:`deepqsq.product.law.automaton_step` for one run."""
-        a = int(action)
-        if not 0 <= a < self.action_space.n:
-            raise ValueError(f"action {action!r} is outside Discrete({self.action_space.n})")
+        env_action = None
+        if self.box:
+            if not isinstance(action, dict) or "epsilon" not in action or "env" not in action:
+                raise ValueError(f"action {action!r} is not a mapping with keys 'env' and 'epsilon'")
+            a, env_action = int(action["epsilon"]), action["env"]
+        else:
+            a = int(action)
+        n_actions = self.n_env_actions + self.n_eps
+        if not 0 <= a < n_actions:
+            raise ValueError(f"action {action!r} is outside Discrete({n_actions})")
         eps = a >= self.n_env_actions
         moved = not eps and bool(self.action_mask()[a])  # an unavailable env action is a no-op
         labels, env_term, env_trunc, valid_env = self._last_labels, False, False, True
         if moved:
-            obs, _, env_term, env_trunc, env_info = self.env.step(a)
+            obs, _, env_term, env_trunc, env_info = self.env.step(env_action if self.box else a)
             valid_env = bool(env_info.get("action_valid", True))
             labels = self._labels(obs, env_info)
             self._env_obs, self._env_info = obs, env_info

@@ -51,6 +51,9 @@ class VectorProduct:
         self.auto = auto
         self.n = env.n
         self.n_env_actions = env.n_actions
+        self.action_dim = int(getattr(env, "action_dim", 0))
+        """The size of a Box environment action (0: discrete; then the one environment
+        action is "move", its value passed to :meth:`step` in ``env_actions``)."""
         self.n_actions = env.n_actions + auto.n_eps
         ldgba = task.ldgba
         onehot = np.eye(ldgba.n_states, dtype=np.float32)[auto.q]
@@ -75,12 +78,19 @@ class VectorProduct:
         self.env.reset(rows, rng)
         self.e[rows] = law.start(self.task, self.env.letters()[rows], self.tphi, rows)
 
-    def step(self, actions: np.ndarray, active: np.ndarray, rng: np.random.Generator) -> VectorStep:
-        """One product action per active row."""
+    def step(
+        self, actions: np.ndarray, active: np.ndarray, rng: np.random.Generator, env_actions: np.ndarray | None = None
+    ) -> VectorStep:
+        """One product action per active row (with a Box environment action,
+        ``env_actions``: float ``(n, action_dim)``, the values of the rows that move).
+        """
         actions = np.asarray(actions, dtype=np.int64)
         is_eps = actions >= self.n_env_actions
         env_ok = active & ~is_eps & self.env.available()[self._rows, np.where(is_eps, 0, actions)]
-        self.env.step(actions, np.flatnonzero(env_ok), rng)
+        if env_actions is None:
+            self.env.step(actions, np.flatnonzero(env_ok), rng)
+        else:
+            self.env.step(actions, np.flatnonzero(env_ok), rng, env_actions)
         eps_action = np.where(active & is_eps, actions - self.n_env_actions, -1)
         out = law.automaton_step(self.task, self.e, self.env.letters(), env_ok, eps_action, self.tphi)
         self.e = out.eldgba

@@ -73,6 +73,11 @@ def prepare(config: Config, env: Any = None) -> Prepared:
         env = make_env(config.env.id, config.env.kwargs)
     view = describe(env)
     deep = config.agent.kind in ("dqn", "ppo")
+    if config.agent.kind == "dqn" and type(getattr(env, "action_space", None)).__name__ == "Box":
+        raise ConfigError(
+            f"environment {config.env.id!r} has a Box action space: agent.kind: dqn needs discrete actions "
+            "(agent.kind: ppo has a Gaussian head for continuous ones)"
+        )
     model = view.model if deep else require_model(env, config.env.id)
     if deep and view.label_noise > 0:
         raise ConfigError(
