@@ -1,6 +1,7 @@
 """Benchmark: deep-mode training speed against Stable-Baselines3, and the replay buffer.
 
 Run: python scripts/bench/deep.py [--steps 60000] [--replay-iters 3000] [--replay-only]
+[--chunk 25] [--threads N]
 (needs ``pip install stable-baselines3``: a benchmark-only dependency).
 
 Side by side in one run, on the same machine and thread settings:
@@ -16,15 +17,27 @@ Side by side in one run, on the same machine and thread settings:
    :class:`deepqsq.product.ProductEnv` copies in a ``DummyVecEnv``), the same network
    (two hidden layers of 256, ReLU), batch size 128, 16 environments, one gradient
    step per vector step, learning starts at 1,000 transitions, target update every
-   500 vector steps, Adam at 5e-4. deepqsq is timed with and without learned safety
+   500 vector steps, Adam at 5e-4, gradient norms clipped at 10 (SB3's default and
+   the config's). deepqsq is timed with and without learned safety
    values (the safety networks add their own updates), and with counterfactual replay
    on top (more transitions stored per step). Exploration is ε-greedy with the
-   same linear decay.
+   same linear decay. The runs are interleaved: SB3 learns in one ``learn`` call and
+   after every ``--chunk`` of its vector steps each deepqsq run advances as many, so
+   a change of the machine's load (other jobs on a shared machine) hits all of them
+   alike; the load average before and after is printed.
+3. The per-vector-step breakdown of deepqsq's Double DQN (a fourth, plain run with
+   timers around its parts: env step, product step and network inputs, action
+   selection with the acting forward pass, replay stores, and the update: minibatch
+   draw, gradient step, schedule) beside the same parts of SB3's DQN (the gymnasium
+   env inside each ``ProductEnv``, the rest of ``DummyVecEnv.step``, ``predict``, the
+   replay buffer's ``add`` and ``sample``, ``train``). Each part's time excludes the
+   timed parts it calls; "other" is what no timer covers (loop, bookkeeping).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import time
 
 import numpy as np
@@ -90,11 +103,42 @@ def bench_replay(iters: int, obs_dim: int = 449, n_actions: int = 6) -> tuple[fl
     return iters * m / t_ours, iters * m / t_theirs, iters * m / t_prio
 
 
-def bench_deepqsq(steps: int, safety: bool, counterfactual: bool = False) -> float:
-    """Env steps per second of deepqsq's DQN runner (one run, 16 envs), with the
-    settings pinned to SB3's (hard target copies every 500 vector steps, Adam at 5e-4).
+class Clock:
+    """Exclusive wall time per category: a wrapped call's time goes to its own category,
+    not to the wrapped call it runs inside (so the categories add up to the whole).
     """
-    config = load_config(
+
+    def __init__(self) -> None:
+        self.total: dict[str, float] = {}
+        self._stack: list[list] = []
+
+    def wrap(self, key: str, f):
+        def timed(*args, **kwargs):
+            now = time.perf_counter()
+            if self._stack:
+                parent = self._stack[-1]
+                self.total[parent[0]] = self.total.get(parent[0], 0.0) + now - parent[1]
+            self._stack.append([key, now])
+            try:
+                return f(*args, **kwargs)
+            finally:
+                end = time.perf_counter()
+                name, t = self._stack.pop()
+                self.total[name] = self.total.get(name, 0.0) + end - t
+                if self._stack:
+                    self._stack[-1][1] = end
+
+        return timed
+
+    def patch(self, obj, name: str, key: str) -> None:
+        """Time ``obj.name`` (an instance's method or a module's function) under ``key``."""
+        setattr(obj, name, self.wrap(key, getattr(obj, name)))
+
+
+def deep_config(safety: bool, counterfactual: bool):
+    """``configs/deep/grid20_dqn.yaml`` with the settings pinned to SB3's (hard target
+    copies every 500 vector steps, Adam at 5e-4, learning from 1,000 env steps)."""
+    return load_config(
         CONFIG,
         [
             f"safety.enabled={str(safety).lower()}",
@@ -108,24 +152,93 @@ def bench_deepqsq(steps: int, safety: bool, counterfactual: bool = False) -> flo
             "dqn.learning_starts=1000",
         ],
     )
-    runner = prepare(config).runner
-    runner.warm_up()
-    n_envs = config.dqn.n_envs
-    vector_steps = steps // n_envs
-    t0 = time.perf_counter()
-    done, episode = 0, 1
-    while done < vector_steps:
-        runner.begin_episode(episode)
-        k = min(400, vector_steps - done)
-        runner.advance(k)
-        runner.end_episode()
-        done += k
-        episode += 1
-    return vector_steps * n_envs / (time.perf_counter() - t0)
 
 
-def bench_sb3(steps: int) -> float:
-    """Env steps per second of SB3's DQN on the same product, network and schedule."""
+class DeepTimed:
+    """One deepqsq DQN run (one run, 16 envs, episodes of 400 vector steps) advanced a
+    chunk at a time; its wall time summed over the chunks.
+
+    With ``clock``, the run's parts are timed into it (:meth:`breakdown`); the timers
+    cost about 15 wrapped calls per vector step, so this run is a little slower than an
+    untimed one.
+    """
+
+    def __init__(self, steps: int, safety: bool, counterfactual: bool = False, clock: Clock | None = None) -> None:
+        config = deep_config(safety, counterfactual)
+        self.runner = prepare(config).runner
+        self.runner.warm_up()
+        self.n_envs = config.dqn.n_envs
+        self.vector_steps = steps // self.n_envs
+        self.done, self.episode, self.in_episode = 0, 0, 400
+        self.seconds = 0.0
+        self.clock = clock
+        self._modules: list[tuple] = []
+        if clock is not None:
+            self._instrument(clock)
+
+    def _instrument(self, clock: Clock) -> None:
+        import deepqsq.deep.collect as collect
+        import deepqsq.deep.runner as runner_mod
+
+        run = self.runner.state[0]
+        for obj, name, key in [
+            (run.env, "step", "env"),
+            (run.product, "step", "product"),
+            (run.product, "observe", "product"),
+            (run.product, "action_mask", "product"),
+            (run, "scores", "selection"),
+            (run, "q_intrinsic", "selection"),
+            (run.buffer, "add", "replay store"),
+            (run, "sample", "update: sample"),
+            (run.dqn, "update", "update: Double DQN step"),
+        ]:
+            clock.patch(obj, name, key)
+        if run.safety is not None:
+            clock.patch(run.safety, "values", "selection")
+            clock.patch(run.safety, "update", "update: safety networks")
+        # module functions, swapped in only while this run advances
+        self._modules = [
+            (runner_mod, "collect_step", "other"),
+            (runner_mod, "maybe_update", "update: schedule"),
+            (collect, "select_batch", "selection"),
+            (collect, "select_rows", "selection"),
+            (collect, "eq25_scores", "selection"),
+            (collect, "store_counterfactual", "replay store"),
+        ]
+
+    def advance(self, k: int) -> None:
+        """Up to ``k`` more vector steps (episode boundaries included), timed."""
+        swapped = [(m, n, getattr(m, n)) for m, n, _ in self._modules]
+        for m, n, key in self._modules:
+            setattr(m, n, self.clock.wrap(key, getattr(m, n)))
+        try:
+            t0 = time.perf_counter()
+            k = min(k, self.vector_steps - self.done)
+            while k > 0:
+                if self.in_episode == 400:
+                    self.episode += 1
+                    self.runner.begin_episode(self.episode)
+                    self.in_episode = 0
+                j = min(k, 400 - self.in_episode)
+                self.runner.advance(j)
+                self.in_episode += j
+                self.done += j
+                k -= j
+                if self.in_episode == 400 or self.done == self.vector_steps:
+                    self.runner.end_episode()
+            self.seconds += time.perf_counter() - t0
+        finally:
+            for m, n, f in swapped:
+                setattr(m, n, f)
+
+    def rate(self) -> float:
+        """Env steps per second so far."""
+        return self.done * self.n_envs / self.seconds
+
+
+def sb3_model(clock: Clock | None = None):
+    """SB3's DQN on the same product, network and schedule (``DummyVecEnv`` of
+    :class:`deepqsq.product.ProductEnv` copies); with ``clock``, its parts timed."""
     import gymnasium as gym
     from stable_baselines3 import DQN
     from stable_baselines3.common.vec_env import DummyVecEnv
@@ -160,9 +273,103 @@ def bench_sb3(steps: int) -> float:
         seed=0,
         verbose=0,
     )
+    if clock is not None:
+        clock.patch(vec, "step_wait", "product")  # DummyVecEnv's loop and ProductEnv.step
+        for copy in vec.envs:
+            clock.patch(copy.env, "step", "env")  # the gymnasium env inside each ProductEnv
+        clock.patch(model, "predict", "selection")
+        clock.patch(model.replay_buffer, "add", "replay store")
+        clock.patch(model.replay_buffer, "sample", "update: sample")
+        clock.patch(model, "train", "update: DQN step")
+    return model
+
+
+def bench_training(steps: int, chunk: int) -> tuple[dict[str, float], dict[str, dict[str, float]]]:
+    """Env steps per second of deepqsq's DQN (plain, with learned safety values, with
+    counterfactual replay on top) and of SB3's DQN, ``steps`` env steps each, run
+    interleaved: SB3 learns in one ``learn`` call, and after every ``chunk`` of its
+    vector steps a callback advances each deepqsq run by ``chunk`` vector steps, so
+    that all of them see the same machine load. Also a fourth deepqsq run (plain) with
+    its parts timed, and SB3's parts.
+
+    Returns:
+        ``({name: env steps/s}, {name: {part: seconds per vector step}})``.
+
+    """
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    ours = {
+        "plain": DeepTimed(steps, safety=False),
+        "safe": DeepTimed(steps, safety=True),
+        "cf": DeepTimed(steps, safety=True, counterfactual=True),
+        "timed": DeepTimed(steps, safety=False, clock=Clock()),
+    }
+    sb3_clock = Clock()
+    model = sb3_model(sb3_clock)
+
+    class Interleave(BaseCallback):
+        def __init__(self) -> None:
+            super().__init__()
+            self.away = 0.0
+
+        def _on_step(self) -> bool:
+            if self.n_calls % chunk == 0:
+                t0 = time.perf_counter()
+                for run in ours.values():
+                    run.advance(chunk)
+                self.away += time.perf_counter() - t0
+            return True
+
+    callback = Interleave()
     t0 = time.perf_counter()
-    model.learn(total_timesteps=steps)
-    return steps / (time.perf_counter() - t0)
+    model.learn(total_timesteps=steps, callback=callback)
+    sb3_seconds = time.perf_counter() - t0 - callback.away
+    for run in ours.values():  # a remainder, if steps / 16 is not a multiple of chunk
+        run.advance(run.vector_steps)
+    rates = {name: run.rate() for name, run in ours.items()}
+    rates["sb3"] = steps / sb3_seconds
+    timed = ours["timed"]
+    parts = {
+        "deepqsq": _per_step(timed.clock.total, timed.seconds, timed.done),
+        "sb3": _per_step(sb3_clock.total, sb3_seconds, steps // model.n_envs),
+    }
+    return rates, parts
+
+
+def _per_step(total: dict[str, float], seconds: float, vector_steps: int) -> dict[str, float]:
+    """Seconds per vector step of each part; ``other``: what no timer covered."""
+    out = {k: v / vector_steps for k, v in total.items()}
+    out["other"] = out.get("other", 0.0) + (seconds - sum(total.values())) / vector_steps
+    out["total"] = seconds / vector_steps
+    return out
+
+
+PARTS = (
+    "env",
+    "product",
+    "selection",
+    "replay store",
+    "update: sample",
+    "update: Double DQN step",
+    "update: DQN step",
+    "update: schedule",
+    "other",
+    "total",
+)
+
+
+def print_breakdown(parts: dict[str, dict[str, float]]) -> None:
+    ours, theirs = parts["deepqsq"], parts["sb3"]
+    print("  per vector step (16 env steps), microseconds and share of the total:")
+    print(f"    {'part':26s} {'deepqsq DQN':>18s} {'SB3 DQN':>18s}")
+    for name in PARTS:
+        if name not in ours and name not in theirs:
+            continue
+        cells = []
+        for p in (ours, theirs):
+            v = p.get(name)
+            cells.append(f"{'-':>18s}" if v is None else f"{v * 1e6:9,.0f} ({v / p['total']:4.0%})")
+        print(f"    {name:26s} {cells[0]:>18s} {cells[1]:>18s}")
 
 
 def main() -> None:
@@ -170,24 +377,33 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=60_000, help="env steps per DQN timing")
     ap.add_argument("--replay-iters", type=int, default=3000, help="add+sample iterations per replay timing")
     ap.add_argument("--replay-only", action="store_true", help="time the replay buffers only")
+    ap.add_argument("--chunk", type=int, default=25, help="vector steps per turn of each DQN run")
+    ap.add_argument("--threads", type=int, default=0, help="torch threads (0: torch's default)")
     args = ap.parse_args()
-    print(f"torch {torch.__version__}, {torch.get_num_threads()} threads")
+    if args.threads:
+        torch.set_num_threads(args.threads)
+    print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, {os.cpu_count()} CPUs")
     ours, theirs, prio = bench_replay(args.replay_iters)
     print(f"replay (add 16 + sample 128): ring buffer {ours:,.0f} transitions/s, torchrl {theirs:,.0f}/s")
     print(f"  ratio ring / torchrl: {ours / theirs:.2f}")
     print(f"  ring buffer with priorities (full, 100,000): {prio:,.0f}/s, ratio to uniform {prio / ours:.2f}")
     if args.replay_only:
         return
-    plain = bench_deepqsq(args.steps, safety=False)
-    safe = bench_deepqsq(args.steps, safety=True)
-    cf = bench_deepqsq(args.steps, safety=True, counterfactual=True)
-    sb3 = bench_sb3(args.steps)
-    print(f"DQN training, {args.steps:,} env steps, 16 envs, 20 x 20 slippery grid product:")
+    load0 = os.getloadavg()[0]
+    rates, parts = bench_training(args.steps, args.chunk)
+    load1 = os.getloadavg()[0]
+    plain, safe, cf, sb3 = rates["plain"], rates["safe"], rates["cf"], rates["sb3"]
+    print(
+        f"DQN training, {args.steps:,} env steps each, 16 envs, 20 x 20 slippery grid product, "
+        f"interleaved in chunks of {args.chunk} vector steps (load average {load0:.1f} before, {load1:.1f} after):"
+    )
     print(f"  deepqsq (Double DQN)                      {plain:8,.0f} env steps/s")
     print(f"  deepqsq (Double DQN + learned safety)     {safe:8,.0f} env steps/s")
     print(f"  deepqsq (+ learned safety + counterfactual) {cf:6,.0f} env steps/s")
     print(f"  Stable-Baselines3 DQN                     {sb3:8,.0f} env steps/s")
     print(f"  ratio deepqsq / SB3: {plain / sb3:.2f} (with learned safety {safe / sb3:.2f})")
+    print(f"  deepqsq (Double DQN) with its parts timed {rates['timed']:8,.0f} env steps/s")
+    print_breakdown(parts)
 
 
 if __name__ == "__main__":
