@@ -101,6 +101,8 @@ class DQN:
         make = lambda: (DuelingQ if dueling else MLP)(obs_dim, hidden, n_actions)  # noqa: E731
         self.q = (make() if ensemble == 1 else EnsembleQ([make() for _ in range(ensemble)])).to(device)
         self.target = copy.deepcopy(self.q).requires_grad_(False)
+        self._online_params = list(self.q.parameters())
+        self._target_params = list(self.target.parameters())
         self.opt = adam(self.q.parameters(), lr, device)
         self.loss_fn = nn.HuberLoss(delta=huber_delta)
         self.loss_each = nn.HuberLoss(delta=huber_delta, reduction="none")
@@ -148,10 +150,14 @@ class DQN:
                 batch.terminal,
             )
             targets = torch.maximum(targets, batch.bound)
-        each = self._members(batch.obs)  # (K, B, U)
-        q = each.gather(2, batch.action.expand(len(each), -1).unsqueeze(2)).squeeze(2)  # (K, B)
-        targets = targets.expand_as(q)
-        self.td_error = (targets - q).mean(dim=0).detach()
+        if planned is None and not isinstance(self.q, EnsembleQ):  # one network: (B,) directly
+            q = self.q(batch.obs).gather(1, batch.action.unsqueeze(1)).squeeze(1)
+            self.td_error = (targets - q).detach()
+        else:
+            each = self._members(batch.obs)  # (K, B, U)
+            q = each.gather(2, batch.action.expand(len(each), -1).unsqueeze(2)).squeeze(2)  # (K, B)
+            targets = targets.expand_as(q)
+            self.td_error = (targets - q).mean(dim=0).detach()
         loss = self.loss_fn(q, targets) if batch.weight is None else (batch.weight * self.loss_each(q, targets)).mean()
         if planned is not None:
             obs, target, mask = planned
@@ -159,13 +165,13 @@ class DQN:
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
         if self.grad_clip > 0:
-            nn.utils.clip_grad_norm_(self.q.parameters(), self.grad_clip)
+            nn.utils.clip_grad_norm_(self._online_params, self.grad_clip)
         self.opt.step()
         self.updates += 1
-        if self.target_update == "soft":
+        if self.target_update == "soft":  # t <- (1 - tau) t + tau o, all tensors in two calls
             with torch.no_grad():
-                for t, o in zip(self.target.parameters(), self.q.parameters(), strict=True):
-                    t.mul_(1 - self.tau).add_(o, alpha=self.tau)
+                torch._foreach_mul_(self._target_params, 1 - self.tau)
+                torch._foreach_add_(self._target_params, self._online_params, alpha=self.tau)
         elif self.updates % self.interval == 0:
             self.target.load_state_dict(self.q.state_dict())
         return float(loss.detach())

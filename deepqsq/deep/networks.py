@@ -50,9 +50,17 @@ class MLP(nn.Module):
             last = h
         layers.append(nn.Linear(last, n_out))
         self.net = nn.Sequential(*layers)
+        self._linears = [m for m in layers if isinstance(m, nn.Linear)]
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return self.net(x)
+        """The layers' own operations (``linear``, then ``relu`` between), called directly:
+        the same values as ``self.net(x)`` without a module call per layer (about 5 us
+        each, a tenth of a 16-row forward pass).
+        """
+        *hidden, last = self._linears
+        for layer in hidden:
+            x = torch.relu(nn.functional.linear(x, layer.weight, layer.bias))
+        return nn.functional.linear(x, last.weight, last.bias)
 
 
 class DuelingQ(nn.Module):

@@ -9,6 +9,9 @@ entered; and, with ``dqn.return_bound``, a lower bound on the target
 draws follow the transitions' priorities (:mod:`deepqsq.deep.priority`). ``scripts/bench/deep.py``
 measures this buffer against torchrl's ``ReplayBuffer`` with a ``LazyTensorStorage``;
 the plain one was faster for this workload (see docs/deep.md), so the learner uses it.
+Stores and draws go through numpy views of the tensors' memory (a contiguous slice per
+field where the ring does not wrap, a ``take`` per field for a draw): a torch indexing
+call per field costs several times more at these sizes, with the same values.
 """
 
 from __future__ import annotations
@@ -86,6 +89,8 @@ class ReplayBuffer:
         }
         for name, value in self.DEFAULTS.items():
             self.data[name].fill_(value)
+        self._np = {name: t.numpy() for name, t in self.data.items()}
+        """numpy views of :attr:`data` (the same memory): what stores and draws index."""
 
     def add(self, **arrays: np.ndarray) -> np.ndarray:
         """Append a batch of transitions (numpy arrays with a leading batch axis; the
@@ -99,16 +104,17 @@ class ReplayBuffer:
         m = len(arrays["action"])
         if m == 0:
             return np.zeros(0, dtype=np.int64)
-        idx = (self.pos + np.arange(m)) % self.capacity
-        t_idx = torch.from_numpy(idx)
+        pos = self.pos
+        idx = slice(pos, pos + m) if pos + m <= self.capacity else (pos + np.arange(m)) % self.capacity
+        store = self._np
         for name, value in arrays.items():
-            self.data[name][t_idx] = torch.as_tensor(value, dtype=self.data[name].dtype)
+            store[name][idx] = value
         for name, value in self.DEFAULTS.items():
             if name not in arrays:
-                self.data[name][t_idx] = value
+                store[name][idx] = value
         if self.priorities is not None:
-            self.priorities.added(idx)
-        self.pos = int((self.pos + m) % self.capacity)
+            self.priorities.added(np.arange(pos, pos + m) if isinstance(idx, slice) else idx)
+        self.pos = int((pos + m) % self.capacity)
         self.size = min(self.capacity, self.size + m)
         positions = self.added + np.arange(m, dtype=np.int64)
         self.added += m
@@ -140,12 +146,15 @@ class ReplayBuffer:
         with the importance weights of exponent ``beta`` and the slots drawn.
         """
         if self.priorities is None:
-            idx = torch.from_numpy(rng.integers(0, self.size, size=batch_size))
-            return Batch(**{name: t[idx].to(device, non_blocking=True) for name, t in self.data.items()})
+            return Batch(**self._take(rng.integers(0, self.size, size=batch_size), device))
         slots, weight = self.priorities.draw(self.size, batch_size, beta, rng)
-        idx = torch.from_numpy(slots)
-        fields = {name: t[idx].to(device, non_blocking=True) for name, t in self.data.items()}
-        return Batch(**fields, weight=torch.from_numpy(weight).to(device), slot=slots)
+        return Batch(**self._take(slots, device), weight=torch.from_numpy(weight).to(device), slot=slots)
+
+    def _take(self, slots: np.ndarray, device: torch.device) -> dict[str, torch.Tensor]:
+        """The fields of the transitions in ``slots``, as fresh tensors on ``device``."""
+        return {
+            name: torch.from_numpy(a.take(slots, axis=0)).to(device, non_blocking=True) for name, a in self._np.items()
+        }
 
     def reprioritize(self, slots: np.ndarray, td_error: np.ndarray) -> None:
         """Write the latest errors of a prioritized minibatch back as priorities (slots
