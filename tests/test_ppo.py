@@ -327,3 +327,17 @@ def test_dqn_refuses_a_box_action_space_in_one_line():
     config = load_config(None, ["agent.kind=dqn", "safety.enabled=false", "task.formula=F goal & G !hazard"])
     with pytest.raises(ConfigError, match="Box action space: agent.kind: dqn needs discrete actions"):
         prepare(config, env=PointLine())
+
+
+# ------------------------------------------------------------------ learning (slow)
+@pytest.mark.slow
+def test_ppo_learns_the_grid20_task(tmp_path):
+    """grid20_ppo.yaml, seed 0: the policy PPO samples from (its mode: log pi + beta Q_s)
+    completes at least 80% of the best possible expected rounds within 400 steps
+    (a policy that has not learned completes about 0.03 of 18.8)."""
+    torch.set_num_threads(1)
+    config = load_config(ROOT / "configs" / "deep" / "grid20_ppo.yaml", ["train.seed=0", "train.plots=false"])
+    summary = train(config, tmp_path / "run", progress=False)
+    best = summary["max_expected_rounds"]
+    got = summary["safe_horizon_metrics_mean"]["expected_rounds"]
+    assert got >= 0.8 * best, (got, best)

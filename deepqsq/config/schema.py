@@ -250,6 +250,11 @@ class PPOConfig:
     """Normalise the advantages of each minibatch to mean 0 and standard deviation 1."""
     hidden: tuple[int, ...] = (64, 64)
     """Hidden layer sizes of the policy network and, separately, of the value network (tanh)."""
+    cross_features: bool = True
+    """Feed both networks the products of every environment feature with every automaton
+    feature beside the observation, so that each automaton state gets first-layer
+    weights of its own (what the policy learned for one stage of the task does not
+    steer the next; docs/ppo.md). False: the observation only, as Stable-Baselines3."""
     log_std_init: float = 0.0
     """Box environment actions: the initial log standard deviation of the Gaussian
     before squashing (a learned parameter per action dimension)."""

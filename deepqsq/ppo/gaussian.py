@@ -46,15 +46,22 @@ class SquashedGaussianPolicy(nn.Module):
         action_dim: The Box's size.
         hidden: Hidden layer sizes (each head has its own MLP).
         log_std_init: Initial ``log sigma``.
+        cross: The environment features' size for ``ppo.cross_features`` (0: off).
 
     """
 
     def __init__(
-        self, obs_dim: int, n_choices: int, action_dim: int, hidden: Sequence[int], log_std_init: float = 0.0
+        self,
+        obs_dim: int,
+        n_choices: int,
+        action_dim: int,
+        hidden: Sequence[int],
+        log_std_init: float = 0.0,
+        cross: int = 0,
     ) -> None:
         super().__init__()
-        self.logits = mlp(obs_dim, hidden, n_choices, 0.01)
-        self.mu = mlp(obs_dim, hidden, action_dim, 0.01)
+        self.logits = mlp(obs_dim, hidden, n_choices, 0.01, cross)
+        self.mu = mlp(obs_dim, hidden, action_dim, 0.01, cross)
         self.log_std = nn.Parameter(torch.full((action_dim,), float(log_std_init)))
 
     def forward(self, obs: torch.Tensor, offset: torch.Tensor):

@@ -23,12 +23,41 @@ import torch
 from torch import nn
 
 
-def mlp(n_in: int, hidden: Sequence[int], n_out: int, out_gain: float) -> nn.Sequential:
+class CrossFeatures(nn.Module):
+    """``[x, vec(f ⊗ a)]``: the network input ``x = [f, a]`` (environment features
+    ``f``, automaton features ``a``: one-hot LDGBA state and frontier bits) followed by
+    every product ``f_i a_j`` (``ppo.cross_features``). The first layer then has
+    weights of its own for each automaton state, so what the policy learned for one
+    stage of the task (go to ``goal1``) does not carry over to the next by
+    generalisation (keep going to ``goal1`` once it is visited).
+
+    Args:
+        env_dim: Size of ``f`` (the first ``env_dim`` inputs).
+        n_in: Size of ``x``.
+
+    """
+
+    def __init__(self, env_dim: int, n_in: int) -> None:
+        super().__init__()
+        self.env_dim, self.n_in = int(env_dim), int(n_in)
+        self.n_out = self.n_in + self.env_dim * (self.n_in - self.env_dim)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        f, a = x[..., : self.env_dim], x[..., self.env_dim :]
+        return torch.cat([x, (f.unsqueeze(-1) * a.unsqueeze(-2)).flatten(-2)], dim=-1)
+
+
+def mlp(n_in: int, hidden: Sequence[int], n_out: int, out_gain: float, cross: int = 0) -> nn.Sequential:
     """A tanh MLP with orthogonal weights (gain sqrt(2) on hidden layers, ``out_gain``
-    on the last) and zero biases, as Stable-Baselines3 initialises PPO's networks.
+    on the last) and zero biases, as Stable-Baselines3 initialises PPO's networks;
+    with ``cross`` (the environment features' size) its input goes through
+    :class:`CrossFeatures` first.
     """
     layers: list[nn.Module] = []
     last = n_in
+    if cross:
+        layers.append(CrossFeatures(cross, n_in))
+        last = layers[0].n_out
     for h in hidden:
         layer = nn.Linear(last, h)
         nn.init.orthogonal_(layer.weight, gain=math.sqrt(2))
@@ -49,12 +78,13 @@ class CategoricalPolicy(nn.Module):
         obs_dim: Network input size (the product's flattened observation).
         n_actions: Product actions (environment actions, then ε-actions).
         hidden: Hidden layer sizes.
+        cross: The environment features' size for :class:`CrossFeatures` (0: off).
 
     """
 
-    def __init__(self, obs_dim: int, n_actions: int, hidden: Sequence[int]) -> None:
+    def __init__(self, obs_dim: int, n_actions: int, hidden: Sequence[int], cross: int = 0) -> None:
         super().__init__()
-        self.net = mlp(obs_dim, hidden, n_actions, 0.01)
+        self.net = mlp(obs_dim, hidden, n_actions, 0.01, cross)
 
     def forward(self, obs: torch.Tensor, offset: torch.Tensor) -> torch.Tensor:
         return self.net(obs) + offset
@@ -67,9 +97,9 @@ def masked_log_probs(logits: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     return torch.log_softmax(logits.masked_fill(~mask, float("-inf")), dim=-1)
 
 
-def value_net(obs_dim: int, hidden: Sequence[int]) -> nn.Sequential:
-    """``V_phi(x)``: a tanh MLP with one output."""
-    return mlp(obs_dim, hidden, 1, 1.0)
+def value_net(obs_dim: int, hidden: Sequence[int], cross: int = 0) -> nn.Sequential:
+    """``V_phi(x)``: a tanh MLP with one output (``cross``: as for the policy)."""
+    return mlp(obs_dim, hidden, 1, 1.0, cross)
 
 
 def torchrl_modules(policy: nn.Module, critic: nn.Module, box: bool = False):

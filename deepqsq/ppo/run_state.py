@@ -62,15 +62,16 @@ class PPORun:
         self.product = VectorProduct(self.env, task)
         self.box = self.product.action_dim > 0
         torch.manual_seed(seed)
+        cross = self.env.feature_dim if p.cross_features else 0
         if self.box:  # a Box environment action: move (squashed Gaussian) or an ε-action
             from deepqsq.ppo.gaussian import SquashedGaussianPolicy
 
             self.policy = SquashedGaussianPolicy(
-                self.product.obs_dim, self.product.n_actions, self.product.action_dim, p.hidden, p.log_std_init
+                self.product.obs_dim, self.product.n_actions, self.product.action_dim, p.hidden, p.log_std_init, cross
             ).to(device)
         else:
-            self.policy = CategoricalPolicy(self.product.obs_dim, self.product.n_actions, p.hidden).to(device)
-        self.critic = value_net(self.product.obs_dim, p.hidden).to(device)
+            self.policy = CategoricalPolicy(self.product.obs_dim, self.product.n_actions, p.hidden, cross).to(device)
+        self.critic = value_net(self.product.obs_dim, p.hidden, cross).to(device)
         self.actor, value_op = torchrl_modules(self.policy, self.critic, box=self.box)
         self.loss = ClipPPOLoss(
             self.actor,

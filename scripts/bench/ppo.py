@@ -8,7 +8,8 @@ grid times ``GF goal1 & GF goal2 & G !unsafe``) with the same settings: 16
 environments, 128 vector steps per rollout, 4 epochs, minibatches of 256, Adam at
 1e-3, clip 0.2, GAE lambda 0.95, entropy 0.01, value coefficient 0.5, gradient norms
 clipped at 0.5, and the same networks (separate policy and value MLPs of two tanh
-layers of 64, orthogonal initialisation). SB3 steps a ``DummyVecEnv`` of
+layers of 64, orthogonal initialisation; deepqsq without ``ppo.cross_features``, which
+SB3 does not have). SB3 steps a ``DummyVecEnv`` of
 :class:`deepqsq.product.ProductEnv` copies (flattened observations, the same
 features deepqsq feeds its network) with the constant discount ``gamma_F``; deepqsq
 steps its batched product (:class:`deepqsq.product.vector.VectorProduct`) with the
@@ -18,8 +19,11 @@ none), and once more with them.
 The runs alternate in ``--rounds`` chunks of ``--steps / --rounds`` env steps each
 (SB3 ``learn(..., reset_num_timesteps=False)``, deepqsq ``advance``), so that a change
 of the machine's load hits all of them alike; the load average before and after is
-printed. Then the time per vector step of each one's parts (exclusive: a part's time
-leaves out the timed parts it calls): the environment's own step, the product
+printed. Before them, collection alone (random actions) with torchrl's ``Collector``
+over a ``SerialEnv`` of ``GymWrapper(ProductEnv)`` copies against deepqsq's batched
+product, which PPO collects with because it is the faster. Then the time per vector
+step of each one's parts (exclusive: a part's time leaves out the timed parts it calls):
+the environment's own step, the product
 (automaton step, observations, masks; SB3: the rest of ``DummyVecEnv.step``),
 selection (policy forward pass and sampling), and the update (GAE, epochs).
 """
@@ -69,7 +73,8 @@ class Ours:
     """deepqsq's PPO runner, advanced by vector steps in 400-step episodes."""
 
     def __init__(self, safety: bool, clock: Clock | None = None) -> None:
-        config = load_config(CONFIG, [f"safety.enabled={str(safety).lower()}", "train.runs=1"])
+        overrides = [f"safety.enabled={str(safety).lower()}", "train.runs=1", "ppo.cross_features=false"]
+        config = load_config(CONFIG, overrides)  # SB3's network has no cross features
         self.runner = prepare(config).runner
         self.runner.warm_up()
         self.n_envs = config.ppo.n_envs
@@ -150,6 +155,47 @@ def sb3_model(clock: Clock | None = None):
     return model
 
 
+def bench_collectors(vector_steps: int = 512) -> tuple[float, float]:
+    """Env steps per second of collection alone with uniformly random available
+    actions: torchrl's ``Collector`` over a ``SerialEnv`` of 16
+    ``GymWrapper(ProductEnv)`` copies, and deepqsq's batched product (what PPO
+    collects with; the faster one, measured here)."""
+    import gymnasium as gym
+    from torchrl.collectors import Collector
+    from torchrl.envs import GymWrapper, SerialEnv
+
+    import envs  # noqa: F401
+    from deepqsq.product import ProductEnv
+
+    config = load_config(CONFIG, ["safety.enabled=false", "train.runs=1"])
+    n = config.ppo.n_envs
+
+    def make():
+        base = gym.make(config.env.id, **config.env.kwargs, max_episode_steps=400)
+        product = ProductEnv(base, config.task.formula, flatten=True, r_F=config.task.r_F, gamma_F=config.task.gamma_F)
+        return GymWrapper(product)
+
+    frames = n * vector_steps
+    collector = Collector(SerialEnv(n, make), policy=None, frames_per_batch=n * 128, total_frames=frames)
+    t0 = time.perf_counter()
+    for _ in collector:
+        pass
+    theirs = frames / (time.perf_counter() - t0)
+    collector.shutdown()
+    run = prepare(config).runner.state[0]
+    run.reset()
+    rng = run.rng
+    t0 = time.perf_counter()
+    for _ in range(vector_steps):
+        mask = run.product.action_mask()
+        run.product.observe()
+        cum = mask.cumsum(axis=1)
+        pick = (rng.random(n) * cum[:, -1]).astype(int)
+        run.product.step((cum <= pick[:, None]).sum(axis=1), run.active, rng)
+    ours = frames / (time.perf_counter() - t0)
+    return ours, theirs
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=65536, help="env steps per learner")
@@ -158,6 +204,11 @@ def main(argv: list[str] | None = None) -> None:
     args = ap.parse_args(argv)
     torch.set_num_threads(args.threads)
     print(f"load average before: {os.getloadavg()}")
+    mine, theirs = bench_collectors()
+    print(
+        f"collection only, random actions, env steps/s: deepqsq batched product {mine:,.0f}, "
+        f"torchrl Collector over SerialEnv {theirs:,.0f} ({mine / theirs:.1f}x)"
+    )
     ours = Ours(safety=False)
     ours_safe = Ours(safety=True)
     sb3 = sb3_model()
