@@ -317,7 +317,7 @@ def test_box_gaussian_head_learns_to_reach_the_goal(tmp_path):
     )
     summary = train(prepare(config, env=PointLine()), tmp_path / "run", progress=False)
     mc = summary["monte_carlo_mean"]
-    # a random policy (sigma = 1 before squashing) reaches the goal first in about half the episodes
+    # the untrained greedy policy (squashed mean near 0: it stays near its start) scores 0.0
     assert mc["p_round_before_violation"] >= 0.95, mc
 
 
