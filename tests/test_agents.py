@@ -67,13 +67,18 @@ def test_unknown_and_ill_typed_settings_are_one_line_errors():
         deepqsq.QLearning("deepqsq/SafeAbsorbingGrid-v0").learn(0)
 
 
-def test_train_validates_a_config_object():
+def test_a_config_object_is_validated_as_a_yaml_file_is():
+    """Each section checks itself on construction and Config checks the conflicts
+    between sections, so deepqsq.train(Config(...)) never sees an unchecked tree."""
     from deepqsq.config import Config
-    from deepqsq.config.schema import SafetyConfig
+    from deepqsq.config.schema import AgentConfig, ExploreConfig, SafetyConfig
 
-    bad = Config(safety=SafetyConfig(shield=2.0))
-    with pytest.raises(ConfigError, match="safety.shield"):
-        deepqsq.train(bad)
+    with pytest.raises(ConfigError, match=r"safety.shield = 2.0 must lie in \[0, 1\]"):
+        SafetyConfig(shield=2.0)
+    with pytest.raises(ConfigError, match="explore.kind = boltzmann is not used by agent.kind: ppo"):
+        Config(agent=AgentConfig(kind="ppo"), explore=ExploreConfig(kind="boltzmann"))
+    with pytest.raises(ConfigError, match="explore.kind = 'softmax' is unknown"):
+        deepqsq.train(Config(explore=ExploreConfig(kind="softmax")))
 
 
 # ------------------------------------------------------------------- predict

@@ -18,11 +18,7 @@ DOC = ROOT / "docs" / "architecture.md"
 
 # Imports that break the layers on purpose (docs/architecture.md "Exceptions"), as
 # (importing module, imported module). Keep the list short; each needs its reason.
-EXCEPTIONS = {
-    # The loader runs PPO's own checks on every config (a lazy import of a module that
-    # imports only deepqsq.errors, so no cycle of modules arises).
-    ("deepqsq.config.loader", "deepqsq.ppo.config"),
-}
+EXCEPTIONS: set[tuple[str, str]] = set()
 
 HEAVY = ("numpy", "scipy", "numba", "torch", "torchrl", "gymnasium", "spot", "qiskit", "matplotlib", "yaml")
 

@@ -7,8 +7,11 @@ is validated: an unknown key or a value of the wrong type is an error naming the
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from typing import Any, Literal
+
+from deepqsq.config.checks import need, read_only_with
+from deepqsq.errors import ConfigError
 
 
 @dataclass(frozen=True)
@@ -46,6 +49,11 @@ class TaskConfig:
     max_automaton_states: int = 20_000
     """Refuse formulas whose automata (deterministic, LDGBA, E-LDGBA) pass this many states."""
 
+    def __post_init__(self) -> None:
+        need(self.max_automaton_states >= 1, "task.max_automaton_states", "must be at least 1")
+        need(0 < self.r_F < 1, "task.r_F", f"= {self.r_F} must lie in (0, 1)")
+        need(0 < self.gamma_F <= 1, "task.gamma_F", f"= {self.gamma_F} must lie in (0, 1]")
+
 
 @dataclass(frozen=True)
 class AgentConfig:
@@ -76,13 +84,21 @@ class AgentConfig:
     Pairs in a rejecting sink of the automaton, or where the task is done, start at 0:
     their value is known."""
 
+    def __post_init__(self) -> None:
+        need(0 < self.alpha <= 1, "agent.alpha", f"= {self.alpha} must lie in (0, 1]")
+        if self.learning_rate == "power":
+            need(self.alpha > 0.5, "agent.alpha", f"= {self.alpha} must lie in (0.5, 1] for learning_rate: power")
+        need(self.planning_sweeps >= 0, "agent.planning_sweeps", f"= {self.planning_sweeps} must be 0 or more")
+
 
 @dataclass(frozen=True)
 class ExploreConfig:
     """The action selector (Eq. 25) and its schedule."""
 
-    kind: Literal["egreedy", "boltzmann", "quantum", "greedy"] = "egreedy"
-    """egreedy (Eq. 25), boltzmann (softmax of Q + beta Q_s), quantum (Algorithm 2) or greedy."""
+    kind: str = "egreedy"
+    """A selector registered by name (:func:`deepqsq.explore.registry.register_selector`):
+    built in are egreedy (Eq. 25), boltzmann (softmax of Q + beta Q_s), quantum
+    (Algorithm 2) and greedy; an unknown name is refused when the run is prepared."""
     schedule: Literal["inverse", "constant", "linear", "exponential"] = "inverse"
     """inverse: start / episode (Algorithm 1's 1/episode); or constant, linear, exponential from start to end."""
     start: float = 1.0
@@ -96,6 +112,32 @@ class ExploreConfig:
     scheduled ε, copy i of n with ε · copy_spread^(1 - 2i/(n - 1)) (capped at 1), from
     copy_spread times ε down to ε / copy_spread (1: every copy at ε; other values need
     dqn.n_envs above 1). A few copies keep exploring while most act nearly greedily."""
+
+    def __post_init__(self) -> None:
+        need(self.start >= 0, "explore.start", f"= {self.start} must be 0 or more")
+        need(self.end >= 0, "explore.end", f"= {self.end} must be 0 or more")
+        need(self.decay_episodes >= 0, "explore.decay_episodes", f"= {self.decay_episodes} must be 0 or more")
+        if self.kind in ("egreedy", "quantum"):
+            what = "an ε" if self.kind == "egreedy" else "a noise probability"
+            need(self.start <= 1, "explore.start", f"= {self.start} is {what} and must be at most 1")
+            need(self.end <= 1, "explore.end", f"= {self.end} is {what} and must be at most 1")
+        need(self.copy_spread >= 1, "explore.copy_spread", f"= {self.copy_spread} must be 1 or more")
+        if self.schedule == "exponential":
+            need(self.start > 0 and self.end > 0, "explore.end", "must be positive for an exponential schedule")
+
+    def check(self, c: Config) -> None:
+        """Conflicts: a per-copy ladder is for ε-greedy DQN with several copies."""
+        need(
+            self.copy_spread == 1 or (self.kind == "egreedy" and c.agent.kind == "dqn"),
+            "explore.copy_spread",
+            f"= {self.copy_spread}: a per-copy ε ladder is for explore.kind egreedy with agent.kind dqn "
+            "(set explore.copy_spread=1)",
+        )
+        need(
+            self.copy_spread == 1 or c.agent.kind != "dqn" or c.dqn.n_envs > 1,
+            "explore.copy_spread",
+            f"= {self.copy_spread}: a ladder needs several copies (dqn.n_envs = 1); set explore.copy_spread=1",
+        )
 
 
 @dataclass(frozen=True)
@@ -117,6 +159,20 @@ class BonusConfig:
     """What novelty is measured on: the product pair ((s, e), u) (rnd: the product state), or
     the environment pair (s, a) (rnd: the environment state), shared by all automaton
     states; ε-moves get no bonus."""
+
+    def __post_init__(self) -> None:
+        need(self.scale >= 0, "bonus.scale", f"= {self.scale} must be 0 or more")
+        need(0 <= self.gamma < 1, "bonus.gamma", f"= {self.gamma} must lie in [0, 1)")
+
+    def check(self, c: Config) -> None:
+        """Conflicts: the count bonus is tabular, random network distillation deep."""
+        for kind, learner, other in (("count", "tabular", "rnd"), ("rnd", "dqn", "count")):
+            need(
+                self.kind != kind or c.agent.kind == learner,
+                "bonus.kind",
+                f"= {kind} is not used by agent.kind: {c.agent.kind} (it applies to agent.kind: {learner}; "
+                f"this learner's bonus is bonus.kind: {other})",
+            )
 
 
 @dataclass(frozen=True)
@@ -218,6 +274,85 @@ class DQNConfig:
     device: Literal["cpu", "cuda", "auto"] = "cpu"
     """Torch device; auto uses a GPU when there is one."""
 
+    def __post_init__(self) -> None:
+        need(len(self.hidden) >= 1, "dqn.hidden", "needs at least one layer")
+        for h in self.hidden:
+            need(1 <= h <= 4096, "dqn.hidden", f"= {list(self.hidden)}: sizes must lie in [1, 4096]")
+        need(0 < self.lr <= 1, "dqn.lr", f"= {self.lr} must lie in (0, 1]")
+        need(self.lr_decay_steps >= 0, "dqn.lr_decay_steps", f"= {self.lr_decay_steps} must be 0 or more")
+        need(
+            self.lr_decay_steps == 0 or 0 < self.lr_end <= 1,
+            "dqn.lr_end",
+            f"= {self.lr_end} must lie in (0, 1] when dqn.lr_decay_steps is set",
+        )
+        need(self.lr_decay_start >= 0, "dqn.lr_decay_start", f"= {self.lr_decay_start} must be 0 or more")
+        read_only_with(self, "lr_decay_steps", ("lr_end", "lr_decay_start"), "dqn")
+        need(1 <= self.ensemble <= 16, "dqn.ensemble", f"= {self.ensemble} must lie in [1, 16]")
+        need(self.batch_size >= 1, "dqn.batch_size", f"= {self.batch_size} must be at least 1")
+        need(
+            self.buffer_size >= self.batch_size,
+            "dqn.buffer_size",
+            f"= {self.buffer_size} must be at least dqn.batch_size",
+        )
+        need(self.learning_starts >= 0, "dqn.learning_starts", "must be 0 or more")
+        need(self.train_freq >= 1, "dqn.train_freq", "must be at least 1")
+        need(self.gradient_steps >= 1, "dqn.gradient_steps", "must be at least 1")
+        need(self.target_update_interval >= 1, "dqn.target_update_interval", "must be at least 1")
+        need(0 < self.tau <= 1, "dqn.tau", f"= {self.tau} must lie in (0, 1]")
+        need(self.huber_delta > 0, "dqn.huber_delta", "must be positive")
+        need(self.grad_clip >= 0, "dqn.grad_clip", "must be 0 or more")
+        need(self.n_envs >= 1, "dqn.n_envs", f"= {self.n_envs} must be at least 1")
+        need(1 <= self.n_step <= 100, "dqn.n_step", f"= {self.n_step} must lie in [1, 100]")
+        need(0 < self.priority_alpha <= 1, "dqn.priority_alpha", f"= {self.priority_alpha} must lie in (0, 1]")
+        need(0 <= self.priority_beta <= 1, "dqn.priority_beta", f"= {self.priority_beta} must lie in [0, 1]")
+        need(
+            self.priority_beta_steps >= 0, "dqn.priority_beta_steps", f"= {self.priority_beta_steps} must be 0 or more"
+        )
+        read_only_with(self, "prioritized", ("priority_alpha", "priority_beta", "priority_beta_steps"), "dqn")
+        need(self.elite_episodes >= 0, "dqn.elite_episodes", f"= {self.elite_episodes} must be 0 or more")
+        need(0 < self.elite_fraction < 1, "dqn.elite_fraction", f"= {self.elite_fraction} must lie in (0, 1)")
+        read_only_with(self, "elite_episodes", ("elite_fraction",), "dqn")
+
+    def check(self, c: Config) -> None:
+        """Conflicts of n-step returns, prioritized replay, elite episodes and return
+        bounds with the other parts (with agent.kind: dqn).
+        """
+        if c.agent.kind != "dqn":
+            return
+        if self.n_step > 1:
+            for ok, what in (
+                (not c.safety.enabled, "learned safety values (set safety.enabled=false)"),
+                (c.agent.planning_sweeps == 0, "planning (set agent.planning_sweeps=0)"),
+                (c.bonus.kind != "rnd", "the novelty bonus (bonus.kind: rnd)"),
+                (not c.task.shaping, "shaping (set task.shaping=false)"),
+            ):
+                need(ok, "dqn.n_step", f"= {self.n_step}: n-step transitions do not work with {what}; use dqn.n_step=1")
+        need(
+            not (self.prioritized and c.safety.enabled),
+            "dqn.prioritized",
+            "= true: learned safety values fit their transition network on the minibatch, and a batch "
+            "drawn by priority over-samples surprising outcomes (set safety.enabled=false or dqn.prioritized=false)",
+        )
+        need(
+            self.elite_episodes == 0 or self.return_bound,
+            "dqn.elite_episodes",
+            f"= {self.elite_episodes}: elite episodes are ranked and replayed with their return bounds; "
+            "set dqn.return_bound=true or dqn.elite_episodes=0",
+        )
+        if self.return_bound:
+            need(
+                not c.task.shaping,
+                "dqn.return_bound",
+                "= true: shaping rewards can be negative, so a return cut short is no lower bound "
+                "(set task.shaping=false or dqn.return_bound=false)",
+            )
+            need(
+                not (c.train.autoreset and c.train.max_episode_steps == 0),
+                "dqn.return_bound",
+                "= true: with train.autoreset the bounds are written when an episode ends; "
+                "set train.max_episode_steps so that every episode does",
+            )
+
 
 @dataclass(frozen=True)
 class PPOConfig:
@@ -261,6 +396,28 @@ class PPOConfig:
     device: Literal["cpu", "cuda", "auto"] = "cpu"
     """Torch device; auto uses a GPU when there is one."""
 
+    def __post_init__(self) -> None:
+        need(self.n_envs >= 1, "ppo.n_envs", f"= {self.n_envs} must be at least 1")
+        need(self.rollout_steps >= 1, "ppo.rollout_steps", f"= {self.rollout_steps} must be at least 1")
+        need(self.epochs >= 1, "ppo.epochs", f"= {self.epochs} must be at least 1")
+        need(self.minibatch_size >= 1, "ppo.minibatch_size", f"= {self.minibatch_size} must be at least 1")
+        need(
+            self.minibatch_size <= self.rollout_steps * self.n_envs,
+            "ppo.minibatch_size",
+            f"= {self.minibatch_size} is more than a rollout holds (ppo.rollout_steps x ppo.n_envs = "
+            f"{self.rollout_steps * self.n_envs})",
+        )
+        need(0 < self.lr <= 1, "ppo.lr", f"= {self.lr} must lie in (0, 1]")
+        need(0 < self.clip < 1, "ppo.clip", f"= {self.clip} must lie in (0, 1)")
+        need(0 <= self.gae_lambda <= 1, "ppo.gae_lambda", f"= {self.gae_lambda} must lie in [0, 1]")
+        need(self.entropy_coef >= 0, "ppo.entropy_coef", f"= {self.entropy_coef} must be 0 or more")
+        need(self.value_coef > 0, "ppo.value_coef", f"= {self.value_coef} must be positive")
+        need(self.max_grad_norm >= 0, "ppo.max_grad_norm", f"= {self.max_grad_norm} must be 0 or more")
+        need(-5 <= self.log_std_init <= 2, "ppo.log_std_init", f"= {self.log_std_init} must lie in [-5, 2]")
+        need(len(self.hidden) >= 1, "ppo.hidden", "needs at least one layer")
+        for h in self.hidden:
+            need(1 <= h <= 4096, "ppo.hidden", f"= {list(self.hidden)}: sizes must lie in [1, 4096]")
+
 
 @dataclass(frozen=True)
 class QuantumConfig:
@@ -272,6 +429,11 @@ class QuantumConfig:
     """Readout flip probability; None: equal to the scheduled gate noise p (the paper)."""
     resolution: float = 0.005
     """Scheduled noise levels are rounded to multiples of this (one exact table per level)."""
+
+    def __post_init__(self) -> None:
+        if self.p_meas is not None:
+            need(0 <= self.p_meas <= 1, "quantum.p_meas", f"= {self.p_meas} must be a probability in [0, 1]")
+        need(0 < self.resolution <= 1, "quantum.resolution", f"= {self.resolution} must lie in (0, 1]")
 
 
 @dataclass(frozen=True)
@@ -318,6 +480,27 @@ class SafetyConfig:
     cells never entered. Keeps ``Q_s`` from drifting where the network forgets cells the
     policy no longer visits (docs/deep.md, "Observed statuses")."""
 
+    def __post_init__(self) -> None:
+        need(self.beta >= 0, "safety.beta", f"= {self.beta} must be 0 or more")
+        need(0.0 <= self.shield <= 1.0, "safety.shield", f"= {self.shield} must lie in [0, 1]")
+        need(
+            self.shield_confidence == 0.0 or 0.5 <= self.shield_confidence < 1.0,
+            "safety.shield_confidence",
+            f"= {self.shield_confidence} must be 0 (the estimate) or lie in [0.5, 1)",
+        )
+        need(
+            self.shield_confidence == 0.0 or self.shield > 0.0,
+            "safety.shield_confidence",
+            f"= {self.shield_confidence} needs safety.shield above 0 (the shield is off)",
+        )
+        need(self.horizon >= 1, "safety.horizon", f"= {self.horizon} must be at least 1")
+        need(0 < self.network_lr <= 1, "safety.network_lr", f"= {self.network_lr} must lie in (0, 1]")
+        need(self.mixture_components >= 1, "safety.mixture_components", "must be at least 1")
+        need(self.samples >= 1, "safety.samples", "must be at least 1")
+        need(self.refresh_interval >= 1, "safety.refresh_interval", "must be at least 1")
+        for h in self.network_hidden:
+            need(1 <= h <= 4096, "safety.network_hidden", f"= {list(self.network_hidden)}: sizes must lie in [1, 4096]")
+
 
 @dataclass(frozen=True)
 class TrainConfig:
@@ -354,6 +537,20 @@ class TrainConfig:
     """Log the metrics as TensorBoard scalars into ``<out>/tensorboard`` (needs the
     ``tensorboard`` package: ``pip install "deepqsq[tensorboard]"``)."""
 
+    def __post_init__(self) -> None:
+        need(self.runs >= 1, "train.runs", f"= {self.runs} must be at least 1")
+        need(self.episodes >= 1, "train.episodes", f"= {self.episodes} must be at least 1")
+        need(self.steps_per_episode >= 1, "train.steps_per_episode", f"= {self.steps_per_episode} must be at least 1")
+        need(self.checkpoint_every >= 0, "train.checkpoint_every", f"= {self.checkpoint_every} must be 0 or more")
+        need(self.eval_every >= 0, "train.eval_every", f"= {self.eval_every} must be 0 or more")
+        need(self.max_episode_steps >= 0, "train.max_episode_steps", f"= {self.max_episode_steps} must be 0 or more")
+        need(
+            self.autoreset or not self.max_episode_steps,
+            "train.max_episode_steps",
+            f"= {self.max_episode_steps} cuts the episodes of train.autoreset; set train.autoreset=true",
+        )
+        need(self.eval_episodes >= 1, "train.eval_episodes", f"= {self.eval_episodes} must be at least 1")
+
 
 @dataclass(frozen=True)
 class BenchmarkConfig:
@@ -370,6 +567,32 @@ class BenchmarkConfig:
     the Office; Office and Craft), or best: the best reward per step of any episode of
     the directory's runs (what the published Water export divides by, over its agents;
     the Water world has no model)."""
+
+    def check(self, c: Config) -> None:
+        """Conflicts: the Reward Machines metric reads the episode log of a suite's task."""
+        if self.metric != "rm":
+            return
+        need(
+            c.train.autoreset,
+            "benchmark.metric",
+            "= rm reads the episode log of train.autoreset; set train.autoreset=true",
+        )
+        suite = (c.task.name or "").split("/")[0]
+        need(
+            suite in ("office", "craft", "water"),
+            "benchmark.metric",
+            f"= rm needs a task of the registry's office, craft or water suite (task.name), not {c.task.name!r}",
+        )
+        need(
+            suite != "water" or self.optimal == "best",
+            "benchmark.optimal",
+            f"= {self.optimal}: the Water world has no model and no published constant; set benchmark.optimal=best",
+        )
+        need(
+            suite == "water" or self.optimal != "best",
+            "benchmark.optimal",
+            "= best is the Water world's normalisation; Office and Craft take exact or published",
+        )
 
 
 @dataclass(frozen=True)
@@ -398,3 +621,60 @@ class Config:
     """Budget and outputs."""
     benchmark: BenchmarkConfig = field(default_factory=BenchmarkConfig)
     """A peer benchmark's metric."""
+
+    def __post_init__(self) -> None:
+        for f in fields(self):
+            check = getattr(getattr(self, f.name), "check", None)
+            if check is not None:
+                check(self)
+        for kinds, keys in READ_BY.items():
+            if self.agent.kind in kinds.split():
+                continue
+            for section, key, why in keys:
+                value = getattr(getattr(self, section), key)
+                default = getattr(type(getattr(self, section))(), key)
+                if value != default:
+                    shown = str(list(value)) if isinstance(value, tuple) else str(value)
+                    raise ConfigError(
+                        f"{section}.{key} = {shown} is not used by agent.kind: {self.agent.kind} ({why}); "
+                        f"it applies to agent.kind: {' or '.join(kinds.split())}"
+                    )
+
+
+READ_BY: dict[str, tuple[tuple[str, str, str], ...]] = {
+    "tabular": (
+        ("agent", "learning_rate", "the network learns with its own lr"),
+        ("agent", "alpha", "the network learns with its own lr"),
+        ("agent", "epsilon_actions", "the network learns ε-actions like the others"),
+        ("agent", "q_init", "the network starts from its random initialisation"),
+        ("safety", "mode", "learned safety values are one-step (Eq. 22-23)"),
+        ("safety", "horizon", "learned safety values are one-step (Eq. 22-23)"),
+        ("safety", "update", "learned safety values are updated with every minibatch"),
+        ("safety", "shield", "the deep runners rank actions by Q + beta Q_s only"),
+        ("safety", "shield_confidence", "the deep runners have no shield"),
+        ("safety", "noisy_labels", "learned safety values read the labels the environment reports"),
+    ),
+    "dqn ppo": (
+        ("safety", "network_hidden", "tabular safety values come from transition counts"),
+        ("safety", "network_lr", "tabular safety values come from transition counts"),
+        ("safety", "mixture_components", "tabular safety values come from transition counts"),
+        ("safety", "samples", "tabular safety values come from transition counts"),
+        ("safety", "refresh_interval", "tabular safety values come from transition counts"),
+        ("safety", "observed", "tabular safety values already use the observed statuses (Eq. 17)"),
+    ),
+    "tabular dqn": (
+        ("agent", "counterfactual", "PPO learns on-policy from the steps it takes; relabelled steps are off-policy"),
+        ("agent", "planning_sweeps", "PPO plans nothing"),
+        ("explore", "kind", "PPO samples its own policy (ppo.entropy_coef keeps it exploring)"),
+        ("explore", "schedule", "PPO samples its own policy"),
+        ("explore", "start", "PPO samples its own policy"),
+        ("explore", "end", "PPO samples its own policy"),
+        ("explore", "decay_episodes", "PPO samples its own policy"),
+        ("benchmark", "metric", "the Reward Machines metric counts the steps of agent.kind: tabular or dqn"),
+    ),
+}
+"""Keys of shared sections that only some ``agent.kind`` read (the dictionary key: those
+kinds, separated by spaces), with the reason the others do not: set to anything but the
+default for another kind, they are refused. Whole sections of a part that is not
+selected (``dqn`` with the tabular agent, ``quantum`` without ``explore.kind: quantum``)
+are not read and not refused, so that a comparison can switch parts on one base file."""

@@ -43,7 +43,11 @@ def make_selector(kind: str, schedule: Schedule, **options: Any) -> Selector:
     """
     factory = SELECTORS.get(kind)
     if factory is None:
-        raise ConfigError(f"explore.kind = {kind!r} is unknown; choose one of {', '.join(sorted(SELECTORS))}")
+        import difflib
+
+        close = difflib.get_close_matches(kind, list(SELECTORS), n=1)
+        hint = f" (did you mean {close[0]!r}?)" if close else ""
+        raise ConfigError(f"explore.kind = {kind!r} is unknown{hint}; choose one of {', '.join(sorted(SELECTORS))}")
     if isinstance(factory, str):
         module, _, attr = factory.partition(":")
         factory = getattr(importlib.import_module(module), attr)

@@ -2,7 +2,8 @@
 
 One file per idea:
 
-* :mod:`deepqsq.ppo.config`: the ``ppo`` section's ranges and the keys PPO refuses;
+* the ``ppo`` section (:class:`~deepqsq.config.schema.PPOConfig`) checks its own ranges;
+  the shared keys PPO does not read are in :data:`~deepqsq.config.schema.READ_BY`;
 * :mod:`deepqsq.ppo.policy`: the policy heads (masked categorical over the
   environment's actions and the ε-actions; squashed Gaussian for a Box environment
   action beside a categorical choice among move and ε-actions) and the value network;
