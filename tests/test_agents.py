@@ -264,7 +264,8 @@ def _walk_batch(model):
 @pytest.mark.slow
 def test_readme_own_env_example_runs(tmp_path, monkeypatch):
     """The README's own-environment example, run as written: DQN and PPO learn, predict
-    in a loop, save/load give identical actions; and the learned DQN policy is safe."""
+    in a loop, save/load give identical actions; and both learned policies reach the goal
+    safely (success >= 0.9, violations <= 0.05 over 200 episodes)."""
     text = (ROOT / "README.md").read_text()
     block = text.split("<!-- readme-example: own-env -->", 1)[1].split("```python", 1)[1].split("```", 1)[0]
     monkeypatch.chdir(tmp_path)
@@ -273,6 +274,9 @@ def test_readme_own_env_example_runs(tmp_path, monkeypatch):
     dqn_eval = deepqsq.evaluate_policy(scope["dqn"], scope["Ledge"](), episodes=200)
     assert dqn_eval.success_rate.estimate >= 0.9
     assert dqn_eval.violation_rate.estimate <= 0.05
+    ppo_eval = deepqsq.evaluate_policy(scope["ppo"], scope["Ledge"](), episodes=200)
+    assert ppo_eval.success_rate.estimate >= 0.9
+    assert ppo_eval.violation_rate.estimate <= 0.05
     assert (tmp_path / "ledge.zip").exists()
 
 
