@@ -5,7 +5,7 @@ imported on first use, so ``import deepqsq`` is fast. The main entry points are
 re-exported lazily:
 
 * :func:`deepqsq.translate`: LTL → LDGBA (:mod:`deepqsq.automata`);
-* :class:`deepqsq.Task`, :class:`deepqsq.ProductEnv`, :class:`deepqsq.BatchedProduct`:
+* :class:`deepqsq.Task`, :class:`deepqsq.ProductEnv`, :class:`deepqsq.ProductVectorEnv`:
   the product MDP (:mod:`deepqsq.product`);
 * :func:`deepqsq.pmax`, :func:`deepqsq.policy_satisfaction`,
   :func:`deepqsq.horizon_metrics`: exact evaluation (:mod:`deepqsq.exact`);
@@ -31,7 +31,7 @@ _LAZY = {
     "ELDGBA": "deepqsq.automata",
     "Task": "deepqsq.product",
     "ProductEnv": "deepqsq.product",
-    "BatchedProduct": "deepqsq.product",
+    "ProductVectorEnv": "deepqsq.product",
     "pmax": "deepqsq.exact",
     "policy_satisfaction": "deepqsq.exact",
     "horizon_metrics": "deepqsq.exact",

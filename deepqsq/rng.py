@@ -62,3 +62,19 @@ class UniformStreams:
         for i in full:
             self._refill(int(i))
         return out
+
+    def draw_rows(self, rows: np.ndarray) -> np.ndarray:
+        """One uniform from each stream in ``rows`` (int), in that order; only those advance."""
+        mask = np.zeros(self.n, dtype=bool)
+        mask[rows] = True
+        return self.draw(mask)[rows]
+
+
+def uniforms(rng: np.random.Generator | UniformStreams, rows: np.ndarray) -> np.ndarray:
+    """One uniform per row in ``rows``: from the row's own stream (:class:`UniformStreams`,
+    a stream per run, as a single gymnasium environment seeded alike draws them) or
+    from one shared generator.
+    """
+    if isinstance(rng, UniformStreams):
+        return rng.draw_rows(np.asarray(rows, dtype=np.int64))
+    return rng.random(len(rows))

@@ -8,7 +8,7 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from deepqsq.errors import EnvError
-from deepqsq.product import BatchedProduct, ProductEnv, Task
+from deepqsq.product import ProductEnv, ProductVectorEnv, Task
 from envs.grid.env import GridWorldEnv
 from envs.grid.paper import PHI1, PHI2, safe_absorbing_grid, slippery_grid
 
@@ -162,33 +162,64 @@ def test_rejects_actions_neither_discrete_nor_box():
 
 
 @pytest.mark.parametrize("shaping", [False, True])
-def test_batched_matches_single(shaping):
+def test_vector_env_matches_single(shaping):
+    """Row i of ProductVectorEnv seeded per row follows ProductEnv seeded alike, step for
+    step (same states, E-LDGBA states, rewards, discounts and flags)."""
     seeds = [11, 12, 13, 14]
     task = Task(PHI1, shaping=shaping)
     singles = [ProductEnv(safe_absorbing_grid(stochastic=True), task) for _ in seeds]
-    batch = BatchedProduct(singles[0].unwrapped.model, task, seeds)
+    vec = ProductVectorEnv(singles[0].unwrapped, task, len(seeds))
     infos = [env.reset(seed=s)[1] for env, s in zip(singles, seeds)]
-    batch.reset()
-    assert batch.eldgba.tolist() == [i["eldgba_state"] for i in infos]
+    _, vinfo = vec.reset(seed=seeds)
+    assert vinfo["eldgba_state"].tolist() == [i["eldgba_state"] for i in infos]
+    assert vinfo["state"].tolist() == [i["state"] for i in infos]
     rng = np.random.default_rng(1)
     for t in range(400):
-        masks = batch.action_mask()
+        masks = vinfo["action_mask"]
         acts = np.array(
             [rng.choice(np.flatnonzero(m)) if rng.random() < 0.9 else rng.integers(0, m.size) for m in masks]
         )
-        out = batch.step(acts)
+        _, reward, term, trunc, vinfo = vec.step(acts)
+        assert not term.any() and not trunc.any()
         for i, env in enumerate(singles):
-            obs, r, term, trunc, info = env.step(int(acts[i]))
-            assert obs["env"] == out.state[i]
-            assert info["eldgba_state"] == out.eldgba[i]
-            assert r == pytest.approx(out.reward[i], abs=1e-15)
-            assert info["discount"] == out.discount[i]
-            for key in ("accepting", "round_completed", "violated", "unsafe", "epsilon"):
-                assert info[key] == bool(getattr(out, key)[i]), key
+            obs, r, _, _, info = env.step(int(acts[i]))
+            assert obs["env"] == vinfo["state"][i]
+            assert info["eldgba_state"] == vinfo["eldgba_state"][i]
+            assert r == pytest.approx(reward[i], abs=1e-15)
+            assert info["discount"] == vinfo["discount"][i]
+            assert np.array_equal(info["action_mask"], vinfo["action_mask"][i])
+            for key in ("accepting", "round_completed", "violated", "unsafe", "epsilon", "action_valid"):
+                assert info[key] == bool(vinfo[key][i]), key
         if t % 97 == 96:
             for env in singles:
                 env.reset()
-            batch.reset()
+            _, vinfo = vec.reset()
+
+
+def test_vector_env_resets_finished_rows_in_the_same_step():
+    """on_violation terminate: a row that violates ends, reports its last observation in
+    final_obs and starts anew in the same step; a time limit truncates."""
+    task = Task("GF a & G !c", on_violation="terminate")
+    vec = ProductVectorEnv(safe_absorbing_grid(stochastic=True), task, 8, max_episode_steps=30)
+    obs, info = vec.reset(seed=0)
+    assert obs.shape == (8, vec.single_observation_space.shape[0])
+    rng = np.random.default_rng(0)
+    ended = truncated_seen = 0
+    for _ in range(300):
+        acts = np.array([rng.choice(np.flatnonzero(m)) for m in info["action_mask"]])
+        obs, _, term, trunc, info = vec.step(acts)
+        if term.any():
+            rows = np.flatnonzero(term)
+            assert info["final_info"]["violated"][rows].all()
+            assert not info["violated"][rows].any()  # the new episode's first state
+            ended += len(rows)
+        truncated_seen += int(trunc.sum())
+        assert not (term & trunc).any()
+    assert ended > 0 and truncated_seen > 0
+    with pytest.raises(EnvError, match="one action per row"):
+        vec.step(np.zeros(3, dtype=np.int64))
+    with pytest.raises(EnvError, match="actions must lie"):
+        vec.step(np.full(8, 99))
 
 
 def _stay_model():
@@ -209,14 +240,14 @@ def test_unavailable_action_is_a_noop_in_the_product():
         obs, r, term, trunc, info = env.step(1)
         assert r == 0.0 and not info["accepting"] and not info["round_completed"] and not info["action_valid"]
         assert info["eldgba_state"] == info0["eldgba_state"] and obs["env"] == 0
-    batch = BatchedProduct(_stay_model(), Task("GF a"), [0])
-    batch.reset()
-    out = batch.step(np.array([1]))
-    assert out.reward[0] == 0.0 and not out.accepting[0] and not out.valid[0] and out.state[0] == 0
-    with pytest.raises(ValueError, match="actions must lie"):
-        batch.step(np.array([7]))
-    with pytest.raises(ValueError, match="actions must lie"):
-        batch.step(np.array([-1]))
+    vec = ProductVectorEnv(ModelEnv(_stay_model()), Task("GF a"), 1)
+    vec.reset(seed=0)
+    _, reward, _, _, info = vec.step(np.array([1]))
+    assert reward[0] == 0.0 and not info["accepting"][0] and not info["action_valid"][0] and info["state"][0] == 0
+    with pytest.raises(EnvError, match="actions must lie"):
+        vec.step(np.array([7]))
+    with pytest.raises(EnvError, match="actions must lie"):
+        vec.step(np.array([-1]))
 
 
 def test_task_unsafe_string_is_one_label():

@@ -1,7 +1,9 @@
-"""The embedded product MDP (Definition 4): task, single env wrapper, batched product."""
+"""The embedded product MDP (Definition 4): the task, the single-run gymnasium wrapper
+and the batched product as a gymnasium ``VectorEnv``.
+"""
 
-from deepqsq.product.batched import BatchedProduct, ProductStep
 from deepqsq.product.env import ProductEnv
 from deepqsq.product.task import Task
+from deepqsq.product.vector_env import ProductVectorEnv
 
-__all__ = ["BatchedProduct", "ProductEnv", "ProductStep", "Task"]
+__all__ = ["ProductEnv", "ProductVectorEnv", "Task"]

@@ -29,6 +29,7 @@ import numpy as np
 
 from deepqsq.errors import EnvError
 from deepqsq.models.mdp import ExplicitMDP
+from deepqsq.rng import uniforms
 
 STAY_UP_DOWN_LEFT_RIGHT = np.array([(0, 0), (-1, 0), (1, 0), (0, -1), (0, 1)], dtype=np.int64)
 
@@ -153,13 +154,13 @@ class ModelBatchEnv:
             self.neighbour = nb
 
     def reset(self, rows: np.ndarray, rng: np.random.Generator) -> None:
-        self.state[rows] = self.model.sample_start(rng.random(len(rows)))
+        self.state[rows] = self.model.sample_start(uniforms(rng, rows))
 
     def step(self, actions: np.ndarray, rows: np.ndarray, rng: np.random.Generator) -> None:
         s = self.state[rows]
         a = actions[rows]
         ok = self.model.available[s, a]
-        nxt = self.model.sample_next(s, np.where(ok, a, 0), rng.random(len(rows)))
+        nxt = self.model.sample_next(s, np.where(ok, a, 0), uniforms(rng, rows))
         self.state[rows] = np.where(ok, nxt, s)
 
     def features(self) -> np.ndarray:

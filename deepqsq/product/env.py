@@ -172,7 +172,7 @@ class ProductEnv(gym.Wrapper):
         env_mask = self._env_info.get("action_mask")
         if env_mask is None:
             env_mask = np.ones(self.n_env_actions, dtype=bool)
-        return np.concatenate([np.asarray(env_mask, dtype=bool), self.automaton.eps_available[self._e]])
+        return self.task.action_mask(env_mask, self._e)
 
     def _info(self, labels, accepting: bool, completed: bool, discount: float, eps: bool, valid: bool) -> dict:
         auto = self.automaton

@@ -1,8 +1,9 @@
 """Compiled product steps (numba): one run's step of Definition 4 as plain code.
 
 These functions are the single implementation of a product step on an exact model:
-:class:`~deepqsq.product.batched.BatchedProduct` calls them for a batch, and the
-tabular training kernel calls them inside its loop. They read only the tables of
+the tabular training kernel calls them inside its loop, and :func:`step_batch` for a
+batch of runs (checked against the numpy law of the batched product,
+:class:`~deepqsq.product.vector.VectorProduct`, in ``tests/test_product_law.py``). They read only the tables of
 :class:`ProductTables`, built once by :func:`product_tables`.
 """
 

@@ -71,7 +71,7 @@ class VectorProduct:
 
     def action_mask(self) -> np.ndarray:
         """bool ``(n, A + n_eps)``."""
-        return np.concatenate([self.env.available(), self.auto.eps_available[self.e]], axis=1)
+        return self.task.action_mask(self.env.available(), self.e)
 
     def reset(self, rows: np.ndarray, rng: np.random.Generator) -> None:
         """Start the given rows anew: ``e = delta((q0, F), L(s0))``."""

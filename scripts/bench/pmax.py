@@ -17,7 +17,7 @@ import numpy as np
 
 from deepqsq.exact import build_product, pmax
 from deepqsq.exact.evaluate import PmaxZeroWarning
-from deepqsq.product import BatchedProduct, ProductEnv, Task
+from deepqsq.product import ProductEnv, ProductVectorEnv, Task
 from envs.grid.env import GridWorldEnv
 from envs.grid.generate import random_layout
 from envs.grid.paper import PHI2, slippery_grid
@@ -63,19 +63,16 @@ def bench_steps(steps: int) -> None:
     wrapped = steps / (time.perf_counter() - t0)
     print(f"\nsingle env steps/s: raw grid {raw:,.0f}, product wrapper {wrapped:,.0f} (overhead x{raw / wrapped:.2f})")
     task = Task(PHI2)
-    warm = BatchedProduct(env.model, task, [0])
-    warm.reset()
-    warm.step(np.zeros(1, dtype=np.int64))  # compile (cached on disk after the first run)
     for n in (1, 10, 100, 1000):
-        batch = BatchedProduct(env.model, task, list(range(n)))
-        batch.reset()
+        batch = ProductVectorEnv(env, task, n)
+        batch.reset(seed=0)
         k = max(200, steps // n)
         acts = rng.integers(0, 4, size=(k, n))
         t0 = time.perf_counter()
         for a in acts:
             batch.step(a)
         rate = k * n / (time.perf_counter() - t0)
-        print(f"batched product, {n:>4} runs: {rate:>12,.0f} env steps/s  (x{rate / wrapped:.1f} the wrapper)")
+        print(f"ProductVectorEnv, {n:>4} rows: {rate:>12,.0f} env steps/s  (x{rate / wrapped:.1f} the wrapper)")
 
 
 def main() -> None:
