@@ -101,6 +101,16 @@ def test_predict_is_the_learners_greedy_action_on_every_product_state(qmodel):
     assert checked == int((prod.env_state >= 0).sum()) > 10
 
 
+def _every_product_state(model):
+    """A batch of observations and infos: every live state of the exact product."""
+    prod = _product(model)
+    live = np.flatnonzero(prod.env_state >= 0)
+    e = prod.eldgba[live]
+    auto = model.task.automaton
+    obs = {"env": prod.env_state[live], "automaton": auto.q[e], "frontier": auto.frontier_bits[e]}
+    return obs, {"state": prod.env_state[live]}
+
+
 def _product(model):
     from deepqsq.exact import build_product
 
@@ -147,15 +157,7 @@ def test_save_load_gives_identical_actions_and_learns_further(qmodel, tmp_path):
     manifest = json.loads(zipfile.ZipFile(path).read("deepqsq-model.json"))
     assert (manifest["format"], manifest["version"], manifest["algorithm"]) == ("deepqsq-model", 1, "tabular")
     again = deepqsq.QLearning.load(path)
-    prod = _product(qmodel)
-    live = np.flatnonzero(prod.env_state >= 0)
-    auto = qmodel.task.automaton
-    obs = {
-        "env": prod.env_state[live],
-        "automaton": auto.q[prod.eldgba[live]],
-        "frontier": auto.frontier_bits[prod.eldgba[live]],
-    }
-    info = {"state": prod.env_state[live]}
+    obs, info = _every_product_state(qmodel)
     assert np.array_equal(again.predict(obs, info)[0], qmodel.predict(obs, info)[0])
     before = again.num_env_steps
     assert before == qmodel.num_env_steps > 0
@@ -310,15 +312,7 @@ def test_a_config_file_maps_onto_its_model_and_the_cli_saves_one(tmp_path):
     assert rc == 0 and path.exists()
     cli = deepqsq.QLearning.load(path)
     assert cli.config.agent == m.config.agent and cli.config.train.episodes == 50
-    prod = _product(m)
-    live = np.flatnonzero(prod.env_state >= 0)
-    auto = m.task.automaton
-    obs = {
-        "env": prod.env_state[live],
-        "automaton": auto.q[prod.eldgba[live]],
-        "frontier": auto.frontier_bits[prod.eldgba[live]],
-    }
-    info = {"state": prod.env_state[live]}
+    obs, info = _every_product_state(m)
     assert np.array_equal(cli.predict(obs, info)[0], m.predict(obs, info)[0])
     assert main(["train", str(ROOT / QUICK), "--save-model", str(tmp_path / "x.zip")]) == 2
     assert not (tmp_path / "x.zip").exists()

@@ -243,8 +243,6 @@ class Model:
         block = self.config.train.steps_per_episode * self.copies
         episodes = max(1, math.ceil(int(total_env_steps) / block))
         from deepqsq.training.callbacks import RunInfo
-        from deepqsq.training.evaluation import COLUMNS, Evaluation
-        from deepqsq.training.trainer import Trainer
 
         if self._trainer is None:
             if episodes != self.config.train.episodes:
@@ -252,20 +250,7 @@ class Model:
                 doc["train"] = {**doc.get("train", {}), "episodes": episodes}
                 self._document = doc
                 self._prepare(resolve(doc))
-            from deepqsq.config import dump_yaml
-
-            self._trainer = Trainer(
-                self.learner,
-                episodes,
-                self.config.train.steps_per_episode,
-                self.out_dir,
-                dump_yaml(self.config),
-                checkpoint_every=self.config.train.checkpoint_every,
-                checkpoints=False,
-                evaluate=Evaluation(self.learner, self.config).periodic,
-                eval_every=self.config.train.eval_every,
-                evaluation_columns=COLUMNS,
-            )
+            self._trainer = self._new_trainer(episodes)
         else:
             self._trainer.episodes += episodes
             self._trainer.progress.done = False
@@ -487,11 +472,18 @@ class Model:
         return model
 
     def _resume_trainer(self, progress, episodes: int) -> None:
+        self._trainer = self._new_trainer(episodes)
+        self._trainer.progress = progress
+
+    def _new_trainer(self, episodes: int):
+        """The shared trainer over this model's learner (no checkpoint files: a model is
+        saved by :meth:`save`).
+        """
         from deepqsq.config import dump_yaml
         from deepqsq.training.evaluation import COLUMNS, Evaluation
         from deepqsq.training.trainer import Trainer
 
-        self._trainer = Trainer(
+        return Trainer(
             self.learner,
             episodes,
             self.config.train.steps_per_episode,
@@ -503,7 +495,6 @@ class Model:
             eval_every=self.config.train.eval_every,
             evaluation_columns=COLUMNS,
         )
-        self._trainer.progress = progress
 
 
 def _without_buffers(state: dict) -> dict:
