@@ -316,3 +316,17 @@ def test_a_config_file_maps_onto_its_model_and_the_cli_saves_one(tmp_path):
     assert np.array_equal(cli.predict(obs, info)[0], m.predict(obs, info)[0])
     assert main(["train", str(ROOT / QUICK), "--save-model", str(tmp_path / "x.zip")]) == 2
     assert not (tmp_path / "x.zip").exists()
+
+
+def test_predict_reads_the_vector_product(qmodel):
+    """A batch from ProductVectorEnv (batched features, the model state in info) gets
+    the actions its rows get one by one through ProductEnv-style observations."""
+    vec = deepqsq.ProductVectorEnv(qmodel.env, qmodel.task, 16)
+    obs, info = vec.reset(seed=0)
+    for _ in range(5):
+        actions, _ = qmodel.predict(obs, info)
+        auto = qmodel.task.automaton
+        e = info["eldgba_state"]
+        single = {"env": info["state"], "automaton": auto.q[e], "frontier": auto.frontier_bits[e]}
+        assert np.array_equal(actions, qmodel.predict(single, {"state": info["state"]})[0])
+        obs, _, _, _, info = vec.step(actions)

@@ -192,7 +192,13 @@ class Model:
         self.task = prep.task
         self.learner = prep.runner
         space = prep.env.observation_space
-        self.reader = ObservationReader(space, prep.task, int(prep.env.action_space.n), prep.model)
+        batch_dim = None
+        if prep.model is not None:
+            from deepqsq.product.batch_env import make_batch_env
+
+            batch_dim = make_batch_env(prep.env, prep.task, 1).feature_dim
+        n_actions = getattr(prep.env.action_space, "n", 1)  # a Box action is one "move"
+        self.reader = ObservationReader(space, prep.task, int(n_actions), prep.model, batch_dim)
 
     @property
     def copies(self) -> int:

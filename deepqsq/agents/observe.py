@@ -58,7 +58,9 @@ class ObservationReader:
 
     """
 
-    def __init__(self, env_space: gym.Space, task, n_env_actions: int, model=None) -> None:
+    def __init__(
+        self, env_space: gym.Space, task, n_env_actions: int, model=None, batch_dim: int | None = None
+    ) -> None:
         self.space = env_space
         self.task = task
         auto = task.automaton
@@ -67,6 +69,10 @@ class ObservationReader:
         self.env_dim = gym.spaces.flatdim(env_space)
         self.n_env_actions = n_env_actions
         self.model = model
+        self.batch_dim = batch_dim
+        """The feature width of the environment's batched form (a ProductVectorEnv row
+        holds those features; for a model they may differ from the flattened
+        observation, and the model state in ``info`` is read instead)."""
         self._eps_available = auto.eps_available
         self._e_of = {
             (int(q), bits.tobytes()): e
@@ -112,6 +118,16 @@ class ObservationReader:
         x = np.asarray(obs, dtype=np.float32)
         single = x.ndim == 1
         x = x[None] if single else x
+        tail = self.n_q + self.n_sets
+        if (
+            x.ndim == 2
+            and self.model is not None
+            and self.batch_dim is not None
+            and x.shape[1] == self.batch_dim + tail
+        ):
+            head = self.batch_dim  # a ProductVectorEnv row: batched features, the state comes from info
+            q_part = x[:, head : head + self.n_q]
+            return x[:, :head], q_part.argmax(axis=1), x[:, head + self.n_q :], single
         if x.ndim != 2 or x.shape[1] != self.flat_dim:
             raise EnvError(
                 f"observation of shape {np.shape(obs)}: this model expects the product observation, a Dict "
@@ -156,12 +172,13 @@ class ObservationReader:
 
     def _env_part(self, flat, raw, n: int, single: bool, info):
         features = flat if flat is not None else self._flatten_env(raw, n, single)
+        from_batch = flat is not None and flat.shape[1] != self.env_dim
         if self.model is None:
             return features, None
         state = None
         if info is not None and "state" in info:
             state = np.asarray(info["state"], dtype=np.int64).reshape(-1)
-        elif isinstance(self.space, gym.spaces.Discrete):
+        elif isinstance(self.space, gym.spaces.Discrete) and not from_batch:
             state = (
                 features.argmax(axis=1)
                 if raw is None
