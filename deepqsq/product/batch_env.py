@@ -35,18 +35,32 @@ STAY_UP_DOWN_LEFT_RIGHT = np.array([(0, 0), (-1, 0), (1, 0), (0, -1), (0, 1)], d
 
 
 class BatchEnv(Protocol):
-    """``n`` copies of an environment stepped together (see the module docstring)."""
+    """``n`` copies of an environment stepped together (see the module docstring).
+
+    Everything the product, the learners, evaluation and prediction call is listed
+    here. Beyond it, a batched environment of a given :attr:`kind` carries the geometry
+    that learned safety values read (:class:`GridRows`, :class:`ContinuousRows`).
+    """
 
     n: int
+    """Rows."""
     n_actions: int
+    """Environment actions (1 for a ``Box`` action: "move", its value in ``env_actions``)."""
     feature_dim: int
+    """Width of :meth:`features`."""
     kind: str
+    """``grid``, ``continuous``, ``model``, ``generic`` or ``water`` (module docstring)."""
 
     def reset(self, rows: np.ndarray, rng: np.random.Generator) -> None:
-        """Start the given rows anew."""
+        """Start the given rows anew (``rng``: a generator, or for model rows a
+        :class:`~deepqsq.rng.UniformStreams` of one stream per row)."""
 
-    def step(self, actions: np.ndarray, rows: np.ndarray, rng: np.random.Generator) -> None:
-        """Apply available env actions to the given rows (others stay)."""
+    def step(
+        self, actions: np.ndarray, rows: np.ndarray, rng: np.random.Generator, env_actions: np.ndarray | None = None
+    ) -> None:
+        """Apply available env actions to the given rows (others stay); ``env_actions``:
+        float ``(n, action_dim)``, the values of a ``Box`` action (then ``action_dim``
+        is an attribute too)."""
 
     def features(self) -> np.ndarray:
         """float32 ``(n, feature_dim)``."""
@@ -65,6 +79,41 @@ class BatchEnv(Protocol):
         of the wrapped environment, not a terminal state); all False for environments
         without one.
         """
+
+    def resized(self, n: int) -> BatchEnv:
+        """Fresh rows of the same environment (``n`` of them), for evaluation rollouts."""
+
+    def snapshot(self) -> dict:
+        """The rows' state (for checkpoints)."""
+
+    def restore(self, snap: dict) -> None:
+        """Restore :meth:`snapshot`."""
+
+
+class GridRows(BatchEnv, Protocol):
+    """``kind == "grid"``: rows are model states of a grid world."""
+
+    model: ExplicitMDP
+    state: np.ndarray
+    """int64 ``(n,)``: the rows' model states."""
+    table: np.ndarray
+    """float32 ``(S, feature_dim)``: the features of every state."""
+    cells: np.ndarray
+    neighbour: np.ndarray
+    """int64 ``(S, 5)``: the state one move (stay, up, down, left, right) away."""
+
+    def displacement_class(self, s0: np.ndarray, s1: np.ndarray) -> np.ndarray:
+        """int ``(m,)``: which of the five moves led from ``s0`` to ``s1``."""
+
+
+class ContinuousRows(BatchEnv, Protocol):
+    """``kind == "continuous"``: rows are positions (the navigation world)."""
+
+    pos: np.ndarray
+    """float ``(n, 2)``."""
+
+    def place(self, features: np.ndarray) -> None:
+        """Put the rows where these features (observations) say (for prediction)."""
 
 
 def label_mask_tables(names: Sequence[str], aps: Sequence[str], unsafe: Sequence[str]) -> tuple[np.ndarray, np.ndarray]:
