@@ -57,6 +57,19 @@ def double_dqn_targets(
     return reward + discount * bootstrap
 
 
+def clip_grad_norm(params: list[torch.Tensor], max_norm: float) -> None:
+    """Scale the gradients of ``params`` (one device and dtype) so that their joint 2-norm
+    is at most ``max_norm``: the operations of ``torch.nn.utils.clip_grad_norm_`` (the
+    same values) without its grouping of the tensors by device and dtype, half its
+    time on the small networks here.
+    """
+    grads = [p.grad for p in params if p.grad is not None]
+    if not grads:
+        return
+    total = torch.linalg.vector_norm(torch.stack(torch._foreach_norm(grads, 2.0)), 2.0)
+    torch._foreach_mul_(grads, torch.clamp(max_norm / (total + 1e-6), max=1.0))
+
+
 class DQN:
     """One run's Q-network, target network and optimiser.
 
@@ -165,7 +178,7 @@ class DQN:
         self.opt.zero_grad(set_to_none=True)
         loss.backward()
         if self.grad_clip > 0:
-            nn.utils.clip_grad_norm_(self._online_params, self.grad_clip)
+            clip_grad_norm(self._online_params, self.grad_clip)
         self.opt.step()
         self.updates += 1
         if self.target_update == "soft":  # t <- (1 - tau) t + tau o, all tensors in two calls

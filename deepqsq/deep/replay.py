@@ -152,6 +152,8 @@ class ReplayBuffer:
 
     def _take(self, slots: np.ndarray, device: torch.device) -> dict[str, torch.Tensor]:
         """The fields of the transitions in ``slots``, as fresh tensors on ``device``."""
+        if device.type == "cpu":
+            return {name: torch.from_numpy(a.take(slots, axis=0)) for name, a in self._np.items()}
         return {
             name: torch.from_numpy(a.take(slots, axis=0)).to(device, non_blocking=True) for name, a in self._np.items()
         }
