@@ -53,14 +53,16 @@ class BatchEnv(Protocol):
 
     def reset(self, rows: np.ndarray, rng: np.random.Generator) -> None:
         """Start the given rows anew (``rng``: a generator, or for model rows a
-        :class:`~deepqsq.rng.UniformStreams` of one stream per row)."""
+        :class:`~deepqsq.rng.UniformStreams` of one stream per row).
+        """
 
     def step(
         self, actions: np.ndarray, rows: np.ndarray, rng: np.random.Generator, env_actions: np.ndarray | None = None
     ) -> None:
         """Apply available env actions to the given rows (others stay); ``env_actions``:
         float ``(n, action_dim)``, the values of a ``Box`` action (then ``action_dim``
-        is an attribute too)."""
+        is an attribute too).
+        """
 
     def features(self) -> np.ndarray:
         """float32 ``(n, feature_dim)``."""
