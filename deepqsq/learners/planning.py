@@ -23,8 +23,9 @@ distances to sparse goals need.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
+from deepqsq.jit import over_runs
 from deepqsq.learners.tabular import QTable
 from deepqsq.product.kernels import ProductTables
 from deepqsq.safety.tabular import SafetyArrays
@@ -106,9 +107,16 @@ def sweep_model(
                         q[s, e, n_env + k] = gamma_F * _best(q, s, t, available, eps_next)
 
 
-@njit(cache=True, parallel=True)
-def plan(T: ProductTables, Q: QTable, S: SafetyArrays, sweeps: int) -> None:
-    """``sweeps`` sweeps of value iteration on every run's learned model, into ``Q.q``."""
+@njit(cache=True, nogil=True)
+def _plan_runs(lo: int, hi: int, T: ProductTables, Q: QTable, S: SafetyArrays, sweeps: int) -> None:
+    """:func:`plan` for runs ``lo`` to ``hi - 1``."""
     known = np.ones(Q.q.shape[1], dtype=np.bool_)
-    for r in prange(Q.q.shape[0]):
+    for r in range(lo, hi):
         sweep_model(Q.q[r], S.succ[r], S.cnt[r], S.nsa[r], known, T, sweeps)
+
+
+def plan(T: ProductTables, Q: QTable, S: SafetyArrays, sweeps: int) -> None:
+    """``sweeps`` sweeps of value iteration on every run's learned model, into ``Q.q``
+    (the runs in parallel threads).
+    """
+    over_runs(_plan_runs, Q.q.shape[0], T, Q, S, int(sweeps))

@@ -1,6 +1,6 @@
 """Benchmark: the batched tabular learner against plain Python Algorithm 1.
 
-Run: python scripts/bench/tabular.py [--steps 200000] [--runs 10] [--table1]
+Run: python scripts/bench/tabular.py [--steps 200000] [--runs 10] [--table1] [--first-run]
 
 Both learn on the paper's slippery grid (Example 2) with safety values on
 (ε = 1/episode, α = 1/Count, global safety update per episode, 4,000-step episodes)
@@ -8,14 +8,21 @@ and are timed side by side in one run. The reference below is a plain,
 one-step-at-a-time Python implementation of Algorithm 1 kept here on purpose: lists
 and dicts, no numpy on the hot path. ``--table1`` also times the paper's Table 1
 protocol (Q-learning without and with safety values, 10 runs x 1,000 episodes x
-4,000 steps each) through the batched learner.
+4,000 steps each) through the batched learner. ``--first-run`` times the README's
+quickstart (``deepqsq train configs/quickstart.yaml``) twice in fresh processes sharing an
+empty numba cache directory: the first compiles the kernels, the second finds them cached.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import random
+import subprocess
+import sys
+import tempfile
 import time
+from pathlib import Path
 
 import numpy as np
 
@@ -178,12 +185,31 @@ def table1() -> None:
     print(f"Table 1 protocol, both methods: {total:.1f} s")
 
 
+def first_run() -> None:
+    root = Path(__file__).resolve().parents[2]
+    with tempfile.TemporaryDirectory() as tmp:
+        env = dict(os.environ, NUMBA_CACHE_DIR=str(Path(tmp) / "numba"))
+        times = []
+        for k in (1, 2):
+            cmd = [sys.executable, "-m", "deepqsq", "train", str(root / "configs" / "quickstart.yaml")]
+            cmd += ["--out", str(Path(tmp) / f"run{k}"), "--quiet"]
+            t0 = time.perf_counter()
+            subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL)
+            times.append(time.perf_counter() - t0)
+    print(f"quickstart, empty numba cache (compiles):  {times[0]:6.1f} s wall")
+    print(f"quickstart, kernels cached:                {times[1]:6.1f} s wall   ratio x{times[0] / times[1]:.1f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=200_000, help="env steps per run to time")
     ap.add_argument("--runs", type=int, default=10)
     ap.add_argument("--table1", action="store_true", help="also time the paper's Table 1 protocol")
+    ap.add_argument("--first-run", action="store_true", help="only time the quickstart with and without compiling")
     args = ap.parse_args()
+    if args.first_run:
+        first_run()
+        return
     bench(args.steps, args.runs)
     if args.table1:
         table1()
