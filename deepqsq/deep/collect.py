@@ -66,7 +66,7 @@ def collect_step(run: DeepRun, selector, param: float, table: np.ndarray, beta: 
     else:  # explore.copy_spread: each copy its own ε
         actions = select_rows(selector.kind, np.minimum(param * run.ladder, 1.0), scores, mask, uniforms, table)
     e0 = prod.e.copy()
-    before = env.snapshot() if env.kind in ("grid", "continuous") else None
+    before = env.snapshot() if run.safety is not None and env.kind in ("grid", "continuous") else None
     feats0 = env.features().copy()
     active = run.active.copy()
     out = prod.step(actions, active, run.rng)
@@ -111,7 +111,14 @@ def _displacement(env, before: dict | None, rows: np.ndarray):
 
 
 def _store(run: DeepRun, obs, actions, out: VectorStep, rows, next_obs, next_mask, move, before) -> np.ndarray:
-    disp, disp_class = _displacement(run.env, before, rows)
+    """Store the moves of ``rows``; what the learned safety values train on (displacement,
+    safety status entered) only where the run learns them (no other part reads it).
+    """
+    fields = {}
+    if run.safety is not None:
+        disp, disp_class = _displacement(run.env, before, rows)
+        safe_next = (~run.env.unsafe()[rows]).astype(np.float32)
+        fields = {"displacement": disp, "disp_class": disp_class, "safe_next": safe_next}
     return run.buffer.add(
         obs=obs,
         action=actions,
@@ -121,9 +128,7 @@ def _store(run: DeepRun, obs, actions, out: VectorStep, rows, next_obs, next_mas
         next_mask=next_mask,
         terminal=out.terminated[rows],
         env_move=move,
-        displacement=disp,
-        disp_class=disp_class,
-        safe_next=(~run.env.unsafe()[rows]).astype(np.float32),
+        **fields,
     )
 
 

@@ -115,6 +115,8 @@ class DQN:
         self.q = (make() if ensemble == 1 else EnsembleQ([make() for _ in range(ensemble)])).to(device)
         self.target = copy.deepcopy(self.q).requires_grad_(False)
         self._online_params = list(self.q.parameters())
+        self._adam_state: tuple | None = None
+        """``(params, exp_avgs, exp_avg_sqs, steps)`` of fused Adam (:meth:`_adam_step`)."""
         self._target_params = list(self.target.parameters())
         self.opt = adam(self.q.parameters(), lr, device)
         self.loss_fn = nn.HuberLoss(delta=huber_delta)
@@ -162,7 +164,8 @@ class DQN:
                 batch.discount,
                 batch.terminal,
             )
-            targets = torch.maximum(targets, batch.bound)
+            if batch.bound is not None:
+                targets = torch.maximum(targets, batch.bound)
         if planned is None and not isinstance(self.q, EnsembleQ):  # one network: (B,) directly
             q = self.q(batch.obs).gather(1, batch.action.unsqueeze(1)).squeeze(1)
             self.td_error = (targets - q).detach()
@@ -179,7 +182,7 @@ class DQN:
         loss.backward()
         if self.grad_clip > 0:
             clip_grad_norm(self._online_params, self.grad_clip)
-        self.opt.step()
+        self._adam_step()
         self.updates += 1
         if self.target_update == "soft":  # t <- (1 - tau) t + tau o, all tensors in two calls
             with torch.no_grad():
@@ -188,6 +191,52 @@ class DQN:
         elif self.updates % self.interval == 0:
             self.target.load_state_dict(self.q.state_dict())
         return float(loss.detach())
+
+    def _adam_step(self) -> None:
+        """``self.opt.step()``. For fused Adam (:func:`~deepqsq.deep.networks.adam` on CPU
+        and CUDA) after its first step, which creates the moment estimates, the same
+        kernel with the same arguments through torch's functional ``torch.optim.adam.adam``
+        on the optimiser's own state tensors: the same values without ``Optimizer.step``'s
+        bookkeeping (about 40 us of a 1.4 ms update here).
+        """
+        opt = self.opt
+        if self._adam_state is None:
+            opt.step()
+            group = opt.param_groups[0]
+            plain = len(opt.param_groups) == 1 and group.get("fused") and not group["amsgrad"]
+            if plain and not group["weight_decay"] and not group["maximize"] and not group["capturable"]:
+                params = list(group["params"])
+                if all(p in opt.state for p in params):
+                    state = [opt.state[p] for p in params]
+                    self._adam_state = (
+                        params,
+                        [s["exp_avg"] for s in state],
+                        [s["exp_avg_sq"] for s in state],
+                        [s["step"] for s in state],
+                    )
+            return
+        from torch.optim.adam import adam as adam_update
+
+        params, exp_avgs, exp_avg_sqs, steps = self._adam_state
+        group = opt.param_groups[0]
+        beta1, beta2 = group["betas"]
+        with torch.no_grad():
+            adam_update(
+                params,
+                [p.grad for p in params],
+                exp_avgs,
+                exp_avg_sqs,
+                [],
+                steps,
+                fused=True,
+                amsgrad=False,
+                beta1=beta1,
+                beta2=beta2,
+                lr=group["lr"],
+                weight_decay=0.0,
+                eps=group["eps"],
+                maximize=False,
+            )
 
     def state_dict(self) -> dict:
         return {
@@ -201,4 +250,5 @@ class DQN:
         self.q.load_state_dict(d["q"])
         self.target.load_state_dict(d["target"])
         self.opt.load_state_dict(d["opt"])
+        self._adam_state = None  # the loaded moments are new tensors
         self.updates = d["updates"]

@@ -35,11 +35,15 @@ class Batch:
     next_obs: torch.Tensor
     next_mask: torch.Tensor
     terminal: torch.Tensor
-    env_move: torch.Tensor
-    displacement: torch.Tensor
-    disp_class: torch.Tensor
-    safe_next: torch.Tensor
-    bound: torch.Tensor
+    env_move: torch.Tensor | None = None
+    displacement: torch.Tensor | None = None
+    disp_class: torch.Tensor | None = None
+    safe_next: torch.Tensor | None = None
+    """What the learned safety values train on (None where the buffer leaves them out:
+    :meth:`ReplayBuffer.leave_out`)."""
+    bound: torch.Tensor | None = None
+    """``(B,)`` lower bounds on the targets (``-inf``: none; None: the buffer leaves them
+    out, the run keeps no bounds)."""
     weight: torch.Tensor | None = None
     """With ``dqn.prioritized``: ``(B,)`` importance weights of the losses (else none)."""
     slot: np.ndarray | None = None
@@ -91,6 +95,18 @@ class ReplayBuffer:
             self.data[name].fill_(value)
         self._np = {name: t.numpy() for name, t in self.data.items()}
         """numpy views of :attr:`data` (the same memory): what stores and draws index."""
+        self._drawn = dict(self._np)
+        """The fields a draw returns (:meth:`leave_out`)."""
+
+    def leave_out(self, names) -> None:
+        """Draw the fields ``names`` no more (they come back as None in a :class:`Batch`):
+        those no part of the run reads, e.g. the safety fields without learned safety
+        values. Stores and checkpoints keep every field.
+        """
+        unknown = set(names) - {"env_move", "displacement", "disp_class", "safe_next", "bound"}
+        if unknown:
+            raise ValueError(f"ReplayBuffer.leave_out: {sorted(unknown)} are always drawn")
+        self._drawn = {k: v for k, v in self._np.items() if k not in set(names)}
 
     def add(self, **arrays: np.ndarray) -> np.ndarray:
         """Append a batch of transitions (numpy arrays with a leading batch axis; the
@@ -153,9 +169,10 @@ class ReplayBuffer:
     def _take(self, slots: np.ndarray, device: torch.device) -> dict[str, torch.Tensor]:
         """The fields of the transitions in ``slots``, as fresh tensors on ``device``."""
         if device.type == "cpu":
-            return {name: torch.from_numpy(a.take(slots, axis=0)) for name, a in self._np.items()}
+            return {name: torch.from_numpy(a.take(slots, axis=0)) for name, a in self._drawn.items()}
         return {
-            name: torch.from_numpy(a.take(slots, axis=0)).to(device, non_blocking=True) for name, a in self._np.items()
+            name: torch.from_numpy(a.take(slots, axis=0)).to(device, non_blocking=True)
+            for name, a in self._drawn.items()
         }
 
     def reprioritize(self, slots: np.ndarray, td_error: np.ndarray) -> None:

@@ -113,6 +113,10 @@ class DeepRun:
         # train.autoreset: each copy's running episode (product steps, env steps, reward)
         self.ep = np.zeros((d.n_envs, 3))
         self.started = False
+        unread = set() if self.safety is not None else {"env_move", "displacement", "disp_class", "safe_next"}
+        if self.bound is None and self.novelty is None:  # the novelty value's batch copies the bound field
+            unread.add("bound")
+        self.buffer.leave_out(unread)  # minibatches without the fields no part reads
 
     def _bound(self, task, n_step: int, elite_episodes: int = 0) -> ReturnBound:
         """The episodic return bounds (``dqn.return_bound``), refused where the moves are
@@ -173,7 +177,11 @@ class DeepRun:
         if not k:
             return batch
         extra = elite.sample(k, self.rng)
-        fields = {name: torch.cat([getattr(batch, name), extra[name].to(device)]) for name in extra}
+        fields = {
+            name: torch.cat([getattr(batch, name), extra[name].to(device)])
+            for name in extra
+            if getattr(batch, name) is not None
+        }
         if batch.weight is not None:
             fields["weight"] = torch.cat([batch.weight, torch.ones(k, device=device)])
             fields["slot"] = np.concatenate([batch.slot, np.full(k, -1, dtype=np.int64)])
