@@ -330,3 +330,75 @@ def test_predict_reads_the_vector_product(qmodel):
         single = {"env": info["state"], "automaton": auto.q[e], "frontier": auto.frontier_bits[e]}
         assert np.array_equal(actions, qmodel.predict(single, {"state": info["state"]})[0])
         obs, _, _, _, info = vec.step(actions)
+
+
+# ------------------------------------------------------------- review cases
+def test_a_cli_saved_model_learns_further_from_its_values(tmp_path):
+    from deepqsq.cli import main
+
+    path = tmp_path / "q.zip"
+    args = ["train", str(ROOT / QUICK), "--out", str(tmp_path / "run"), "--quiet", "--save-model", str(path)]
+    args += ["--set", "train.runs=1", "--set", "train.episodes=50", "--set", "train.steps_per_episode=100"]
+    assert main(args) == 0
+    m = deepqsq.QLearning.load(path)
+    q = m.learner.q.q.copy()
+    assert np.abs(q).sum() > 0
+    m.learn(100)
+    assert m._trainer.progress.episode == 52  # the schedule goes on after the run's 50 episodes
+    changed = np.abs(m.learner.q.q - q).sum()
+    assert 0 < changed < np.abs(q).sum()  # one more episode of updates, not a fresh table
+
+
+class _BoxWalk:
+    """A 1-D walk with a Box action (scale 2): the goal is past 0.8."""
+
+    @staticmethod
+    def make():
+        import gymnasium as gym
+
+        class BoxWalk(gym.Env):
+            def __init__(self):
+                self.observation_space = gym.spaces.Box(-1, 1, (1,), np.float32)
+                self.action_space = gym.spaces.Box(-2.0, 2.0, (1,), np.float32)
+
+            def reset(self, *, seed=None, options=None):
+                super().reset(seed=seed)
+                self.x = 0.0
+                return np.array([self.x], np.float32), {"labels": ()}
+
+            def step(self, a):
+                self.x = float(np.clip(self.x + 0.1 * float(np.asarray(a)[0]), -1, 1))
+                return np.array([self.x], np.float32), 0.0, False, False, {"labels": ("goal",) if self.x > 0.8 else ()}
+
+        return BoxWalk()
+
+
+def test_ppo_on_a_box_action_env_predicts_what_the_product_takes():
+    made = []
+
+    def factory():
+        made.append(1)
+        return _BoxWalk.make()
+
+    m = deepqsq.PPO(factory, "F goal", n_envs=2, steps_per_episode=20, rollout_steps=20, minibatch_size=40)
+    assert len(made) == 3  # the model's env and one per copy, all from the factory (no deep copy)
+    env = ProductEnv(_BoxWalk.make(), m.task)
+    obs, info = env.reset(seed=0)
+    action, _ = m.predict(obs, info)
+    assert set(action) == {"env", "epsilon"} and action["env"].shape == (1,) and -2 <= action["env"][0] <= 2
+    assert env.step(action)[4]["action_valid"]
+    r = deepqsq.evaluate_policy(m, _BoxWalk.make(), episodes=4, max_steps=10)
+    assert r.episodes == 4 and len(r.per_episode["success"]) == 4
+
+
+def test_load_refuses_another_env_configuration_or_task_parameters(qmodel, tmp_path):
+    import gymnasium as gym
+
+    path = qmodel.save(tmp_path / "q.zip")
+    with pytest.raises(ConfigError, match="with {'stochastic': False}, this one has {'stochastic': True}"):
+        deepqsq.QLearning.load(path, env=gym.make("deepqsq/SafeAbsorbingGrid-v0", stochastic=True))
+    formula = qmodel.config.task.formula
+    with pytest.raises(ConfigError, match="task.r_F = 0.99, not 0.5"):
+        deepqsq.QLearning.load(path, task=deepqsq.Task(formula, r_F=0.5))
+    again = deepqsq.QLearning.load(path, env=gym.make("deepqsq/SafeAbsorbingGrid-v0", stochastic=False), task=formula)
+    assert again.config.env.id == "deepqsq/SafeAbsorbingGrid-v0"

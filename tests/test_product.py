@@ -212,6 +212,11 @@ def test_vector_env_resets_finished_rows_in_the_same_step():
             rows = np.flatnonzero(term)
             assert info["final_info"]["violated"][rows].all()
             assert not info["violated"][rows].any()  # the new episode's first state
+            assert info["_final_obs"].tolist() == (term | trunc).tolist()
+            final_e = info["final_info"]["eldgba_state"][rows]
+            q_width = task.ldgba.n_states
+            width = obs.shape[1] - q_width - task.ldgba.n_sets
+            assert (info["final_obs"][rows, width : width + q_width].argmax(1) == task.automaton.q[final_e]).all()
             ended += len(rows)
         truncated_seen += int(trunc.sum())
         assert not (term & trunc).any()
@@ -252,3 +257,34 @@ def test_unavailable_action_is_a_noop_in_the_product():
 
 def test_task_unsafe_string_is_one_label():
     assert Task("G !unsafe", unsafe="unsafe").unsafe == ("unsafe",)
+
+
+class _Walk(gym.Env):
+    """0..4 on a line, ``goal`` at 4; terminates there; actions Discrete(2, start=1)."""
+
+    def __init__(self):
+        self.observation_space = gym.spaces.Discrete(5)
+        self.action_space = gym.spaces.Discrete(2, start=1)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.x = 0
+        return self.x, {"labels": ()}
+
+    def step(self, a):
+        assert a in (1, 2), a
+        self.x = min(4, self.x + 1) if a == 2 else max(0, self.x - 1)
+        return self.x, 0.0, self.x == 4, False, {"labels": ("goal",) if self.x == 4 else ()}
+
+
+def test_the_environments_own_end_and_action_start_are_honoured():
+    """ProductEnv steps Discrete(2, start=1) with start + a; both products end the
+    episode when the environment terminates."""
+    single = ProductEnv(_Walk(), "GF goal")
+    single.reset(seed=0)
+    ends = [single.step(1)[2] for _ in range(4)]
+    assert ends == [False, False, False, True]
+    vec = ProductVectorEnv(_Walk(), "GF goal", 2)
+    vec.reset(seed=0)
+    ends = [vec.step(np.array([1, 0]))[2].tolist() for _ in range(4)]
+    assert ends == [[False, False]] * 3 + [[True, False]]

@@ -50,6 +50,16 @@ FORMAT_VERSION = 1
 MANIFEST, CONFIG, STATE = "deepqsq-model.json", "config.yaml", "state.pt"
 
 
+def env_kwargs(env: gym.Env) -> dict[str, Any]:
+    """The keyword arguments an env made from an id was made with (its spec's, when they
+    are plain values a YAML file can hold), for the configuration's ``env.kwargs``.
+    """
+    spec = env.spec
+    kwargs = dict(spec.kwargs) if spec is not None and spec.kwargs else {}
+    plain = (bool, int, float, str, type(None), list, tuple, dict)
+    return kwargs if all(isinstance(v, plain) for v in kwargs.values()) else {}
+
+
 def describe_env(env: gym.Env | str | Callable[[], gym.Env]) -> tuple[gym.Env | None, str]:
     """``(made env or None, env id for the configuration)`` of what a user passed."""
     if isinstance(env, str):
@@ -60,6 +70,9 @@ def describe_env(env: gym.Env | str | Callable[[], gym.Env]) -> tuple[gym.Env | 
         made = env()
         if not isinstance(made, gym.Env):
             raise EnvError(f"the env factory returned a {type(made).__name__}, not a gymnasium.Env")
+        from deepqsq.product.batch_env import remember_factory
+
+        remember_factory(made, env)  # copies for vectorised training come from the factory
     else:
         raise EnvError(f"env must be a gymnasium.Env, a function that makes one, or an id; got {type(env).__name__}")
     spec = made.spec
@@ -163,7 +176,7 @@ class Model:
         env_section = doc.setdefault("env", {})
         if not isinstance(env, str):
             env_section["id"] = env_id
-            env_section.pop("kwargs", None)
+            env_section["kwargs"] = env_kwargs(made)
         doc.setdefault("task", {}).update(task_section(task))
         if self.algorithm != "tabular" and "enabled" not in doc.get("safety", {}) and "safety" not in settings:
             doc.setdefault("safety", {})["enabled"] = learned_safety_available(made)
@@ -175,7 +188,7 @@ class Model:
         self._env = made
         self.config = resolve(doc)
         self.out_dir = Path(tempfile.mkdtemp(prefix="deepqsq-model-")) if out is None else Path(out)
-        self._planned: int | None = None
+        self._fresh = True  # untrained: the first learn may size the schedule
         self._trainer = None
         self._prepare(self.config)
 
@@ -188,6 +201,7 @@ class Model:
     def _adopt(self, prep) -> None:
         """Take over what :func:`~deepqsq.training.run.prepare` built."""
         self.config, self._prep = prep.config, prep
+        self._rollout_envs: dict[int, Any] = {}
         self.env = prep.env
         self.task = prep.task
         self.learner = prep.runner
@@ -221,8 +235,13 @@ class Model:
             raise ConfigError(f"train.runs = {prep.config.train.runs}: a model file holds one run")
         model = cls.__new__(cls)
         model._document, model._env = to_dict(prep.config), prep.env
-        model.out_dir, model._planned, model._trainer = Path(out_dir), None, None
+        model.out_dir, model._fresh, model._trainer = Path(out_dir), False, None
         model._adopt(prep)
+        if (model.out_dir / "checkpoint.pkl").exists():  # the run's progress: learn goes on from it
+            from deepqsq.training.trainer import Trainer
+
+            blob = Trainer.read_checkpoint(model.out_dir)
+            model._resume_trainer(blob["progress"], prep.config.train.episodes)
         return model
 
     # ----------------------------------------------------------- learn
@@ -250,13 +269,17 @@ class Model:
         episodes = max(1, math.ceil(int(total_env_steps) / block))
         from deepqsq.training.callbacks import RunInfo
 
-        if self._trainer is None:
+        if self._trainer is None and self._fresh:
             if episodes != self.config.train.episodes:
                 doc = dict(self._document)
                 doc["train"] = {**doc.get("train", {}), "episodes": episodes}
                 self._document = doc
                 self._prepare(resolve(doc))
             self._trainer = self._new_trainer(episodes)
+        elif self._trainer is None:  # trained elsewhere, without its progress: continue its schedule
+            done = self.config.train.episodes
+            self._trainer = self._new_trainer(done + episodes)
+            self._trainer.progress.episode = done + 1
         else:
             self._trainer.episodes += episodes
             self._trainer.progress.done = False
@@ -294,8 +317,9 @@ class Model:
             observation: ``ProductEnv``'s observation (Dict or flat), or a batch of them.
             info: The info returned with it (its ``action_mask``; for environments
                 with an exact model its ``state``).
-            deterministic: The greedy action (the first of tied ones); False: drawn as
-                the model explores (:meth:`_sample`).
+            deterministic: The greedy action (the first of tied ones); False: ε-greedy
+                with ε = ``explore.end`` (Q-learners) or drawn from the softmax of the
+                scores (PPO: its policy, with ``safe`` re-weighted by ``beta Q_s``).
             safe: Rank by Eq. 25 (``argmax Q + beta Q_s``), the rule the agent acts by
                 once exploration ends; None: when the configuration enables safety values.
             rng: The generator for ``deterministic=False`` (None: a fresh one).
@@ -316,8 +340,15 @@ class Model:
             actions = greedy_first(scores, d.mask)
         else:
             actions = self._sample(scores, d.mask, rng if rng is not None else np.random.default_rng())
-        actions = np.asarray(actions, dtype=np.int64)
-        return (int(actions[0]) if d.single else actions), None
+        actions = self._finish(d, np.asarray(actions, dtype=np.int64))
+        if d.single:
+            single = {k: v[0] for k, v in actions.items()} if isinstance(actions, dict) else int(actions[0])
+            return single, None
+        return actions, None
+
+    def _finish(self, d, actions: np.ndarray):
+        """The product actions as the product takes them (PPO: a Box action's values)."""
+        return actions
 
     def _safe(self, safe: bool | None) -> bool:
         return bool(self.config.safety.enabled) if safe is None else bool(safe)
@@ -332,7 +363,10 @@ class Model:
 
         from deepqsq.product.vector import VectorProduct
 
-        batch = self.learner.rollout_env(0, len(d.e))
+        cache = self.__dict__.setdefault("_rollout_envs", {})
+        batch = cache.get(len(d.e))
+        if batch is None:  # copies of the environment to score in, made once per batch size
+            batch = cache[len(d.e)] = self.learner.rollout_env(0, len(d.e))
         place = getattr(batch, "place", None)
         if place is None:
             raise EnvError(f"predict is not available for {self.config.env.id!r}: its batched form cannot be placed")
@@ -342,8 +376,8 @@ class Model:
         return self.learner.rollout_scores(0, product, safe, torch.Generator().manual_seed(0))
 
     def _sample(self, scores: np.ndarray, mask: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-        """A non-greedy draw: ε-greedy with the exploration schedule's last value
-        (Q-learners; PPO overrides it with its policy).
+        """A non-greedy draw: ε-greedy with ε = ``explore.end`` (Q-learners; PPO
+        overrides it with its policy).
         """
         from deepqsq.learners.scoring import greedy_first
 
@@ -444,14 +478,18 @@ class Model:
         model = cls.__new__(cls)
         made, env_id = describe_env(env)
         doc = yaml.safe_load(config_text)
-        if made is not None:
-            doc["env"] = {"id": env_id}
-        elif env_id != saved_env:
+        if env_id != saved_env:
             raise ConfigError(f"{path}: the model was saved for environment {saved_env!r}, not {env_id!r}")
+        saved_kwargs = doc.get("env", {}).get("kwargs") or {}
+        given = env_kwargs(made) if made is not None and made.spec is not None else {}
+        if any(k in saved_kwargs and saved_kwargs[k] != v for k, v in given.items()):  # a key left out is a default
+            raise ConfigError(
+                f"{path}: the model was saved for {saved_env!r} with {saved_kwargs}, this one has {env_kwargs(made)}"
+            )
         model._document, model._env = doc, made
         model.config = resolve(doc)
         model.out_dir = Path(tempfile.mkdtemp(prefix="deepqsq-model-")) if out is None else Path(out)
-        model._planned, model._trainer = None, None
+        model._fresh, model._trainer = False, None
         model._prepare(model.config)
         if task is not None:
             from deepqsq.product import Task
@@ -459,6 +497,11 @@ class Model:
             wanted = Task.make(task).ldgba.formula
             if wanted != manifest["formula"]:
                 raise ConfigError(f"{path}: the model was trained for the task {manifest['formula']!r}, not {wanted!r}")
+            saved_task = doc.get("task", {})
+            for key, value in task_section(task).items():
+                have = saved_task.get(key)
+                if key != "formula" and have is not None and _plain(have) != _plain(value):
+                    raise ConfigError(f"{path}: the model was trained with task.{key} = {have}, not {value}")
         for what, have in (
             ("observation_space", model.env.observation_space),
             ("action_space", model.env.action_space),
@@ -501,6 +544,10 @@ class Model:
             eval_every=self.config.train.eval_every,
             evaluation_columns=COLUMNS,
         )
+
+
+def _plain(value: Any) -> Any:
+    return list(value) if isinstance(value, tuple) else value
 
 
 def _without_buffers(state: dict) -> dict:

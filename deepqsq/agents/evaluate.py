@@ -129,11 +129,12 @@ def evaluate_policy(
         raise ConfigError(f"episodes = {episodes!r} must be a positive integer")
     horizon = int(max_steps or model.config.train.steps_per_episode)
     base = model.env if env is None else env
+    labeler = None
     if isinstance(base, ProductEnv):
-        base = base.env
+        base, labeler = base.env, base.labeler
     make = copier(base)
     width = min(parallel, episodes)
-    envs = [ProductEnv(make(), model.task) for _ in range(width)]
+    envs = [ProductEnv(make(), model.task, labeler=labeler) for _ in range(width)]
     rng = np.random.default_rng(seed)
     out = {k: np.zeros(episodes) for k in ("success", "violated", "rounds", "env_steps")}
     out["steps_to_success"] = np.full(episodes, np.nan)
@@ -153,9 +154,10 @@ def evaluate_policy(
             if "state" in infos[rows[0]]:
                 batch_info["state"] = np.array([infos[j]["state"] for j in rows])
             actions, _ = model.predict(batch_obs, batch_info, deterministic=deterministic, safe=safe, rng=rng)
-            for j, a in zip(rows, actions, strict=True):
+            for k, j in enumerate(rows):
                 i = ids[j]
-                obs[j], _, term, trunc, infos[j] = envs[j].step(int(a))
+                a = {key: v[k] for key, v in actions.items()} if isinstance(actions, dict) else int(actions[k])
+                obs[j], _, term, trunc, infos[j] = envs[j].step(a)
                 if not infos[j]["epsilon"] and infos[j]["action_valid"]:
                     out["env_steps"][i] += 1
                 _record(out, i, infos[j], out["env_steps"][i])

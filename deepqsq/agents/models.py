@@ -6,6 +6,7 @@ onto a model (:func:`from_config`, ``deepqsq train --save-model``).
 
 from __future__ import annotations
 
+import gymnasium as gym
 import numpy as np
 
 from deepqsq.agents.base import Model
@@ -40,6 +41,21 @@ class PPO(Model):
 
     algorithm = "ppo"
     section = "ppo"
+
+    def _finish(self, d, actions: np.ndarray):
+        """For a ``Box`` environment action: ``{"env": values, "epsilon": k}`` as
+        :class:`~deepqsq.ProductEnv` takes it (``k`` 0 moves the environment with the
+        squashed mean of the Gaussian head, ``k`` > 0 takes ε-action ``k - 1``); the
+        product's discrete index otherwise.
+        """
+        if not isinstance(self.env.action_space, gym.spaces.Box):
+            return actions
+        auto = self.task.automaton
+        onehot = np.eye(self.task.ldgba.n_states, dtype=np.float32)[auto.q[d.e]]
+        obs = np.concatenate([d.features, onehot, auto.frontier_bits[d.e].astype(np.float32)], axis=1)
+        values = self.learner.state[0].greedy_env_action(obs).astype(np.float32)
+        eps = np.where(actions < 1, 0, actions)  # product index 0 is "move"; 1 + k is ε-action k
+        return {"env": values, "epsilon": eps.astype(np.int64)}
 
     def _sample(self, scores: np.ndarray, mask: np.ndarray, rng: np.random.Generator) -> np.ndarray:
         """A draw from the policy: its scores are log-probabilities."""

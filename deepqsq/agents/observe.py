@@ -92,6 +92,10 @@ class ObservationReader:
                 no state of this task's E-LDGBA (one line naming it).
 
         """
+        if isinstance(info, list | tuple):  # one info per row (gymnasium's DictInfoToList, SB3's VecEnv)
+            info = {k: np.stack([np.asarray(i[k]) for i in info]) for k in ("action_mask", "state") if k in info[0]}
+        if info is not None and not isinstance(info, dict):
+            raise EnvError(f"info must be the dict ProductEnv returned (or a list of them), got {type(info).__name__}")
         if isinstance(obs, dict):
             env_obs, q, frontier, single = self._from_dict(obs)
             flat = None

@@ -4,7 +4,9 @@
   overrides (``section.key=value``, the value parsed as YAML) and validates.
 * Validation is strict: an unknown key, a value of the wrong type or out of range is
   a :class:`~deepqsq.errors.ConfigError` naming the dotted key (with a suggestion
-  for misspelt keys).
+  for misspelt keys). Each section checks its own keys and its conflicts with the
+  others (:mod:`deepqsq.config.schema`); names of parts chosen from a registry
+  (``explore.kind``) are checked when the run is prepared, where the registry is.
 * :func:`to_dict` / :func:`dump_yaml` write the resolved configuration back, with
   each field's docstring as a comment.
 """

@@ -22,6 +22,7 @@ worlds) share :class:`LabelMaskRows`: the mask is looked up in tables built once
 
 from __future__ import annotations
 
+import weakref
 from collections.abc import Callable, Sequence
 from typing import Any, Protocol
 
@@ -276,20 +277,38 @@ def make_batch_env(env, task, n: int) -> BatchEnv:
     return GymBatchEnv([factory() for _ in range(n)], task.ldgba.aps, task.unsafe, task.ldgba.letter, factory)
 
 
+_FACTORIES: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()
+"""Environments made by a user's factory, with the factory (:func:`remember_factory`)."""
+
+
+def remember_factory(env, factory: Callable[[], Any]) -> None:
+    """Record that ``env`` was made by ``factory``: :func:`copier` then makes copies with it."""
+    _FACTORIES[env] = factory
+
+
 def copier(env) -> Callable[[], Any]:
-    """A function that makes one more copy of ``env``: ``gymnasium.make`` of its spec
-    when it was made from a registered id, else a deep copy of the object as it was
-    handed over (a user's own environment class needs no registration).
+    """A function that makes one more copy of ``env``: the factory that made it
+    (:func:`remember_factory`), else ``gymnasium.make`` of its spec when it was made from
+    a registered id and its spec can be made again, else a deep copy of the object as it
+    was handed over (a user's own environment class needs no registration).
 
     Raises:
-        EnvError: If the environment has no spec and cannot be deep-copied.
+        EnvError: If the environment can be copied none of these ways.
 
     """
+    factory = _FACTORIES.get(env)
+    if factory is not None:
+        return factory
     spec = getattr(env, "spec", None)
     if spec is not None:
         import gymnasium as gym
 
-        return lambda: gym.make(spec, disable_env_checker=True)
+        try:  # a user's wrapper around a registered env may not be re-makeable from the spec
+            gym.make(spec, disable_env_checker=True).close()
+        except Exception:  # noqa: BLE001, S110 - then copy the object instead
+            pass
+        else:
+            return lambda: gym.make(spec, disable_env_checker=True)
     import copy
 
     try:

@@ -17,8 +17,8 @@ Observation (``Dict``, or one float32 vector with ``flatten=True``):
 The flat vector is ``[flatten(env obs), one_hot(q), T]`` (gymnasium's ``flatten`` of
 the env space: one-hot for ``Discrete``).
 
-Actions: ``0..A-1`` are the environment's, ``A..A+n_eps-1`` the ε-actions (one per
-limit-deterministic component). An ε-action moves only the automaton (the env is
+Actions: ``0..A-1`` are the environment's (``start + a`` for a ``Discrete(A, start)``),
+``A..A+n_eps-1`` the ε-actions (one per limit-deterministic component). An ε-action moves only the automaton (the env is
 not stepped, nothing is earned). ``info["action_mask"]`` says which actions are
 available; an unavailable one is a no-op (``info["action_valid"]`` is False).
 
@@ -94,6 +94,7 @@ class ProductEnv(gym.Wrapper):
             raise EnvError(f"the product needs a Discrete or Box action space, got {env.action_space}")
         self.task = Task.make(task, **task_kwargs)
         self.labeler = labeler
+        self._act_start = int(getattr(env.action_space, "start", 0))  # Discrete(n, start): env action a is start + a
         self.flatten = flatten
         auto = self.task.automaton
         self.automaton = auto
@@ -227,7 +228,7 @@ class ProductEnv(gym.Wrapper):
         moved = not eps and bool(self.action_mask()[a])  # an unavailable env action is a no-op
         labels, env_term, env_trunc, valid_env = self._last_labels, False, False, True
         if moved:
-            obs, _, env_term, env_trunc, env_info = self.env.step(env_action if self.box else a)
+            obs, _, env_term, env_trunc, env_info = self.env.step(env_action if self.box else a + self._act_start)
             valid_env = bool(env_info.get("action_valid", True))
             labels = self._labels(obs, env_info)
             self._env_obs, self._env_info = obs, env_info

@@ -20,7 +20,7 @@ learners (DQN, PPO) step directly; the single-run wrapper
   ``round_completed``, ``violated``, ``rejected``, ``unsafe``, ``epsilon``,
   ``action_valid``, and ``state`` (the model state) for environments with an exact model.
 * Episodes end by ``terminated`` (the task's terminal states: ``on_violation`` /
-  ``on_accept`` terminate) or ``truncated`` (the environment's time limit, or
+  ``on_accept`` terminate, or the environment's own termination) or ``truncated`` (the environment's time limit, or
   ``max_episode_steps`` product steps). Rows are reset in the same step
   (``AutoresetMode.SAME_STEP``): the returned observation is the new episode's, and
   ``info["final_obs"]``, ``info["final_info"]`` (masked by ``info["_final_obs"]``) hold
@@ -72,7 +72,8 @@ class ProductVectorEnv(VectorEnv):
         self.single_observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(p.obs_dim,), dtype=np.float32)
         n_eps = self.task.automaton.n_eps
         if p.action_dim:
-            box = gym.spaces.Box(-1.0, 1.0, shape=(p.action_dim,), dtype=np.float32)
+            low, high = batch.action_low.astype(np.float32), batch.action_high.astype(np.float32)
+            box = gym.spaces.Box(low, high, dtype=np.float32)  # the environment's own Box
             self.single_action_space = gym.spaces.Dict({"env": box, "epsilon": gym.spaces.Discrete(1 + n_eps)})
         else:
             self.single_action_space = gym.spaces.Discrete(p.n_actions)
@@ -129,9 +130,15 @@ class ProductVectorEnv(VectorEnv):
             if not isinstance(actions, dict) or set(actions) != {"env", "epsilon"}:
                 raise EnvError("a Box environment's product takes actions {'env': (n, d) floats, 'epsilon': (n,) ints}")
             eps = np.asarray(actions["epsilon"], dtype=np.int64).reshape(self.num_envs)
+            n_eps = self.task.automaton.n_eps
+            if ((eps < 0) | (eps > n_eps)).any():
+                raise EnvError(f"actions['epsilon'] must lie in [0, {n_eps}], got {eps.tolist()}")
             env_actions = np.asarray(actions["env"], dtype=np.float64).reshape(self.num_envs, p.action_dim)
             return np.where(eps == 0, 0, p.n_env_actions + eps - 1), env_actions
-        a = np.asarray(actions, dtype=np.int64).reshape(-1)
+        raw = np.asarray(actions)
+        if not np.issubdtype(raw.dtype, np.integer):
+            raise EnvError(f"actions must be integers, got dtype {raw.dtype}")
+        a = raw.astype(np.int64).reshape(-1)
         if a.shape != (self.num_envs,):
             raise EnvError(f"step takes one action per row: shape ({self.num_envs},), got {np.shape(actions)}")
         if ((a < 0) | (a >= p.n_actions)).any():
@@ -152,9 +159,13 @@ class ProductVectorEnv(VectorEnv):
         if not self._started:
             raise EnvError("call reset() before step()")
         a, env_actions = self._split(actions)
+        absorbed = getattr(self.batch, "absorbed", None)  # copies of a gymnasium env that terminated
+        before = None if absorbed is None else absorbed.copy()
         out = self.product.step(a, np.ones(self.num_envs, dtype=bool), self._rng, env_actions)
         self._elapsed += 1
         terminated = out.terminated.copy()
+        if before is not None:
+            terminated |= self.batch.absorbed & ~before  # the environment ended it, as ProductEnv reports
         truncated = out.truncated.copy()
         if self.max_episode_steps:
             truncated |= (self._elapsed >= self.max_episode_steps) & ~terminated
