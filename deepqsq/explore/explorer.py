@@ -14,8 +14,11 @@ stream (one row of ``uniforms`` per state), so explorers hold no random state an
 run's checkpoint stays the caller's.
 
 :class:`CategoricalExplorer` draws from the probabilities as they are (PPO's
-sampling). The value-based selectors of :mod:`deepqsq.explore.selectors` keep their
-own compiled interface.
+sampling). :class:`SelectorExplorer` puts any value-based selector of
+:mod:`deepqsq.explore.selectors` (ε-greedy, Boltzmann, greedy, the quantum selector's
+outcome tables) behind the same contract, with the exact probability of the action it
+drew (:func:`selection_probabilities`); the learners' compiled paths call the selectors
+directly, with the same uniforms and the same choices.
 """
 
 from __future__ import annotations
@@ -85,4 +88,78 @@ class CategoricalExplorer:
         actions = np.where(mask[np.arange(len(p)), actions], actions, last)
         none = total <= 0
         prob = np.where(none, 0.0, p[np.arange(len(p)), actions] / np.where(none, 1.0, total))
+        return Choice(actions=np.where(none, -1, actions).astype(np.int64), prob=prob)
+
+
+def selection_probabilities(
+    kind: int, param: float, scores: np.ndarray, mask: np.ndarray, table: np.ndarray
+) -> np.ndarray:
+    """float ``(n, U)``: the probability with which :func:`~deepqsq.explore.selectors.select_one`
+    chooses each action, row by row (0 on unavailable actions).
+
+    Args:
+        kind, param, table: The selector's primitive, parameter and table.
+        scores: float ``(n, U)``; mask: bool ``(n, U)``.
+
+    """
+    from deepqsq.explore.selectors import BOLTZMANN, EGREEDY, MARKED_TABLE
+
+    scores = np.asarray(scores, dtype=np.float64)
+    mask = np.asarray(mask, dtype=bool)
+    masked = np.where(mask, scores, -np.inf)
+    best = masked.max(axis=1, keepdims=True)
+    ties = mask & (masked == best)
+    greedy = ties / np.maximum(ties.sum(axis=1, keepdims=True), 1)
+    n_avail = mask.sum(axis=1, keepdims=True)
+    if kind == EGREEDY:
+        return (1.0 - param) * greedy + param * mask / np.maximum(n_avail, 1)
+    if kind == BOLTZMANN and param > 0.0:
+        w = np.where(mask, np.exp((masked - best) / param), 0.0)
+        return w / w.sum(axis=1, keepdims=True)
+    if kind == MARKED_TABLE:
+        out = np.zeros_like(scores)
+        for i in range(len(scores)):
+            avail = np.flatnonzero(mask[i])
+            m = len(avail)
+            cum = table[m, :m, :m]  # row: the marked index; columns: cumulative over the available actions
+            pk = np.diff(np.concatenate([np.zeros((m, 1)), cum[:, : m - 1], np.ones((m, 1))], axis=1), axis=1)
+            for j, a in enumerate(avail):
+                if ties[i, a]:
+                    out[i, avail] += greedy[i, a] * pk[j]
+        return out
+    return greedy
+
+
+class SelectorExplorer:
+    """A value-based selector (:class:`~deepqsq.explore.selectors.Selector`) at one
+    parameter value as an :class:`Explorer`: the action is the selector's own
+    (:func:`~deepqsq.explore.selectors.select_batch` on the same uniforms), the
+    probability its exact chance (:func:`selection_probabilities`).
+
+    Args:
+        selector: The selector (``make_selector(kind, schedule)``).
+        parameter: Its parameter (ε, temperature, noise level), e.g. ``selector.parameter(episode)``.
+        n_actions: The product's actions (sizes the selector's table).
+
+    """
+
+    takes: Literal["values", "probabilities"] = "values"
+
+    def __init__(self, selector, parameter: float, n_actions: int) -> None:
+        self.selector = selector
+        self.parameter = float(parameter)
+        self.n_uniforms = int(selector.n_uniforms)
+        self.table = selector.table(self.parameter, n_actions)
+
+    def choose(self, x: np.ndarray, mask: np.ndarray, uniforms: np.ndarray) -> Choice:
+        from deepqsq.explore.selectors import select_batch
+
+        x = np.asarray(x, dtype=np.float64)
+        mask = np.asarray(mask, dtype=bool)
+        u = np.asarray(uniforms, dtype=np.float64).reshape(len(x), -1)
+        actions = select_batch(self.selector.kind, self.parameter, x, mask, u, self.table)
+        p = selection_probabilities(self.selector.kind, self.parameter, x, mask, self.table)
+        rows = np.arange(len(x))
+        none = ~mask.any(axis=1)
+        prob = np.where(none, 0.0, p[rows, np.maximum(actions, 0)])
         return Choice(actions=np.where(none, -1, actions).astype(np.int64), prob=prob)
