@@ -38,6 +38,7 @@ TINY = [
         (["ppo.value_coef=0"], "ppo.value_coef = 0.0 must be positive"),
         (["ppo.hidden=[]"], "ppo.hidden needs at least one layer"),
         (["ppo.device=tpu"], "ppo.device = 'tpu'; choose one of cpu, cuda, auto"),
+        (["ppo.automaton_starts=1.5"], "ppo.automaton_starts = 1.5 must lie in [0, 1]"),
         (
             ["ppo.rollout_steps=4", "ppo.n_envs=2", "ppo.minibatch_size=16"],
             "ppo.minibatch_size = 16 is more than a rollout holds (ppo.rollout_steps x ppo.n_envs = 8)",
@@ -140,6 +141,15 @@ def test_ppo_trains_through_deepqsq_train_and_is_evaluated_exactly(tmp_path):
     assert summary["episodes_done"] == 4
     assert "max_expected_rounds" in summary and "safe_horizon_metrics_mean" in summary
     assert (tmp_path / "run" / "metrics.csv").exists()
+    # value_error and values_start_mean read the critic V_phi, not log-probabilities
+    learner = result.learner
+    run, model, auto = learner.state[0], learner.model, learner.task.automaton
+    starts = model.start_states
+    e = auto.next[auto.initial, model.letters(learner.task.ldgba.aps)][starts]
+    with torch.no_grad():
+        obs = torch.as_tensor(run.product.observe(e, run.env.table[starts]))
+        v = run.critic(obs).squeeze(-1).double().numpy()
+    assert summary["values_start_mean"][0] == pytest.approx(float(v @ model.initial[starts]), rel=1e-5)
 
 
 def test_update_changes_the_policy_and_log_probs_are_normalised(tmp_path):
@@ -188,6 +198,82 @@ def test_ppo_resume_equals_uninterrupted(tmp_path, monkeypatch):
     resumed = train(config, tmp_path / "cut", progress=False, resume=Trainer.read_checkpoint(tmp_path / "cut"))
     assert (tmp_path / "cut" / "metrics.csv").read_text() == (tmp_path / "full" / "metrics.csv").read_text()
     assert resumed["policy_satisfaction"] == full["policy_satisfaction"]
+
+
+# ------------------------------------------------------- automaton starts, state heads
+NAV_TINY = [
+    "env.id=deepqsq/ContinuousNav-v0",
+    "env.kwargs={start: null}",
+    "task.formula=GF goal1 & GF goal2 & G !unsafe",
+    "safety.enabled=false",
+    *TINY,
+]
+
+
+def test_automaton_start_states_are_the_reachable_states_without_sinks():
+    from deepqsq.ppo.run_state import automaton_start_states
+    from deepqsq.product.task import Task
+
+    task = Task("GF goal1 & GF goal2 & G !unsafe")
+    auto = task.automaton
+    # by hand from the transition table: the initial state, "goal1 seen" and "goal2
+    # seen" (the frontier after each), and the violation sink, which is left out
+    assert auto.n_states == 4 and auto.violation.tolist() == [False, False, False, True]
+    assert automaton_start_states(task).tolist() == [0, 1, 2]
+
+
+def test_automaton_starts_spread_the_training_starts_over_the_automaton():
+    from deepqsq.training.run import prepare
+
+    def start_states(share: float) -> np.ndarray:
+        config = load_config(None, [*NAV_TINY, "ppo.n_envs=64", f"ppo.automaton_starts={share}"])
+        run = prepare(config).runner.state[0]
+        seen = []
+        for _ in range(30):
+            run.reset()
+            seen.append(run.product.e.copy())
+            ordinary = run.product.auto.next[run.product.auto.initial, run.env.letters()]
+        return np.concatenate(seen), ordinary
+
+    drawn, _ = start_states(1.0)
+    counts = np.bincount(drawn, minlength=4)
+    assert counts[3] == 0  # never in the violation sink
+    assert (np.abs(counts[:3] / counts.sum() - 1 / 3) < 0.05).all(), counts  # about uniform (1,920 draws)
+    half, _ = start_states(0.5)
+    assert 0.25 < (half != 0).mean() < 0.42  # 1/2 drawn, 2/3 of those not the initial state
+    plain, ordinary = start_states(0.0)
+    assert (plain[-64:] == ordinary).all()  # the ordinary start delta(e0, L(s0))
+
+
+def test_state_heads_keep_one_network_per_automaton_state():
+    from deepqsq.ppo.policy import StateHeads
+
+    torch.manual_seed(0)
+    keys = torch.tensor([[1.0, 0.0, 1.0, 1.0], [1.0, 0.0, 1.0, 0.0], [0.0, 1.0, 1.0, 1.0]])
+    heads = StateHeads(2, keys, [8], 3, 1.0)
+    f = torch.rand(6, 2)
+    state = torch.tensor([0, 1, 2, 2, 1, 0])
+    x = torch.cat([f, keys[state]], dim=1)
+    out = heads(x)
+    for row, k in enumerate(state.tolist()):  # each row is its own state's network on f alone
+        assert torch.allclose(out[row], heads.nets[k](f[row : row + 1])[0])
+    with torch.no_grad():
+        heads.nets[1][0].weight.add_(1.0)
+    again = heads(x)
+    moved = state == 1
+    assert torch.equal(again[~moved], out[~moved]) and not torch.allclose(again[moved], out[moved])
+    out.sum().backward()  # gradients reach every network that had rows
+    assert all(net[0].weight.grad is not None for net in heads.nets)
+
+
+def test_ppo_with_state_heads_and_automaton_starts_trains_with_a_network_per_state(tmp_path):
+    from deepqsq.training.run import prepare
+
+    overrides = [*NAV_TINY, "ppo.state_heads=true", "ppo.automaton_starts=1.0"]
+    summary = train(load_config(None, overrides), tmp_path / "run", progress=False)
+    assert "monte_carlo_mean" in summary
+    run = prepare(load_config(None, overrides)).runner.state[0]
+    assert len(run.policy.net.nets) == 4 and len(run.critic.nets) == 4
 
 
 # ------------------------------------------------------------------ Box actions
@@ -341,3 +427,16 @@ def test_ppo_learns_the_grid20_task(tmp_path):
     best = summary["max_expected_rounds"]
     got = summary["safe_horizon_metrics_mean"]["expected_rounds"]
     assert got >= 0.8 * best, (got, best)
+
+
+@pytest.mark.slow
+def test_ppo_learns_the_navigation_task(tmp_path):
+    """nav_ppo.yaml, seed 0 (state heads, automaton starts, 640,000 env steps): the
+    greedy policy completes a round (both goals) before any violation in at least half
+    of 1,000 Monte Carlo rollouts of 200 steps. Without state heads and automaton starts
+    (the same budget otherwise) PPO completes no round: 0.000."""
+    torch.set_num_threads(1)
+    config = load_config(ROOT / "configs" / "deep" / "nav_ppo.yaml", ["train.seed=0", "train.plots=false"])
+    summary = train(config, tmp_path / "run", progress=False)
+    mc = summary["monte_carlo_mean"]
+    assert mc["p_round_before_violation"] >= 0.5, mc

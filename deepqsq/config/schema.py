@@ -393,6 +393,21 @@ class PPOConfig:
     log_std_init: float = 0.0
     """Box environment actions: the initial log standard deviation of the Gaussian
     before squashing (a learned parameter per action dimension)."""
+    state_heads: bool = False
+    """One policy network and one value network per E-LDGBA state, each on the
+    environment features only (at most 64 states), instead of one network over
+    ``[features, automaton features]``: nothing learned for one stage of the task
+    carries over to another (docs/ppo.md, "State heads"). ``cross_features`` is then
+    not used."""
+    automaton_starts: float = 0.0
+    """Share of the training episodes' starts (and autoreset restarts) whose E-LDGBA
+    state is drawn uniformly from the states reachable from the initial one (sinks and
+    finished states left out) instead of the initial state, in [0, 1]; the start's
+    label is read from there. Exploring starts over the automaton: every stage of the
+    task is practised from every environment start, not only where the previous stage
+    left the agent (docs/ppo.md, "Automaton starts"). The optimal policy of the
+    discounted product is optimal from every product state, so this changes which
+    states PPO learns on, not what is optimal; evaluation starts as the task does."""
     device: Literal["cpu", "cuda", "auto"] = "cpu"
     """Torch device; auto uses a GPU when there is one."""
 
@@ -414,6 +429,7 @@ class PPOConfig:
         need(self.value_coef > 0, "ppo.value_coef", f"= {self.value_coef} must be positive")
         need(self.max_grad_norm >= 0, "ppo.max_grad_norm", f"= {self.max_grad_norm} must be 0 or more")
         need(-5 <= self.log_std_init <= 2, "ppo.log_std_init", f"= {self.log_std_init} must lie in [-5, 2]")
+        need(0 <= self.automaton_starts <= 1, "ppo.automaton_starts", f"= {self.automaton_starts} must lie in [0, 1]")
         need(len(self.hidden) >= 1, "ppo.hidden", "needs at least one layer")
         for h in self.hidden:
             need(1 <= h <= 4096, "ppo.hidden", f"= {list(self.hidden)}: sizes must lie in [1, 4096]")

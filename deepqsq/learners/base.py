@@ -71,6 +71,12 @@ class Learner(Protocol):
         """
         ...
 
+    # Optional: a learner whose values are not max_u q_values (PPO: q_values are
+    # log-probabilities) defines
+    #     state_values(run, s, e) -> float (n,)
+    # its estimate of the value of (s, e); deepqsq.learners.evaluation.state_values (and
+    # with it summary.json's value_error and values_start_mean) then reads it.
+
     def safety_model(self, run: int) -> SafetyModel | None:
         """Run ``run``'s safety values on the model's states, or None (safety values
         off, or a learner whose safety values have no table form).

@@ -60,10 +60,17 @@ def greedy_policy(learner, product, safe: bool = False) -> np.ndarray:
 
 
 def state_values(learner) -> np.ndarray:
-    """float ``(R, S, E)``: ``max_u Q(s, e, u)`` over available actions (0 where none is)."""
+    """float ``(R, S, E)``: ``max_u Q(s, e, u)`` over available actions (0 where none
+    is), or the learner's own state values where it has an optional
+    ``state_values(run, s, e)`` method (:class:`~deepqsq.learners.base.Learner`; PPO:
+    its critic ``V_phi``).
+    """
     s, e = _all_pairs(learner)
-    mask = _mask(learner, s, e)
     n_s, n_e = learner.model.n_states, learner.task.automaton.n_states
+    own = getattr(learner, "state_values", None)
+    if own is not None:
+        return np.stack([np.asarray(own(r, s, e), dtype=float).reshape(n_s, n_e) for r in range(learner.runs)])
+    mask = _mask(learner, s, e)
     out = []
     for r in range(learner.runs):
         v = np.where(mask, learner.q_values(r, s, e), -np.inf).max(axis=1)

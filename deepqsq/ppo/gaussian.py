@@ -28,7 +28,7 @@ import torch
 from torch import distributions as D
 from torch import nn
 
-from deepqsq.ppo.policy import mlp
+from deepqsq.ppo.policy import network
 
 
 def tanh_log_det(z: torch.Tensor) -> torch.Tensor:
@@ -47,6 +47,7 @@ class SquashedGaussianPolicy(nn.Module):
         hidden: Hidden layer sizes (each head has its own MLP).
         log_std_init: Initial ``log sigma``.
         cross: The environment features' size for ``ppo.cross_features`` (0: off).
+        keys, env_dim: ``ppo.state_heads`` (:class:`~deepqsq.ppo.policy.StateHeads`).
 
     """
 
@@ -58,10 +59,12 @@ class SquashedGaussianPolicy(nn.Module):
         hidden: Sequence[int],
         log_std_init: float = 0.0,
         cross: int = 0,
+        keys: torch.Tensor | None = None,
+        env_dim: int = 0,
     ) -> None:
         super().__init__()
-        self.logits = mlp(obs_dim, hidden, n_choices, 0.01, cross)
-        self.mu = mlp(obs_dim, hidden, action_dim, 0.01, cross)
+        self.logits = network(obs_dim, hidden, n_choices, 0.01, cross, keys, env_dim)
+        self.mu = network(obs_dim, hidden, action_dim, 0.01, cross, keys, env_dim)
         self.log_std = nn.Parameter(torch.full((action_dim,), float(log_std_init)))
 
     def forward(self, obs: torch.Tensor, offset: torch.Tensor):

@@ -71,6 +71,64 @@ def mlp(n_in: int, hidden: Sequence[int], n_out: int, out_gain: float, cross: in
     return nn.Sequential(*layers)
 
 
+class StateHeads(nn.Module):
+    """One MLP per E-LDGBA state (``ppo.state_heads``): the output at a product state
+    ``(s, e)`` is ``net_e(f(s))``, the network of ``e`` on the environment features
+    only. Nothing is shared between automaton states, so what the policy learns for
+    one stage of the task (go to ``goal2``) cannot pull the policy of another stage
+    (go to ``goal1``) along, as shared layers do (docs/ppo.md, "State heads").
+
+    The state ``e`` is read off the input ``x = [f, a]``: the row of ``keys`` (the
+    product's automaton features, one row per E-LDGBA state) nearest to ``a``; states
+    whose features coincide share the first such row's network. Each minibatch row
+    goes through its own state's network only, so a forward pass costs about what one
+    MLP costs.
+
+    Args:
+        env_dim: Size of ``f`` (the first ``env_dim`` inputs).
+        keys: float ``(E, m)``: the automaton features of every E-LDGBA state.
+        hidden, n_out, out_gain: As for :func:`mlp`.
+
+    """
+
+    def __init__(self, env_dim: int, keys: torch.Tensor, hidden: Sequence[int], n_out: int, out_gain: float) -> None:
+        super().__init__()
+        self.env_dim, self.n_out = int(env_dim), int(n_out)
+        self.register_buffer("keys", torch.as_tensor(keys, dtype=torch.float32))
+        self.nets = nn.ModuleList(mlp(self.env_dim, hidden, n_out, out_gain) for _ in range(len(self.keys)))
+
+    def state_index(self, x: torch.Tensor) -> torch.Tensor:
+        """int: the E-LDGBA state of every input row."""
+        a = x[..., self.env_dim :]
+        return (a.unsqueeze(-2) - self.keys).abs().sum(-1).argmin(-1)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        index = self.state_index(x)
+        f = x[..., : self.env_dim]
+        out = x.new_zeros((*x.shape[:-1], self.n_out))
+        for k in torch.unique(index).tolist():
+            rows = index == k
+            out[rows] = self.nets[k](f[rows])
+        return out
+
+
+def network(
+    n_in: int,
+    hidden: Sequence[int],
+    n_out: int,
+    out_gain: float,
+    cross: int = 0,
+    keys: torch.Tensor | None = None,
+    env_dim: int = 0,
+) -> nn.Module:
+    """:class:`StateHeads` when ``keys`` (the automaton features per E-LDGBA state,
+    ``ppo.state_heads``) are given, else :func:`mlp` (with ``cross``).
+    """
+    if keys is not None:
+        return StateHeads(env_dim, keys, hidden, n_out, out_gain)
+    return mlp(n_in, hidden, n_out, out_gain, cross)
+
+
 class CategoricalPolicy(nn.Module):
     """Logits ``f_theta(x) + offset`` over the ``n_actions`` product actions.
 
@@ -79,12 +137,22 @@ class CategoricalPolicy(nn.Module):
         n_actions: Product actions (environment actions, then ε-actions).
         hidden: Hidden layer sizes.
         cross: The environment features' size for :class:`CrossFeatures` (0: off).
+        keys: The automaton features per E-LDGBA state for :class:`StateHeads` (None: one MLP).
+        env_dim: The environment features' size (with ``keys``).
 
     """
 
-    def __init__(self, obs_dim: int, n_actions: int, hidden: Sequence[int], cross: int = 0) -> None:
+    def __init__(
+        self,
+        obs_dim: int,
+        n_actions: int,
+        hidden: Sequence[int],
+        cross: int = 0,
+        keys: torch.Tensor | None = None,
+        env_dim: int = 0,
+    ) -> None:
         super().__init__()
-        self.net = mlp(obs_dim, hidden, n_actions, 0.01, cross)
+        self.net = network(obs_dim, hidden, n_actions, 0.01, cross, keys, env_dim)
 
     def forward(self, obs: torch.Tensor, offset: torch.Tensor) -> torch.Tensor:
         return self.net(obs) + offset
@@ -97,9 +165,11 @@ def masked_log_probs(logits: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     return torch.log_softmax(logits.masked_fill(~mask, float("-inf")), dim=-1)
 
 
-def value_net(obs_dim: int, hidden: Sequence[int], cross: int = 0) -> nn.Sequential:
-    """``V_phi(x)``: a tanh MLP with one output (``cross``: as for the policy)."""
-    return mlp(obs_dim, hidden, 1, 1.0, cross)
+def value_net(
+    obs_dim: int, hidden: Sequence[int], cross: int = 0, keys: torch.Tensor | None = None, env_dim: int = 0
+) -> nn.Module:
+    """``V_phi(x)``: a tanh MLP with one output (``cross``, ``keys``: as for the policy)."""
+    return network(obs_dim, hidden, 1, 1.0, cross, keys, env_dim)
 
 
 def torchrl_modules(policy: nn.Module, critic: nn.Module, box: bool = False):

@@ -32,6 +32,9 @@ from deepqsq.product.batch_env import make_batch_env
 from deepqsq.product.vector import VectorProduct
 from deepqsq.rng import make_generator
 
+MAX_STATE_HEADS = 64
+"""``ppo.state_heads``: the most E-LDGBA states (one policy and one value network each)."""
+
 
 class PPORun:
     """The state of one run.
@@ -63,15 +66,32 @@ class PPORun:
         self.box = self.product.action_dim > 0
         torch.manual_seed(seed)
         cross = self.env.feature_dim if p.cross_features else 0
+        keys, fdim = None, int(self.env.feature_dim)
+        if p.state_heads:
+            keys = torch.as_tensor(self.product.automaton_features)
+            if len(keys) > MAX_STATE_HEADS:
+                raise ConfigError(
+                    f"ppo.state_heads: the task's E-LDGBA has {len(keys)} states, more than the "
+                    f"{MAX_STATE_HEADS} networks it allows; set ppo.state_heads=false"
+                )
         if self.box:  # a Box environment action: move (squashed Gaussian) or an ε-action
             from deepqsq.ppo.gaussian import SquashedGaussianPolicy
 
             self.policy = SquashedGaussianPolicy(
-                self.product.obs_dim, self.product.n_actions, self.product.action_dim, p.hidden, p.log_std_init, cross
+                self.product.obs_dim,
+                self.product.n_actions,
+                self.product.action_dim,
+                p.hidden,
+                p.log_std_init,
+                cross,
+                keys,
+                fdim,
             ).to(device)
         else:
-            self.policy = CategoricalPolicy(self.product.obs_dim, self.product.n_actions, p.hidden, cross).to(device)
-        self.critic = value_net(self.product.obs_dim, p.hidden, cross).to(device)
+            self.policy = CategoricalPolicy(
+                self.product.obs_dim, self.product.n_actions, p.hidden, cross, keys, fdim
+            ).to(device)
+        self.critic = value_net(self.product.obs_dim, p.hidden, cross, keys, fdim).to(device)
         self.actor, value_op = torchrl_modules(self.policy, self.critic, box=self.box)
         self.loss = ClipPPOLoss(
             self.actor,
@@ -124,6 +144,9 @@ class PPORun:
         self.updates = 0
         self.ep = np.zeros((n, 3))
         """``train.autoreset``: each copy's running episode (product steps, env steps, reward)."""
+        self.automaton_starts = float(p.automaton_starts)
+        self.start_states = automaton_start_states(task)
+        """``ppo.automaton_starts``: the E-LDGBA states a training start may be drawn in."""
         self.started = False
         self.last_update: dict[str, float] = {}
 
@@ -272,11 +295,32 @@ class PPORun:
         """Start the copies ``rows`` anew (their trajectories in the rollout end)."""
         self.rollout.cut(rows)
         self.product.reset(rows, self.rng)
+        if self.automaton_starts > 0 and len(rows) and len(self.start_states):
+            self._draw_automaton_starts(rows)
         self.active[rows] = True
         self.ep[rows] = 0.0
         self.disc[rows] = 1.0
         if self.safety is not None and self.safety.observed:
             self.safety.see(self.env.state[rows], ~self.env.unsafe()[rows])
+
+    def _draw_automaton_starts(self, rows: np.ndarray) -> None:
+        """``ppo.automaton_starts``: put a share of the restarted ``rows`` in an E-LDGBA
+        state ``e`` drawn uniformly from :attr:`start_states`, then read the start's
+        label as the ordinary start does (``delta(e, L(s0))``, R12), shaping frontier
+        included (``T_Phi0`` minus the state). Two draws per row from the run's stream
+        (whether, and which).
+        """
+        draw = self.rng.random(len(rows)) < self.automaton_starts
+        which = self.rng.integers(0, len(self.start_states), len(rows))
+        chosen = rows[draw]
+        if not len(chosen):
+            return
+        task, auto = self.product.task, self.product.auto
+        e = auto.next[self.start_states[which[draw]], self.env.letters()[chosen]]
+        self.product.e[chosen] = e
+        if task.shaping:
+            self.product.tphi[chosen] = task.shaping_initial
+            self.product.tphi[chosen, e] = False
 
     # ------------------------------------------------------------ checkpoints
     def state_dict(self) -> dict:
@@ -318,3 +362,25 @@ class PPORun:
         self.violated[...] = s["violated"]
         self.env_steps, self.vector_steps, self.updates = s["counters"]
         self.ep[...], self.started = s["episodes"]
+
+
+def automaton_start_states(task) -> np.ndarray:
+    """int: the E-LDGBA states reachable from the initial one through any letter or
+    ε-move, without the violation sinks and the finished states (``task.done``), in
+    increasing order: where ``ppo.automaton_starts`` may start a training episode.
+    """
+    auto = task.automaton
+    seen = np.zeros(auto.n_states, dtype=bool)
+    seen[auto.initial] = True
+    frontier = [int(auto.initial)]
+    while frontier:
+        e = frontier.pop()
+        succ = list(auto.next[e])
+        if auto.n_eps:
+            succ += [t for t in auto.eps_next[e] if t >= 0]
+        for t in succ:
+            if not seen[t]:
+                seen[t] = True
+                frontier.append(int(t))
+    keep = seen & ~auto.violation & ~np.asarray(task.done, dtype=bool)
+    return np.flatnonzero(keep)

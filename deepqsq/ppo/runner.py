@@ -22,6 +22,8 @@ Evaluation reads the policy through the learner contract:
 * ``rollout_scores`` returns the same for Monte Carlo rollouts, and with ``safe``
   Eq. 25 on them, ``log pi(u | x) + beta Q_s(s, u)``: the mode of the policy the run
   samples from during training (docs/ppo.md, "Safety values on the policy");
+* ``state_values`` is the critic ``V_phi``: ``summary.json``'s ``value_error`` and
+  ``values_start_mean`` compare it with Pmax;
 * ``safety_model`` is the learned safety model on grids, as for DQN.
 """
 
@@ -131,6 +133,14 @@ class PPORunner:
         r = self.state[run]
         mask = np.concatenate([self.model.available[s], self.task.automaton.eps_available[e]], axis=1)
         return r.log_probs(r.product.observe(e, r.env.table[s]), mask)
+
+    def state_values(self, run: int, s: np.ndarray, e: np.ndarray) -> np.ndarray:
+        """float ``(n,)``: run ``run``'s critic ``V_phi(x)`` at model states ``s`` and
+        E-LDGBA states ``e`` (what ``value_error`` and ``values_start_mean`` in
+        ``summary.json`` compare with Pmax).
+        """
+        r = self.state[run]
+        return r.value(r.product.observe(e, r.env.table[s])).astype(float)
 
     def safety_model(self, run: int):
         """The run's learned safety values where they have a table form (grids), else None."""
