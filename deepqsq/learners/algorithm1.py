@@ -1,13 +1,12 @@
 """Algorithm 1 (safe Q-learning, and QSQ-learning with the quantum selector) for many
 runs at once: the tabular speed path.
 
-:func:`step_kernel` gives the inner loop of Algorithm 1, compiled with numba and
+:func:`run_steps` is the inner loop of Algorithm 1, compiled with numba and
 written as the algorithm reads, for each run in turn: build the available actions
 ``U(x)``, score them with ``Q + beta Q_s`` (Eq. 25), select (ε-greedy or another
 selector), take the product step (Definition 4, Eq. 11-15), update ``Q`` (Eq. 24), then
-the counts and safety status (Eq. 17-18, 21) and, with local updates, ``Q_s``. It is
-compiled with the parts the configuration uses (:class:`Features`) and nothing else,
-and blocks of runs go through it in parallel threads (:func:`deepqsq.jit.over_runs`).
+the counts and safety status (Eq. 17-18, 21) and, with local updates, ``Q_s``. Blocks
+of runs go through it in parallel threads (:func:`deepqsq.jit.over_runs`).
 :class:`TabularRunner` owns the tables and random streams of all runs and implements
 the :class:`~deepqsq.learners.base.Learner` protocol the trainer drives.
 
@@ -21,7 +20,6 @@ and resumed gives the same result as an uninterrupted one.
 
 from __future__ import annotations
 
-from functools import cache
 from typing import NamedTuple
 
 import numpy as np
@@ -220,45 +218,33 @@ def counterfactual_updates(
                 )
 
 
-class Features(NamedTuple):
-    """The parts of Algorithm 1 a runner uses: its kernel is compiled with these and
-    nothing else (numba leaves the unused branches out, so a configuration compiles
-    only what it runs, once, and finds it in the disk cache afterwards).
+@njit(cache=True, nogil=True)
+def run_steps(
+    lo: int,
+    hi: int,
+    T: ProductTables,
+    Q: QTable,
+    S: SafetyArrays,
+    SP: SafetyParams,
+    X: BonusParams,
+    qi: np.ndarray,
+    sel_kind: int,
+    sel_param: float,
+    sel_table: np.ndarray,
+    paper_eps: bool,
+    st: RunState,
+    u: np.ndarray,
+    col_select2: int,
+    col_noise: int,
+    ar: AutoReset,
+    log: np.ndarray,
+    n_log: np.ndarray,
+) -> None:
+    """Advance runs ``lo`` to ``hi - 1`` by ``u.shape[1]`` steps of Algorithm 1 (each run
+    only touches its own rows: :func:`deepqsq.jit.over_runs` calls blocks of runs in
+    parallel threads).
 
-    Attributes:
-        safety: Eq. 25's ``beta Q_s`` term (``safety.enabled``).
-        shield: ``safety.shield > 0``.
-        local: The local safety update (``safety.update: local``).
-        bonus: The exploration bonus (``bonus.kind`` other than none).
-        counterfactual: ``agent.counterfactual``.
-        shaping: The task's reward shaping (Eq. 13-15).
-        paper_eps: ``agent.epsilon_actions: paper`` (Alg. 1 line 18).
-        autoreset: ``train.autoreset``.
-        selector: The selector's kind (:mod:`deepqsq.explore.selectors`).
-
-    """
-
-    safety: bool
-    shield: bool
-    local: bool
-    bonus: bool
-    counterfactual: bool
-    shaping: bool
-    paper_eps: bool
-    autoreset: bool
-    selector: int
-
-
-@cache
-def step_kernel(features: Features):
-    """The compiled steps of Algorithm 1 for runners with these :class:`Features`:
-    ``run_steps(lo, hi, T, Q, S, SP, X, qi, sel_param, sel_table, st, u, col_select2,
-    col_noise, ar, log, n_log)`` advances runs ``lo`` to ``hi - 1`` by ``u.shape[1]``
-    steps, each in turn: build ``U(x)``, score with ``Q + beta Q_s`` (Eq. 25), select,
-    take the product step (Definition 4, Eq. 11-13), update ``Q`` (Eq. 24), the counts
-    and safety status (Eq. 17-18, 21) and, with local updates, ``Q_s``.
-
-    Args of the kernel:
+    Args:
         lo, hi: The block of runs.
         T: Product tables.
         Q: Q-table (Eq. 24).
@@ -266,7 +252,8 @@ def step_kernel(features: Features):
         X: Counterfactual updates and the exploration bonus
             (:mod:`deepqsq.learners.bonus`).
         qi: ``Q_int`` (a placeholder without a bonus).
-        sel_param, sel_table: The selector's parameter and table for this episode.
+        sel_kind, sel_param, sel_table: The selector, its parameter and table for this episode.
+        paper_eps: Take an ε-action whenever one is available (Alg. 1 line 18).
         st: Run states, updated in place.
         u: float64 ``(R, n, k)`` uniforms: selection, transition, then optional columns.
         col_select2, col_noise: Columns of ``u`` with the selector's second uniform and
@@ -278,160 +265,113 @@ def step_kernel(features: Features):
         n_log: int64 ``(R,)``: rows of ``log`` per run (counted from its value on entry).
 
     """
-    # Constants of the closure: numba prunes the branches they switch off before it
-    # compiles, and caches one kernel per combination.
-    SAFETY, SHIELD, LOCAL = bool(features.safety), bool(features.shield), bool(features.local)
-    BONUS, COUNTERFACTUAL, SHAPING = bool(features.bonus), bool(features.counterfactual), bool(features.shaping)
-    PAPER_EPS, AUTORESET, SELECTOR = bool(features.paper_eps), bool(features.autoreset), int(features.selector)
-
-    @njit(cache=True, nogil=True)
-    def run_steps(
-        lo: int,
-        hi: int,
-        T: ProductTables,
-        Q: QTable,
-        S: SafetyArrays,
-        SP: SafetyParams,
-        X: BonusParams,
-        qi: np.ndarray,
-        sel_param: float,
-        sel_table: np.ndarray,
-        st: RunState,
-        u: np.ndarray,
-        col_select2: int,
-        col_noise: int,
-        ar: AutoReset,
-        log: np.ndarray,
-        n_log: np.ndarray,
-    ) -> None:
-        # Named-tuple fields are read once here: numba runs the loop much faster on
-        # plain local arrays than on repeated field accesses.
-        q, count, lr_mode, alpha = Q.q, Q.count, Q.lr_mode, Q.alpha
-        us, ns, qs, succ, cnt, nsa, vs, w_h = S.us, S.ns, S.qs, S.succ, S.cnt, S.nsa, S.vs, S.w
-        mode, horizon, shield, shield_z = SP.mode, SP.horizon, SP.shield, SP.shield_z
-        beta, noisy, label_noise = SP.beta, SP.noisy, SP.label_noise
-        available, eps_next, unsafe, violation = T.available, T.eps_next, T.unsafe, T.violation
-        terminal_e = T.terminal
-        scale, gamma_i, env_key = X.scale, X.gamma, X.env_key
-        state, eldgba, active, acc, tphi, sub = st.s, st.e, st.active, st.acc, st.tphi, st.sub
-        done_e = T.done
-        n_act = q.shape[3]
-        n_env = available.shape[1]
-        # Runs are independent: each advances through the chunk on its own (the blocks
-        # of runs in parallel threads: deepqsq.jit.over_runs).
-        for r in range(lo, hi):
-            mask = np.empty(n_act, dtype=np.bool_)
-            mask1 = np.empty(n_act, dtype=np.bool_)
-            allowed = np.empty(n_act, dtype=np.bool_)
-            scores = np.empty(n_act)
-            for t in range(u.shape[1]):
-                if not active[r]:
-                    continue
-                s = state[r]
-                e = eldgba[r]
-                fill_mask(available, eps_next, s, e, mask)
-                # Eq. 25: argmax Q(x, u) + beta Q_s(s, u); an ε-action keeps s: Q_s = u_s(s).
-                if SAFETY:
-                    eq25_row(q[r, s, e], qs[r, s], us[r, s], beta, scores)
-                else:
-                    for a in range(n_act):
-                        scores[a] = q[r, s, e, a]
-                if BONUS:  # the exploration bonus: Q + beta Q_s + Q_int
-                    for a in range(n_act):
-                        scores[a] += qi[r, s, e, a]
-                a = -1
-                if PAPER_EPS:  # Algorithm 1 line 18: an ε-action whenever one is available
-                    for k in range(n_act):
-                        mask1[k] = mask[k] and k >= n_env
-                    a = uniform_available(mask1, u[r, t, SELECT])
-                if a < 0:
-                    u2 = u[r, t, col_select2] if col_select2 >= 0 else 0.0
-                    choosable = mask
-                    if SHIELD:  # safety.shield: known-unsafe moves are not selectable
-                        shield_mask(succ, cnt, nsa, us, r, s, n_env, shield, shield_z, mask, allowed)
-                        choosable = allowed
-                    a = select_one(SELECTOR, sel_param, scores, choosable, u[r, t, SELECT], u2, sel_table)
-                # Definition 4: the product step; Eq. 11-13: reward and discount.
-                s1, e1, reward, discount, accepting, completed, is_eps, valid = step_run(
-                    T, s, e, a, u[r, t, TRANSITION]
+    # Named-tuple fields are read once here: numba runs the loop much faster on
+    # plain local arrays than on repeated field accesses.
+    q, count, lr_mode, alpha = Q.q, Q.count, Q.lr_mode, Q.alpha
+    us, ns, qs, succ, cnt, nsa, vs, w_h = S.us, S.ns, S.qs, S.succ, S.cnt, S.nsa, S.vs, S.w
+    mode, horizon, shield, shield_z = SP.mode, SP.horizon, SP.shield, SP.shield_z
+    safety_on, beta, noisy, label_noise, local = SP.enabled, SP.beta, SP.noisy, SP.label_noise, SP.local
+    available, eps_next, unsafe, violation = T.available, T.eps_next, T.unsafe, T.violation
+    shaping, terminal_e = T.shaping, T.terminal
+    bonus_on, scale, gamma_i, env_key, counterfactual = X.kind != NONE, X.scale, X.gamma, X.env_key, X.counterfactual
+    state, eldgba, active, acc, tphi, sub = st.s, st.e, st.active, st.acc, st.tphi, st.sub
+    done_e = T.done
+    n_act = q.shape[3]
+    n_env = available.shape[1]
+    # Runs are independent: each advances through the chunk on its own.
+    for r in range(lo, hi):
+        mask = np.empty(n_act, dtype=np.bool_)
+        mask1 = np.empty(n_act, dtype=np.bool_)
+        allowed = np.empty(n_act, dtype=np.bool_)
+        scores = np.empty(n_act)
+        for t in range(u.shape[1]):
+            if not active[r]:
+                continue
+            s = state[r]
+            e = eldgba[r]
+            fill_mask(available, eps_next, s, e, mask)
+            # Eq. 25: argmax Q(x, u) + beta Q_s(s, u); an ε-action keeps s: Q_s = u_s(s).
+            if safety_on:
+                eq25_row(q[r, s, e], qs[r, s], us[r, s], beta, scores)
+            else:
+                for a in range(n_act):
+                    scores[a] = q[r, s, e, a]
+            if bonus_on:  # the exploration bonus: Q + beta Q_s + Q_int
+                for a in range(n_act):
+                    scores[a] += qi[r, s, e, a]
+            a = -1
+            if paper_eps:  # Algorithm 1 line 18: an ε-action whenever one is available
+                for k in range(n_act):
+                    mask1[k] = mask[k] and k >= n_env
+                a = uniform_available(mask1, u[r, t, SELECT])
+            if a < 0:
+                u2 = u[r, t, col_select2] if col_select2 >= 0 else 0.0
+                choosable = mask
+                if shield > 0.0:  # safety.shield: known-unsafe moves are not selectable
+                    shield_mask(succ, cnt, nsa, us, r, s, n_env, shield, shield_z, mask, allowed)
+                    choosable = allowed
+                a = select_one(sel_kind, sel_param, scores, choosable, u[r, t, SELECT], u2, sel_table)
+            # Definition 4: the product step; Eq. 11-13: reward and discount.
+            s1, e1, reward, discount, accepting, completed, is_eps, valid = step_run(T, s, e, a, u[r, t, TRANSITION])
+            if shaping and not is_eps:
+                reward += shaping_step(T, tphi, r, accepting, completed, e1)
+            terminal = terminal_e[e1] and not is_eps
+            # Eq. 24.
+            fill_mask(available, eps_next, s1, e1, mask1)
+            q_update(q, count, lr_mode, alpha, r, s, e, a, reward, discount, s1, e1, terminal, mask1)
+            # Eq. 17-18 / 21, and the local update of Q_s.
+            if not is_eps:
+                observe_transition(succ, cnt, nsa, r, s, a, s1)
+                noise_u = u[r, t, col_noise] if col_noise >= 0 else 1.0
+                observe_status(us, ns, noisy, label_noise, r, s1, unsafe[s1], noise_u)
+                if local:
+                    local_values(succ, cnt, nsa, us, vs, qs, w_h, mode, horizon, r, s, a, available)
+            if bonus_on:
+                moved = not is_eps
+                bonus_update(
+                    qi, count, nsa, lr_mode, alpha, scale, gamma_i, env_key, r, s, e, a, moved, s1, e1, terminal, mask1
                 )
-                if SHAPING and not is_eps:
-                    reward += shaping_step(T, tphi, r, accepting, completed, e1)
-                terminal = terminal_e[e1] and not is_eps
-                # Eq. 24.
-                fill_mask(available, eps_next, s1, e1, mask1)
-                q_update(q, count, lr_mode, alpha, r, s, e, a, reward, discount, s1, e1, terminal, mask1)
-                # Eq. 17-18 / 21, and the local update of Q_s.
-                if not is_eps:
-                    observe_transition(succ, cnt, nsa, r, s, a, s1)
-                    noise_u = u[r, t, col_noise] if col_noise >= 0 else 1.0
-                    observe_status(us, ns, noisy, label_noise, r, s1, unsafe[s1], noise_u)
-                    if LOCAL:
-                        local_values(succ, cnt, nsa, us, vs, qs, w_h, mode, horizon, r, s, a, available)
-                if BONUS:
-                    moved = not is_eps
-                    bonus_update(
-                        qi,
-                        count,
-                        nsa,
-                        lr_mode,
-                        alpha,
-                        scale,
-                        gamma_i,
-                        env_key,
-                        r,
-                        s,
-                        e,
-                        a,
-                        moved,
-                        s1,
-                        e1,
-                        terminal,
-                        mask1,
-                    )
-                if COUNTERFACTUAL:
-                    counterfactual_updates(T, Q, X, qi, r, s, e, a, s1, is_eps, mask1, nsa)
-                acc[r, RETURN] += reward
-                acc[r, DISC_RETURN] += acc[r, DISC] * reward
-                acc[r, DISC] *= discount
-                acc[r, STEPS] += 1
-                if not is_eps:
-                    acc[r, ENV_STEPS] += 1
-                    if unsafe[s1]:
-                        acc[r, UNSAFE] += 1
-                if completed:
-                    acc[r, ROUNDS] += 1
-                if accepting:
-                    acc[r, ACCEPTING] += 1
-                if violation[e1]:
-                    acc[r, VIOLATION_STEPS] += 1
-                state[r] = s1
-                eldgba[r] = e1
-                if AUTORESET:
-                    sub[r, 0] += 1
-                    sub[r, 1] += 0.0 if is_eps else 1.0
-                    sub[r, 2] += reward
-                    if terminal or (ar.max_steps > 0 and sub[r, 0] >= ar.max_steps):
-                        k = n_log[r]
-                        log[r, k, 0] = sub[r, 0]
-                        log[r, k, 1] = sub[r, 1]
-                        log[r, k, 2] = sub[r, 2]
-                        log[r, k, 3] = (1.0 if done_e[e1] else 2.0) if terminal else 0.0
-                        n_log[r] = k + 1
-                        for j in range(4):
-                            sub[r, j] = 0.0
-                        k0 = 0
-                        while ar.initial_cum[k0] <= u[r, t, ar.col]:
-                            k0 += 1
-                        state[r] = k0
-                        eldgba[r] = start_run(T, k0, tphi, r)
-                        observe_status(us, ns, noisy, label_noise, r, k0, unsafe[k0], u[r, t, ar.col + 1])
-                        acc[r, DISC] = 1.0
-                    continue
-                if terminal:
-                    active[r] = False
-
-    return run_steps
+            if counterfactual:
+                counterfactual_updates(T, Q, X, qi, r, s, e, a, s1, is_eps, mask1, nsa)
+            acc[r, RETURN] += reward
+            acc[r, DISC_RETURN] += acc[r, DISC] * reward
+            acc[r, DISC] *= discount
+            acc[r, STEPS] += 1
+            if not is_eps:
+                acc[r, ENV_STEPS] += 1
+                if unsafe[s1]:
+                    acc[r, UNSAFE] += 1
+            if completed:
+                acc[r, ROUNDS] += 1
+            if accepting:
+                acc[r, ACCEPTING] += 1
+            if violation[e1]:
+                acc[r, VIOLATION_STEPS] += 1
+            state[r] = s1
+            eldgba[r] = e1
+            if ar.on:
+                sub[r, 0] += 1
+                sub[r, 1] += 0.0 if is_eps else 1.0
+                sub[r, 2] += reward
+                if terminal or (ar.max_steps > 0 and sub[r, 0] >= ar.max_steps):
+                    k = n_log[r]
+                    log[r, k, 0] = sub[r, 0]
+                    log[r, k, 1] = sub[r, 1]
+                    log[r, k, 2] = sub[r, 2]
+                    log[r, k, 3] = (1.0 if done_e[e1] else 2.0) if terminal else 0.0
+                    n_log[r] = k + 1
+                    for j in range(4):
+                        sub[r, j] = 0.0
+                    k0 = 0
+                    while ar.initial_cum[k0] <= u[r, t, ar.col]:
+                        k0 += 1
+                    state[r] = k0
+                    eldgba[r] = start_run(T, k0, tphi, r)
+                    observe_status(us, ns, noisy, label_noise, r, k0, unsafe[k0], u[r, t, ar.col + 1])
+                    acc[r, DISC] = 1.0
+                continue
+            if terminal:
+                active[r] = False
 
 
 class TabularRunner:
@@ -509,18 +449,6 @@ class TabularRunner:
         self._log: list[tuple[int, int, int, float, str]] = []
         self._started = False
         self._sel_table = selector.table(selector.parameter(1), n_u)
-        self.features = Features(
-            safety=self.safety_params.enabled,
-            shield=self.safety_params.shield > 0.0,
-            local=self.safety_params.local,
-            bonus=self.bonus.kind != NONE,
-            counterfactual=self.bonus.counterfactual,
-            shaping=bool(self.tables.shaping),
-            paper_eps=self.paper_eps,
-            autoreset=self.autoreset.on,
-            selector=int(selector.kind),
-        )
-        self._kernel = step_kernel(self.features)
 
     # ------------------------------------------------------------ protocol
     def warm_up(self) -> None:
@@ -544,7 +472,7 @@ class TabularRunner:
             recompute(safety, self.safety_params, self.model.available)
             if self.planning_sweeps:
                 plan(self.tables, q, safety, 1)
-            self._kernel(
+            run_steps(
                 0,
                 self.runs,
                 self.tables,
@@ -553,8 +481,10 @@ class TabularRunner:
                 self.safety_params,
                 self.bonus,
                 q_int,
+                self.selector.kind,
                 0.0,
                 self._sel_table,
+                self.paper_eps,
                 scratch,
                 np.zeros((self.runs, 1, self._n_uniforms)),
                 self._col_select2,
@@ -593,7 +523,7 @@ class TabularRunner:
         log = np.zeros((self.runs, steps if on else 1, 4))
         n_log = np.zeros(self.runs, dtype=np.int64)
         over_runs(
-            self._kernel,
+            run_steps,
             self.runs,
             self.tables,
             self.q,
@@ -601,8 +531,10 @@ class TabularRunner:
             self.safety_params,
             self.bonus,
             self.q_int,
+            self.selector.kind,
             self._param,
             self._sel_table,
+            self.paper_eps,
             self.state,
             u,
             self._col_select2,
