@@ -79,6 +79,8 @@ def test_a_config_object_is_validated_as_a_yaml_file_is():
         Config(agent=AgentConfig(kind="ppo"), explore=ExploreConfig(kind="boltzmann"))
     with pytest.raises(ConfigError, match="explore.kind = 'softmax' is unknown"):
         deepqsq.train(Config(explore=ExploreConfig(kind="softmax")))
+    with pytest.raises(ConfigError, match=r"agent.kind = 'dqm' is unknown \(did you mean 'dqn'\?\)"):
+        deepqsq.train(Config(agent=AgentConfig(kind="dqm")))
 
 
 # ------------------------------------------------------------------- predict

@@ -59,9 +59,10 @@ class TaskConfig:
 class AgentConfig:
     """The learner."""
 
-    kind: Literal["tabular", "dqn", "ppo"] = "tabular"
-    """Learner: tabular Q-learning over product states (Algorithm 1), Double DQN (section dqn)
-    or PPO (section ppo)."""
+    kind: str = "tabular"
+    """A learner registered by name (:func:`deepqsq.training.learners.register_learner`):
+    built in are tabular (Q-learning over product states, Algorithm 1), dqn (Double DQN,
+    section dqn) and ppo (section ppo); an unknown name is refused when the run is prepared."""
     learning_rate: Literal["count", "power", "constant"] = "count"
     """Tabular: learning rate 1/Count(x, u) (Algorithm 1), Count(x, u)^-alpha (power) or alpha (constant)."""
     alpha: float = 0.1

@@ -66,20 +66,20 @@ def prepare(config: Config, env: Any = None) -> Prepared:
     from deepqsq.contract import describe
     from deepqsq.envspec import make_env, require_model, undeclared
     from deepqsq.explore import Schedule, make_selector
-    from deepqsq.learners.algorithm1 import TabularRunner
     from deepqsq.product import Task
+    from deepqsq.training.learners import build_learner, learner_spec
 
+    spec = learner_spec(config.agent.kind)
     if env is None:
         env = make_env(config.env.id, config.env.kwargs)
     view = describe(env)
-    deep = config.agent.kind in ("dqn", "ppo")
-    if config.agent.kind == "dqn" and type(getattr(env, "action_space", None)).__name__ == "Box":
+    if not spec.box_actions and type(getattr(env, "action_space", None)).__name__ == "Box":
         raise ConfigError(
-            f"environment {config.env.id!r} has a Box action space: agent.kind: dqn needs discrete actions "
-            "(agent.kind: ppo has a Gaussian head for continuous ones)"
+            f"environment {config.env.id!r} has a Box action space: agent.kind: {config.agent.kind} needs discrete "
+            "actions (agent.kind: ppo has a Gaussian head for continuous ones)"
         )
-    model = view.model if deep else require_model(env, config.env.id)
-    if deep and view.label_noise > 0:
+    model = require_model(env, config.env.id) if spec.needs_model else view.model
+    if not spec.label_noise and view.label_noise > 0:
         raise ConfigError(
             f"environment {config.env.id!r} has label_noise {view.label_noise}: noisy safety labels are "
             f"simulated by the tabular learner only (agent.kind: {config.agent.kind} does not honour them)"
@@ -143,16 +143,7 @@ def prepare(config: Config, env: Any = None) -> Prepared:
             )
         options = {"p_meas": config.quantum.p_meas, "resolution": config.quantum.resolution}
     selector = make_selector(e.kind, schedule, **options)
-    if config.agent.kind == "dqn":
-        from deepqsq.deep.runner import DQNRunner
-
-        runner = DQNRunner(env, task, config, selector)
-    elif config.agent.kind == "ppo":
-        from deepqsq.ppo.runner import PPORunner
-
-        runner = PPORunner(env, task, config)  # samples its policy (deepqsq.explore.explorer)
-    else:
-        runner = TabularRunner(model, task, config, selector, label_noise=view.label_noise)
+    runner = build_learner(config.agent.kind, env, view, model, task, config, selector)
     return Prepared(config=config, env=env, model=model, task=task, runner=runner)
 
 
