@@ -1,6 +1,7 @@
 # A short run of the paper's Example 1 (deterministic) with the settings we recommend
 # (configs/recommended/example1_det.yaml: safety values, planning on the learned model,
-# the safety shield), about ten seconds: 3 runs x 1,000 episodes x 200 steps.
+# the safety shield), about five seconds (the first run after installing also compiles the
+# kernels, about 20 s, and says so): 3 runs x 1,000 episodes x 200 steps.
 #   deepqsq train configs/quickstart.yaml
 # The paper's own settings are in configs/paper/ (docs/reproduction.md compares both).
 env:
