@@ -14,7 +14,7 @@ from deepqsq.deep.novelty import RND
 from deepqsq.deep.nstep import NStepQueue
 from deepqsq.deep.plan import ModelPlan
 from deepqsq.deep.replay import Batch, ReplayBuffer
-from deepqsq.deep.safety import LearnedSafety
+from deepqsq.deep.safety import learned_safety
 from deepqsq.deep.schedule import linear_schedule
 from deepqsq.errors import ConfigError
 from deepqsq.explore.schedules import copy_ladder
@@ -52,30 +52,7 @@ class DeepRun:
         alpha = d.priority_alpha if d.prioritized else None
         self.buffer = ReplayBuffer(d.buffer_size, self.product.obs_dim, self.product.n_actions, alpha)
         self.beta = (d.priority_beta, d.priority_beta_steps)
-        sc = config.safety
-        self.safety = None
-        if sc.enabled and self.env.kind not in ("grid", "continuous"):
-            raise ConfigError(
-                "safety.enabled: learned safety values need a grid or the navigation world "
-                f"(this environment is {self.env.kind!r}); set safety.enabled=false"
-            )
-        if sc.enabled and sc.observed and self.env.kind != "grid":
-            raise ConfigError(
-                "safety.observed: observed safety statuses are kept per cell of a grid world "
-                f"(this environment is {self.env.kind!r}); set safety.observed=false"
-            )
-        if sc.enabled:
-            self.safety = LearnedSafety(
-                self.env,
-                sc.network_hidden,
-                sc.network_lr,
-                sc.mixture_components,
-                sc.samples,
-                sc.refresh_interval,
-                device,
-                seed,
-                observed=sc.observed,
-            )
+        self.safety = learned_safety(self.env, config.safety, device, seed)
         self.novelty, self.q_int, self.bonus = None, None, None
         b = config.bonus
         if b.kind == "rnd":

@@ -209,3 +209,39 @@ class LearnedSafety:
             self.qs_table, self.u_table = (t.copy() for t in d["tables"])
         if self.observed:
             self.visits, self.safe_visits = (t.copy() for t in d["status"])
+
+
+def learned_safety(env, safety_config, device, seed: int) -> LearnedSafety | None:
+    """A run's learned safety values from the ``safety`` section (None when disabled), for
+    every deep learner (DQN, PPO).
+
+    Raises:
+        ConfigError: On an environment without the geometry they need.
+
+    """
+    from deepqsq.errors import ConfigError
+
+    sc = safety_config
+    if not sc.enabled:
+        return None
+    if env.kind not in ("grid", "continuous"):
+        raise ConfigError(
+            "safety.enabled: learned safety values need a grid or the navigation world "
+            f"(this environment is {env.kind!r}); set safety.enabled=false"
+        )
+    if sc.observed and env.kind != "grid":
+        raise ConfigError(
+            "safety.observed: observed safety statuses are kept per cell of a grid world "
+            f"(this environment is {env.kind!r}); set safety.observed=false"
+        )
+    return LearnedSafety(
+        env,
+        sc.network_hidden,
+        sc.network_lr,
+        sc.mixture_components,
+        sc.samples,
+        sc.refresh_interval,
+        device,
+        seed,
+        observed=sc.observed,
+    )
