@@ -583,7 +583,7 @@ class TabularRunner:
         return np.where(mask, q, -np.inf).max(axis=1)
 
     def _mask(self, s: np.ndarray, e: np.ndarray) -> np.ndarray:
-        return np.concatenate([self.model.available[s], self.task.automaton.eps_available[e]], axis=-1)
+        return self.task.action_mask(self.model.available[s], e)
 
     # ------------------------------------------------------- evaluation
     def q_values(self, run: int, s: np.ndarray, e: np.ndarray) -> np.ndarray:

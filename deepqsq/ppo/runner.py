@@ -131,7 +131,7 @@ class PPORunner:
         E-LDGBA states ``e`` (``-inf`` off ``U(x)``; without the safety offset).
         """
         r = self.state[run]
-        mask = np.concatenate([self.model.available[s], self.task.automaton.eps_available[e]], axis=1)
+        mask = self.task.action_mask(self.model.available[s], e)
         return r.log_probs(r.product.observe(e, r.env.table[s]), mask)
 
     def state_values(self, run: int, s: np.ndarray, e: np.ndarray) -> np.ndarray:
