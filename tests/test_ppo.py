@@ -39,6 +39,7 @@ TINY = [
         (["ppo.hidden=[]"], "ppo.hidden needs at least one layer"),
         (["ppo.device=tpu"], "ppo.device = 'tpu'; choose one of cpu, cuda, auto"),
         (["ppo.automaton_starts=1.5"], "ppo.automaton_starts = 1.5 must lie in [0, 1]"),
+        (["ppo.value_gain=0"], "ppo.value_gain = 0.0 must lie in (0, 10]"),
         (
             ["ppo.rollout_steps=4", "ppo.n_envs=2", "ppo.minibatch_size=16"],
             "ppo.minibatch_size = 16 is more than a rollout holds (ppo.rollout_steps x ppo.n_envs = 8)",
@@ -431,10 +432,12 @@ def test_ppo_learns_the_grid20_task(tmp_path):
 
 @pytest.mark.slow
 def test_ppo_learns_the_navigation_task(tmp_path):
-    """nav_ppo.yaml, seed 0 (state heads, automaton starts, 640,000 env steps): the
-    greedy policy completes a round (both goals) before any violation in at least half
-    of 1,000 Monte Carlo rollouts of 200 steps. Without state heads and automaton starts
-    (the same budget otherwise) PPO completes no round: 0.000."""
+    """nav_ppo.yaml, seed 0 (state heads, automaton starts, small initial critic,
+    640,000 env steps): the greedy policy completes a round (both goals) before any
+    violation in at least half of 1,000 Monte Carlo rollouts of 200 steps (measured
+    0.616). Without state heads and automaton starts (the same budget otherwise) PPO
+    completes no round (0.000); without the small initial critic seed 0 reached 0.72
+    but seed 1 0.000 (docs/ppo.md)."""
     torch.set_num_threads(1)
     config = load_config(ROOT / "configs" / "deep" / "nav_ppo.yaml", ["train.seed=0", "train.plots=false"])
     summary = train(config, tmp_path / "run", progress=False)

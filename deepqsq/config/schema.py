@@ -400,6 +400,12 @@ class PPOConfig:
     ``[features, automaton features]``: nothing learned for one stage of the task
     carries over to another (docs/ppo.md, "State heads"). ``cross_features`` is then
     not used."""
+    value_gain: float = 1.0
+    """Orthogonal gain of the value network's last layer at initialisation (1.0 as
+    Stable-Baselines3), in (0, 10]. A small gain (0.01) starts V near 0: where values
+    are small (rewards 1 - r_F = 0.1), the initial critic's random slope would
+    otherwise be the advantage of the first updates and can make the policy of a
+    stage deterministic before it finds a reward (docs/ppo.md, "Critic initial scale")."""
     automaton_starts: float = 0.0
     """Share of the training episodes' starts (and autoreset restarts) whose E-LDGBA
     state is drawn uniformly from the states reachable from the initial one (sinks and
@@ -430,6 +436,7 @@ class PPOConfig:
         need(self.value_coef > 0, "ppo.value_coef", f"= {self.value_coef} must be positive")
         need(self.max_grad_norm >= 0, "ppo.max_grad_norm", f"= {self.max_grad_norm} must be 0 or more")
         need(-5 <= self.log_std_init <= 2, "ppo.log_std_init", f"= {self.log_std_init} must lie in [-5, 2]")
+        need(0 < self.value_gain <= 10, "ppo.value_gain", f"= {self.value_gain} must lie in (0, 10]")
         need(0 <= self.automaton_starts <= 1, "ppo.automaton_starts", f"= {self.automaton_starts} must lie in [0, 1]")
         need(len(self.hidden) >= 1, "ppo.hidden", "needs at least one layer")
         for h in self.hidden:

@@ -166,10 +166,17 @@ def masked_log_probs(logits: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
 
 
 def value_net(
-    obs_dim: int, hidden: Sequence[int], cross: int = 0, keys: torch.Tensor | None = None, env_dim: int = 0
+    obs_dim: int,
+    hidden: Sequence[int],
+    cross: int = 0,
+    keys: torch.Tensor | None = None,
+    env_dim: int = 0,
+    out_gain: float = 1.0,
 ) -> nn.Module:
-    """``V_phi(x)``: a tanh MLP with one output (``cross``, ``keys``: as for the policy)."""
-    return network(obs_dim, hidden, 1, 1.0, cross, keys, env_dim)
+    """``V_phi(x)``: a tanh MLP with one output (``cross``, ``keys``: as for the policy;
+    ``out_gain``: the orthogonal gain of its last layer, ``ppo.value_gain``).
+    """
+    return network(obs_dim, hidden, 1, out_gain, cross, keys, env_dim)
 
 
 def torchrl_modules(policy: nn.Module, critic: nn.Module, box: bool = False):

@@ -91,7 +91,7 @@ class PPORun:
             self.policy = CategoricalPolicy(
                 self.product.obs_dim, self.product.n_actions, p.hidden, cross, keys, fdim
             ).to(device)
-        self.critic = value_net(self.product.obs_dim, p.hidden, cross, keys, fdim).to(device)
+        self.critic = value_net(self.product.obs_dim, p.hidden, cross, keys, fdim, p.value_gain).to(device)
         self.actor, value_op = torchrl_modules(self.policy, self.critic, box=self.box)
         self.loss = ClipPPOLoss(
             self.actor,
