@@ -7,6 +7,7 @@ One file per idea:
 * :mod:`deepqsq.ppo.policy`: the policy heads (masked categorical over the
   environment's actions and the ε-actions; squashed Gaussian for a Box environment
   action beside a categorical choice among move and ε-actions) and the value network;
+* :mod:`deepqsq.ppo.modules`: both heads as torchrl modules for ``ClipPPOLoss``;
 * :mod:`deepqsq.ppo.rollout`: rollout storage and GAE with the product's per-step
   discount (Eq. 12);
 * :mod:`deepqsq.ppo.update`: the epochs of minibatch steps on torchrl's ``ClipPPOLoss``;

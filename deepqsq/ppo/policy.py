@@ -11,7 +11,7 @@ Product actions are the environment's ``A`` actions followed by the automaton's
 * The value network is a separate MLP ``V_phi(x)`` (as Stable-Baselines3's
   ``MlpPolicy`` for PPO: no shared layers, tanh, orthogonal initialisation).
 
-Both are wrapped for torchrl's ``ClipPPOLoss`` by :func:`torchrl_modules`.
+Both are wrapped for torchrl's ``ClipPPOLoss`` by :func:`deepqsq.ppo.modules.torchrl_modules`.
 """
 
 from __future__ import annotations
@@ -177,37 +177,3 @@ def value_net(
     ``out_gain``: the orthogonal gain of its last layer, ``ppo.value_gain``).
     """
     return network(obs_dim, hidden, 1, out_gain, cross, keys, env_dim)
-
-
-def torchrl_modules(policy: nn.Module, critic: nn.Module, box: bool = False):
-    """The policy as a torchrl ``ProbabilisticActor`` and the value network as a
-    ``ValueOperator`` (input keys ``observation``, ``offset``, ``mask``; the action
-    under ``action`` and its log-probability under ``action_log_prob``).
-
-    Args:
-        policy: :class:`CategoricalPolicy` or, with ``box``,
-            :class:`~deepqsq.ppo.gaussian.SquashedGaussianPolicy`.
-        critic: The value network.
-        box: A Box environment action (the composite distribution of
-            :mod:`deepqsq.ppo.gaussian`).
-
-    """
-    from tensordict.nn import TensorDictModule
-    from torchrl.modules import MaskedCategorical, ProbabilisticActor, ValueOperator
-
-    if box:
-        from deepqsq.ppo.gaussian import MoveOrEpsilon
-
-        module = TensorDictModule(policy, in_keys=["observation", "offset"], out_keys=["logits", "loc", "scale"])
-        actor = ProbabilisticActor(
-            module,
-            in_keys=["logits", "mask", "loc", "scale"],
-            distribution_class=MoveOrEpsilon,
-            return_log_prob=True,
-        )
-    else:
-        module = TensorDictModule(policy, in_keys=["observation", "offset"], out_keys=["logits"])
-        actor = ProbabilisticActor(
-            module, in_keys=["logits", "mask"], distribution_class=MaskedCategorical, return_log_prob=True
-        )
-    return actor, ValueOperator(critic, in_keys=["observation"])

@@ -26,7 +26,8 @@ from deepqsq.deep.run_state import (
 )
 from deepqsq.errors import ConfigError
 from deepqsq.learners.scoring import eq25_scores
-from deepqsq.ppo.policy import CategoricalPolicy, masked_log_probs, torchrl_modules, value_net
+from deepqsq.ppo.modules import torchrl_modules
+from deepqsq.ppo.policy import CategoricalPolicy, masked_log_probs, value_net
 from deepqsq.ppo.rollout import Rollout
 from deepqsq.product.batch_env import make_batch_env
 from deepqsq.product.vector import VectorProduct
@@ -107,33 +108,10 @@ class PPORun:
         self.rollout = Rollout(
             p.rollout_steps, self.env.n, self.product.obs_dim, self.product.n_actions, self.product.action_dim
         )
-        sc = config.safety
-        self.safety = None
-        if sc.enabled and self.env.kind not in ("grid", "continuous"):
-            raise ConfigError(
-                "safety.enabled: learned safety values need a grid or the navigation world "
-                f"(this environment is {self.env.kind!r}); set safety.enabled=false"
-            )
-        if sc.enabled and sc.observed and self.env.kind != "grid":
-            raise ConfigError(
-                "safety.observed: observed safety statuses are kept per cell of a grid world "
-                f"(this environment is {self.env.kind!r}); set safety.observed=false"
-            )
-        if sc.enabled:
-            from deepqsq.deep.safety import LearnedSafety
+        from deepqsq.deep.safety import learned_safety
 
-            self.safety = LearnedSafety(
-                self.env,
-                sc.network_hidden,
-                sc.network_lr,
-                sc.mixture_components,
-                sc.samples,
-                sc.refresh_interval,
-                device,
-                seed,
-                observed=sc.observed,
-            )
-        self.beta = float(sc.beta) if sc.enabled else 0.0
+        self.safety = learned_safety(self.env, config.safety, device, seed)
+        self.beta = float(config.safety.beta) if config.safety.enabled else 0.0
         n = self.env.n
         self.active = np.zeros(n, dtype=bool)
         self.acc = np.zeros(N_ACC)
