@@ -19,17 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from deepqsq.deep.relabel import store_counterfactual
-from deepqsq.deep.run_state import (
-    ACCEPTING,
-    DISC_RETURN,
-    ENV_STEPS,
-    RETURN,
-    ROUNDS,
-    STEPS,
-    UNSAFE,
-    VIOLATION_STEPS,
-    DeepRun,
-)
+from deepqsq.deep.run_state import DeepRun, count_step
 from deepqsq.explore.selectors import select_batch, select_rows
 from deepqsq.learners.scoring import eq25_scores
 from deepqsq.product.vector import VectorStep
@@ -94,7 +84,7 @@ def collect_step(run: DeepRun, selector, param: float, table: np.ndarray, beta: 
     if counterfactual:
         bound = run.bound if queue is None else None
         store_counterfactual(run.buffer, prod, live_e, feats0, e0, actions, rows, move, queue is None, bound)
-    _count(run, out, rows, active, move)
+    count_step(run, out, rows, active, move)
     return out, rows
 
 
@@ -130,21 +120,3 @@ def _store(run: DeepRun, obs, actions, out: VectorStep, rows, next_obs, next_mas
         env_move=move,
         **fields,
     )
-
-
-def _count(run: DeepRun, out: VectorStep, rows, active, move) -> None:
-    """The episode metrics: totals over the run's copies."""
-    acc = run.acc
-    acc[RETURN] += out.reward[rows].sum()
-    acc[DISC_RETURN] += (run.disc[rows] * out.reward[rows]).sum()
-    run.disc[rows] *= out.discount[rows]
-    acc[STEPS] += len(rows)
-    acc[ENV_STEPS] += int(move.sum())
-    acc[UNSAFE] += int(out.unsafe.sum())
-    acc[ROUNDS] += int(out.round_completed.sum())
-    acc[ACCEPTING] += int(out.accepting.sum())
-    acc[VIOLATION_STEPS] += int((out.violated & active).sum())
-    run.violated = out.violated.copy()
-    run.active &= ~(out.terminated | out.truncated)
-    run.env_steps += int(move.sum())
-    run.vector_steps += 1

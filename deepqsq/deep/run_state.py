@@ -271,6 +271,27 @@ class DeepRun:
             self.bound.load_state_dict(s["bound"])
 
 
+def count_step(run, out, rows: np.ndarray, active: np.ndarray, move: np.ndarray) -> None:
+    """Add one vector step to a deep run's episode metrics (totals over its copies):
+    the accumulators ``acc``, the running discount, the violation and activity flags
+    and the step counters; any deep run (DQN's, PPO's) has them.
+    """
+    acc = run.acc
+    acc[RETURN] += out.reward[rows].sum()
+    acc[DISC_RETURN] += (run.disc[rows] * out.reward[rows]).sum()
+    run.disc[rows] *= out.discount[rows]
+    acc[STEPS] += len(rows)
+    acc[ENV_STEPS] += int(move.sum())
+    acc[UNSAFE] += int(out.unsafe.sum())
+    acc[ROUNDS] += int(out.round_completed.sum())
+    acc[ACCEPTING] += int(out.accepting.sum())
+    acc[VIOLATION_STEPS] += int((out.violated & active).sum())
+    run.violated = out.violated.copy()
+    run.active &= ~(out.terminated | out.truncated)
+    run.env_steps += int(move.sum())
+    run.vector_steps += 1
+
+
 def episode_stats(runs: list[DeepRun], explore: float) -> dict[str, np.ndarray]:
     """The metrics of the finished episode, one entry per run (totals over its copies;
     ``value_start`` is the mean over copies).

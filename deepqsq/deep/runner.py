@@ -110,23 +110,8 @@ class DQNRunner:
 
     def _restart_ended(self, index: int, run: DeepRun, out, rows: np.ndarray) -> None:
         """Log and restart the copies of ``run`` whose episode ended with this step."""
-        ep = run.ep
-        ep[rows, 0] += 1
-        ep[rows, 1] += (out.valid & ~out.epsilon)[rows]
-        ep[rows, 2] += out.reward[rows]
-        ends = (out.terminated | out.truncated)[rows]
-        if self.autoreset.max_steps:
-            ends |= ep[rows, 0] >= self.autoreset.max_steps
-        ended = rows[ends]
-        if not len(ended):
-            return
-        if run.nstep is not None:
-            run.nstep.mark_stop(ended)
-        done = self.task.done[run.product.e[ended]]
-        for row, is_done in zip(ended, done, strict=True):
-            outcome = (1 if is_done else 2) if out.terminated[row] else 0
-            self._log.append((index, int(ep[row, 0]), int(ep[row, 1]), float(ep[row, 2]), OUTCOMES[outcome]))
-        run.restart_rows(ended)
+        stop = run.nstep.mark_stop if run.nstep is not None else None
+        restart_ended(self.autoreset, self.task, self._log, index, run, out, rows, stop)
 
     def episode_log(self) -> list[tuple[int, int, int, float, str]]:
         """The episodes finished since the last call (``train.autoreset``), in the order
@@ -186,6 +171,31 @@ class DeepAutoReset(NamedTuple):
 
     on: bool
     max_steps: int
+
+
+def restart_ended(autoreset: DeepAutoReset, task, log: list, index: int, run, out, rows: np.ndarray, on_stop=None):
+    """``train.autoreset`` for any deep run (DQN's, PPO's): count the step into each
+    copy's running episode, and log (``(run, product steps, env steps, reward,
+    outcome)``) and restart the copies whose episode ended with it (a terminal step, a
+    time limit, or ``max_steps`` product steps); ``on_stop(rows)`` is told first.
+    """
+    ep = run.ep
+    ep[rows, 0] += 1
+    ep[rows, 1] += (out.valid & ~out.epsilon)[rows]
+    ep[rows, 2] += out.reward[rows]
+    ends = (out.terminated | out.truncated)[rows]
+    if autoreset.max_steps:
+        ends |= ep[rows, 0] >= autoreset.max_steps
+    ended = rows[ends]
+    if not len(ended):
+        return
+    if on_stop is not None:
+        on_stop(ended)
+    done = task.done[run.product.e[ended]]
+    for row, is_done in zip(ended, done, strict=True):
+        outcome = (1 if is_done else 2) if out.terminated[row] else 0
+        log.append((index, int(ep[row, 0]), int(ep[row, 1]), float(ep[row, 2]), OUTCOMES[outcome]))
+    run.restart_rows(ended)
 
 
 def _device(name: str) -> torch.device:

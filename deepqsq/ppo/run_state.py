@@ -12,18 +12,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from deepqsq.deep.run_state import (
-    ACCEPTING,
-    DISC_RETURN,
-    ENV_STEPS,
-    N_ACC,
-    RETURN,
-    ROUNDS,
-    STEPS,
-    UNSAFE,
-    VALUE,
-    VIOLATION_STEPS,
-)
+from deepqsq.deep.run_state import N_ACC, VALUE, count_step
 from deepqsq.errors import ConfigError
 from deepqsq.learners.scoring import eq25_scores
 from deepqsq.ppo.modules import torchrl_modules
@@ -223,7 +212,7 @@ class PPORun:
         rows = np.flatnonzero(active)
         if self.safety is not None and self.safety.observed:
             self.safety.see(env.state[rows], ~env.unsafe()[rows])
-        self._count(out, rows, active, move[rows])
+        count_step(self, out, rows, active, move[rows])
         return out, rows
 
     def _displacement(self, before: dict | None) -> dict[str, np.ndarray]:
@@ -237,23 +226,6 @@ class PPORun:
         elif before is not None and self.env.kind == "continuous":
             disp = (self.env.pos - before["pos"]).astype(np.float32)
         return {"displacement": disp, "disp_class": cls}
-
-    def _count(self, out, rows: np.ndarray, active: np.ndarray, move: np.ndarray) -> None:
-        """The episode metrics: totals over the run's copies (as the DQN runner counts)."""
-        acc = self.acc
-        acc[RETURN] += out.reward[rows].sum()
-        acc[DISC_RETURN] += (self.disc[rows] * out.reward[rows]).sum()
-        self.disc[rows] *= out.discount[rows]
-        acc[STEPS] += len(rows)
-        acc[ENV_STEPS] += int(move.sum())
-        acc[UNSAFE] += int(out.unsafe.sum())
-        acc[ROUNDS] += int(out.round_completed.sum())
-        acc[ACCEPTING] += int(out.accepting.sum())
-        acc[VIOLATION_STEPS] += int((out.violated & active).sum())
-        self.violated = out.violated.copy()
-        self.active &= ~(out.terminated | out.truncated)
-        self.env_steps += int(move.sum())
-        self.vector_steps += 1
 
     # ------------------------------------------------------------ episodes
     def reset(self, keep_going: bool = False) -> None:

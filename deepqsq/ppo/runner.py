@@ -33,9 +33,8 @@ import numpy as np
 import torch
 
 from deepqsq.deep.run_state import episode_stats
-from deepqsq.deep.runner import DeepAutoReset, _device
+from deepqsq.deep.runner import DeepAutoReset, _device, restart_ended
 from deepqsq.explore.explorer import CategoricalExplorer, Explorer
-from deepqsq.learners.algorithm1 import OUTCOMES
 from deepqsq.learners.scoring import eq25_scores
 from deepqsq.ppo.run_state import PPORun
 from deepqsq.ppo.update import update
@@ -91,21 +90,7 @@ class PPORunner:
 
     def _restart_ended(self, index: int, run: PPORun, out, rows: np.ndarray) -> None:
         """Log and restart the copies of ``run`` whose episode ended with this step."""
-        ep = run.ep
-        ep[rows, 0] += 1
-        ep[rows, 1] += (out.valid & ~out.epsilon)[rows]
-        ep[rows, 2] += out.reward[rows]
-        ends = (out.terminated | out.truncated)[rows]
-        if self.autoreset.max_steps:
-            ends |= ep[rows, 0] >= self.autoreset.max_steps
-        ended = rows[ends]
-        if not len(ended):
-            return
-        done = self.task.done[run.product.e[ended]]
-        for row, is_done in zip(ended, done, strict=True):
-            outcome = (1 if is_done else 2) if out.terminated[row] else 0
-            self._log.append((index, int(ep[row, 0]), int(ep[row, 1]), float(ep[row, 2]), OUTCOMES[outcome]))
-        run.restart_rows(ended)
+        restart_ended(self.autoreset, self.task, self._log, index, run, out, rows)
 
     def episode_log(self) -> list[tuple[int, int, int, float, str]]:
         """The episodes finished since the last call (``train.autoreset``), as
