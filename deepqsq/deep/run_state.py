@@ -223,10 +223,7 @@ class DeepRun:
     def state_dict(self) -> dict:
         """Everything needed to continue exactly."""
         return {
-            "rng": self.rng.bit_generator.state,
-            "env": self.env.snapshot(),
-            "e": self.product.e.copy(),
-            "tphi": self.product.tphi.copy(),
+            **rows_state(self),
             "dqn": self.dqn.state_dict(),
             "buffer": self.buffer.state_dict(),
             "safety": None if self.safety is None else self.safety.state_dict(),
@@ -244,11 +241,7 @@ class DeepRun:
 
     def load_state_dict(self, s: dict) -> None:
         """Restore :meth:`state_dict`."""
-        self.rng.bit_generator.state = s["rng"]
-        if s["env"] is not None:  # None: a saved model, whose env copies start afresh
-            self.env.restore(s["env"])
-        self.product.e[...] = s["e"]
-        self.product.tphi[...] = s["tphi"]
+        load_rows_state(self, s)
         self.dqn.load_state_dict(s["dqn"])
         if s["buffer"] is not None:  # None: a saved model (deepqsq.agents), whose replay buffer is left out
             self.buffer.load_state_dict(s["buffer"])
@@ -269,6 +262,27 @@ class DeepRun:
             self.nstep.load_state_dict(s["nstep"])
         if self.bound is not None and s.get("bound") is not None:
             self.bound.load_state_dict(s["bound"])
+
+
+def rows_state(run) -> dict:
+    """The checkpoint of a deep run's rows (any deep learner): its random stream, its
+    environment copies and the product's automaton states (with shaping's ``T_Phi``).
+    """
+    return {
+        "rng": run.rng.bit_generator.state,
+        "env": run.env.snapshot(),
+        "e": run.product.e.copy(),
+        "tphi": run.product.tphi.copy(),
+    }
+
+
+def load_rows_state(run, s: dict) -> None:
+    """Restore :func:`rows_state` (``env`` None: a saved model, whose copies start afresh)."""
+    run.rng.bit_generator.state = s["rng"]
+    if s["env"] is not None:
+        run.env.restore(s["env"])
+    run.product.e[...] = s["e"]
+    run.product.tphi[...] = s["tphi"]
 
 
 def count_step(run, out, rows: np.ndarray, active: np.ndarray, move: np.ndarray) -> None:

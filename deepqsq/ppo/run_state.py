@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from deepqsq.deep.run_state import N_ACC, VALUE, count_step
+from deepqsq.deep.run_state import N_ACC, VALUE, count_step, load_rows_state, rows_state
 from deepqsq.errors import ConfigError
 from deepqsq.learners.scoring import eq25_scores
 from deepqsq.ppo.modules import torchrl_modules
@@ -276,10 +276,7 @@ class PPORun:
     def state_dict(self) -> dict:
         """Everything needed to continue exactly."""
         return {
-            "rng": self.rng.bit_generator.state,
-            "env": self.env.snapshot(),
-            "e": self.product.e.copy(),
-            "tphi": self.product.tphi.copy(),
+            **rows_state(self),
             "policy": self.policy.state_dict(),
             "critic": self.critic.state_dict(),
             "opt": self.opt.state_dict(),
@@ -295,11 +292,7 @@ class PPORun:
 
     def load_state_dict(self, s: dict) -> None:
         """Restore :meth:`state_dict`."""
-        self.rng.bit_generator.state = s["rng"]
-        if s["env"] is not None:  # None: a saved model (deepqsq.agents), whose env copies start afresh
-            self.env.restore(s["env"])
-        self.product.e[...] = s["e"]
-        self.product.tphi[...] = s["tphi"]
+        load_rows_state(self, s)
         self.policy.load_state_dict(s["policy"])
         self.critic.load_state_dict(s["critic"])
         self.opt.load_state_dict(s["opt"])
