@@ -11,12 +11,17 @@ from deepqsq.cli import main
 
 
 def test_readme_python_examples_run(tmp_path, monkeypatch):
-    """Every ```python block of the README runs as written (from the repository root)."""
+    """Every ```python block of the README runs as written (from the repository root);
+    the own-environment example, which trains and saves models, runs with its checks in
+    tests/test_agents.py::test_readme_own_env_example_runs (in a temporary directory)."""
     import re
 
     root = Path(__file__).resolve().parents[1]
-    blocks = re.findall(r"```python\n(.*?)```", (root / "README.md").read_text(), flags=re.S)
-    assert len(blocks) >= 2
+    found = re.findall(
+        r"(<!-- readme-example: own-env -->\n)?```python\n(.*?)```", (root / "README.md").read_text(), flags=re.S
+    )
+    blocks = [code for marker, code in found if not marker]
+    assert len(blocks) >= 2 and len(found) == len(blocks) + 1
     monkeypatch.chdir(root)
     monkeypatch.setenv("TMPDIR", str(tmp_path))
     import tempfile
