@@ -56,7 +56,7 @@ def collect_step(run: DeepRun, selector, param: float, table: np.ndarray, beta: 
     else:  # explore.copy_spread: each copy its own ε
         actions = select_rows(selector.kind, np.minimum(param * run.ladder, 1.0), scores, mask, uniforms, table)
     e0 = prod.e.copy()
-    before = env.snapshot() if run.safety is not None and env.kind in ("grid", "continuous") else None
+    before = env.snapshot() if run.safety is not None else None  # learned safety values: a geometry
     feats0 = env.features().copy()
     active = run.active.copy()
     out = prod.step(actions, active, run.rng)
@@ -88,16 +88,17 @@ def collect_step(run: DeepRun, selector, param: float, table: np.ndarray, beta: 
     return out, rows
 
 
-def _displacement(env, before: dict | None, rows: np.ndarray):
-    """What the safety networks learn from: the displacement class on grids, the
-    displacement vector in the navigation world.
+def displacement(env, before: dict | None, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """What the safety networks learn from, for ``rows``: ``(displacement vectors
+    (m, 2), displacement classes (m,))`` since the snapshot ``before``, as the batched
+    environment's geometry says (:meth:`moves_since`: classes on grids, vectors in the
+    navigation world); zeros without a snapshot or a geometry.
     """
-    m = len(rows)
-    if env.kind == "grid":
-        return np.zeros((m, 2), np.float32), env.displacement_class(before["state"][rows], env.state[rows])
-    if env.kind == "continuous":
-        return (env.pos[rows] - before["pos"][rows]).astype(np.float32), np.zeros(m, np.int64)
-    return np.zeros((m, 2), np.float32), np.zeros(m, np.int64)
+    moves = getattr(env, "moves_since", None)
+    if before is None or moves is None:
+        m = len(rows)
+        return np.zeros((m, 2), np.float32), np.zeros(m, np.int64)
+    return moves(before, rows)
 
 
 def _store(run: DeepRun, obs, actions, out: VectorStep, rows, next_obs, next_mask, move, before) -> np.ndarray:
@@ -106,7 +107,7 @@ def _store(run: DeepRun, obs, actions, out: VectorStep, rows, next_obs, next_mas
     """
     fields = {}
     if run.safety is not None:
-        disp, disp_class = _displacement(run.env, before, rows)
+        disp, disp_class = displacement(run.env, before, rows)
         safe_next = (~run.env.unsafe()[rows]).astype(np.float32)
         fields = {"displacement": disp, "disp_class": disp_class, "safe_next": safe_next}
     return run.buffer.add(

@@ -216,15 +216,10 @@ class PPORun:
         return out, rows
 
     def _displacement(self, before: dict | None) -> dict[str, np.ndarray]:
-        """What the safety networks learn from: the displacement class on grids, the
-        displacement vector in the navigation world.
-        """
-        n = self.env.n
-        disp, cls = np.zeros((n, 2), np.float32), np.zeros(n, np.int64)
-        if before is not None and self.env.kind == "grid":
-            cls = self.env.displacement_class(before["state"], self.env.state)
-        elif before is not None and self.env.kind == "continuous":
-            disp = (self.env.pos - before["pos"]).astype(np.float32)
+        """What the safety networks learn from (:func:`deepqsq.deep.collect.displacement`)."""
+        from deepqsq.deep.collect import displacement
+
+        disp, cls = displacement(self.env, before, np.arange(self.env.n))
         return {"displacement": disp, "disp_class": cls}
 
     # ------------------------------------------------------------ episodes

@@ -108,12 +108,18 @@ class GridRows(BatchEnv, Protocol):
     def displacement_class(self, s0: np.ndarray, s1: np.ndarray) -> np.ndarray:
         """int ``(m,)``: which of the five moves led from ``s0`` to ``s1``."""
 
+    def moves_since(self, before: dict, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(zeros (m, 2), displacement classes (m,))`` since the snapshot ``before``."""
+
 
 class ContinuousRows(BatchEnv, Protocol):
     """``kind == "continuous"``: rows are positions (the navigation world)."""
 
     pos: np.ndarray
     """float ``(n, 2)``."""
+
+    def moves_since(self, before: dict, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(displacement vectors (m, 2), classes (m,) zeros)`` since the snapshot ``before``."""
 
     def place(self, features: np.ndarray) -> None:
         """Put the rows where these features (observations) say (for prediction)."""
@@ -238,6 +244,15 @@ class ModelBatchEnv:
         for k, (dr, dc) in enumerate(STAY_UP_DOWN_LEFT_RIGHT.tolist()):
             lookup[(dr + 1) * 3 + (dc + 1)] = k
         return lookup[codes]
+
+    def moves_since(self, before: dict, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Grids: the move (stay, up, down, left, right) each row made since the
+        snapshot ``before`` (displacement vectors are zero); other models: zeros.
+        """
+        m = len(rows)
+        if self.cells is None:
+            return np.zeros((m, 2), np.float32), np.zeros(m, np.int64)
+        return np.zeros((m, 2), np.float32), self.displacement_class(before["state"][rows], self.state[rows])
 
     def resized(self, n: int) -> ModelBatchEnv:
         """A fresh copy with ``n`` rows (shares the model and tables)."""

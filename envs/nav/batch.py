@@ -44,6 +44,10 @@ class NavBatchEnv(LabelMaskRows):
     def features(self) -> np.ndarray:
         return self.pos.astype(np.float32)
 
+    def moves_since(self, before: dict, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The displacement of each row since the snapshot ``before`` (classes are zero)."""
+        return (self.pos[rows] - before["pos"][rows]).astype(np.float32), np.zeros(len(rows), np.int64)
+
     def place(self, features: np.ndarray) -> None:
         """Put the rows at the positions ``features`` (their observations), for scoring."""
         self.pos[...] = features
