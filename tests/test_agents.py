@@ -14,7 +14,7 @@ import torch
 import deepqsq
 from deepqsq.errors import ConfigError, EnvError
 from deepqsq.product import ProductEnv
-from tests.conftest import EXPLICIT_DOC
+from conftest import EXPLICIT_DOC
 
 QUICK = "configs/quickstart.yaml"
 ROOT = Path(__file__).resolve().parents[1]
