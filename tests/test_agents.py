@@ -10,11 +10,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from conftest import EXPLICIT_DOC
 
 import deepqsq
 from deepqsq.errors import ConfigError, EnvError
 from deepqsq.product import ProductEnv
-from conftest import EXPLICIT_DOC
 
 QUICK = "configs/quickstart.yaml"
 ROOT = Path(__file__).resolve().parents[1]
