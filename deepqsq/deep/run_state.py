@@ -43,6 +43,11 @@ class DeepRun:
 
     """
 
+    OPTIONAL_PARTS = ("safety", "plan", "nstep", "bound")
+    """The run's optional parts, attributes that are None when the configuration leaves
+    them out; each owns its checkpoint (``state_dict`` / ``load_state_dict``), which
+    :meth:`state_dict` stores under its name. A new part is an attribute named here."""
+
     def __init__(self, env, task, config, seed: int, device: torch.device) -> None:
         d = config.dqn
         self.rng = make_generator(seed)
@@ -226,8 +231,7 @@ class DeepRun:
             **rows_state(self),
             "dqn": self.dqn.state_dict(),
             "buffer": self.buffer.state_dict(),
-            "safety": None if self.safety is None else self.safety.state_dict(),
-            "plan": None if self.plan is None else self.plan.state_dict(),
+            **{name: _state(getattr(self, name)) for name in self.OPTIONAL_PARTS},
             "novelty": None if self.novelty is None else (self.novelty.state_dict(), self.q_int.state_dict()),
             "active": self.active.copy(),
             "acc": self.acc.copy(),
@@ -235,8 +239,6 @@ class DeepRun:
             "violated": self.violated.copy(),
             "counters": (self.env_steps, self.vector_steps),
             "episodes": (self.ep.copy(), self.started),
-            "nstep": None if self.nstep is None else self.nstep.state_dict(),
-            "bound": None if self.bound is None else self.bound.state_dict(),
         }
 
     def load_state_dict(self, s: dict) -> None:
@@ -245,10 +247,10 @@ class DeepRun:
         self.dqn.load_state_dict(s["dqn"])
         if s["buffer"] is not None:  # None: a saved model (deepqsq.agents), whose replay buffer is left out
             self.buffer.load_state_dict(s["buffer"])
-        if self.safety is not None:
-            self.safety.load_state_dict(s["safety"])
-        if self.plan is not None:
-            self.plan.load_state_dict(s["plan"])
+        for name in self.OPTIONAL_PARTS:
+            part = getattr(self, name)
+            if part is not None and s.get(name) is not None:
+                part.load_state_dict(s[name])
         if self.novelty is not None:
             self.novelty.load_state_dict(s["novelty"][0])
             self.q_int.load_state_dict(s["novelty"][1])
@@ -258,10 +260,10 @@ class DeepRun:
         self.violated[...] = s["violated"]
         self.env_steps, self.vector_steps = s["counters"]
         self.ep[...], self.started = s.get("episodes", (0.0, True))
-        if self.nstep is not None:
-            self.nstep.load_state_dict(s["nstep"])
-        if self.bound is not None and s.get("bound") is not None:
-            self.bound.load_state_dict(s["bound"])
+
+
+def _state(part) -> dict | None:
+    return None if part is None else part.state_dict()
 
 
 def rows_state(run) -> dict:
