@@ -42,6 +42,7 @@ import time
 
 import numpy as np
 import torch
+from timing import Clock, time_sb3_envs  # scripts/bench/timing.py
 
 from deepqsq.config import load_config
 from deepqsq.deep.replay import ReplayBuffer
@@ -101,38 +102,6 @@ def bench_replay(iters: int, obs_dim: int = 449, n_actions: int = 6) -> tuple[fl
         theirs.sample()
     t_theirs = time.perf_counter() - t0
     return iters * m / t_ours, iters * m / t_theirs, iters * m / t_prio
-
-
-class Clock:
-    """Exclusive wall time per category: a wrapped call's time goes to its own category,
-    not to the wrapped call it runs inside (so the categories add up to the whole).
-    """
-
-    def __init__(self) -> None:
-        self.total: dict[str, float] = {}
-        self._stack: list[list] = []
-
-    def wrap(self, key: str, f):
-        def timed(*args, **kwargs):
-            now = time.perf_counter()
-            if self._stack:
-                parent = self._stack[-1]
-                self.total[parent[0]] = self.total.get(parent[0], 0.0) + now - parent[1]
-            self._stack.append([key, now])
-            try:
-                return f(*args, **kwargs)
-            finally:
-                end = time.perf_counter()
-                name, t = self._stack.pop()
-                self.total[name] = self.total.get(name, 0.0) + end - t
-                if self._stack:
-                    self._stack[-1][1] = end
-
-        return timed
-
-    def patch(self, obj, name: str, key: str) -> None:
-        """Time ``obj.name`` (an instance's method or a module's function) under ``key``."""
-        setattr(obj, name, self.wrap(key, getattr(obj, name)))
 
 
 def deep_config(safety: bool, counterfactual: bool):
@@ -274,9 +243,7 @@ def sb3_model(clock: Clock | None = None):
         verbose=0,
     )
     if clock is not None:
-        clock.patch(vec, "step_wait", "product")  # DummyVecEnv's loop and ProductEnv.step
-        for copy in vec.envs:
-            clock.patch(copy.env, "step", "env")  # the gymnasium env inside each ProductEnv
+        time_sb3_envs(clock, vec)
         clock.patch(model, "predict", "selection")
         clock.patch(model.replay_buffer, "add", "replay store")
         clock.patch(model.replay_buffer, "sample", "update: sample")

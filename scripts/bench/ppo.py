@@ -33,40 +33,14 @@ from __future__ import annotations
 import argparse
 import os
 import time
-from collections import defaultdict
 
 import torch
+from timing import Clock, time_sb3_envs  # scripts/bench/timing.py
 
 from deepqsq.config import load_config
 from deepqsq.training.run import prepare
 
 CONFIG = "configs/deep/grid20_ppo.yaml"
-
-
-class Clock:
-    """Exclusive wall time per part: wrapped callables push themselves on a stack."""
-
-    def __init__(self) -> None:
-        self.total: dict[str, float] = defaultdict(float)
-        self._stack: list[list[float]] = []
-
-    def wrap(self, key: str, f):
-        def timed(*args, **kwargs):
-            self._stack.append([0.0])
-            t0 = time.perf_counter()
-            try:
-                return f(*args, **kwargs)
-            finally:
-                dt = time.perf_counter() - t0
-                child = self._stack.pop()[0]
-                self.total[key] += dt - child
-                if self._stack:
-                    self._stack[-1][0] += dt
-
-        return timed
-
-    def patch(self, obj, name: str, key: str) -> None:
-        setattr(obj, name, self.wrap(key, getattr(obj, name)))
 
 
 class Ours:
@@ -146,9 +120,7 @@ def sb3_model(clock: Clock | None = None):
         verbose=0,
     )
     if clock is not None:
-        clock.patch(vec, "step_wait", "product")  # DummyVecEnv's loop and ProductEnv.step
-        for copy in vec.envs:
-            clock.patch(copy.env, "step", "env")  # the gymnasium env inside each ProductEnv
+        time_sb3_envs(clock, vec)
         clock.patch(model.policy, "forward", "selection")
         clock.patch(model.rollout_buffer, "add", "rollout store")
         clock.patch(model, "train", "update")
