@@ -45,3 +45,35 @@ def _quantum_cache(tmp_path_factory):
         os.environ.pop("DEEPQSQ_CACHE_DIR", None)
     else:
         os.environ["DEEPQSQ_CACHE_DIR"] = old
+
+
+def interrupt_then_checkpoint(monkeypatch, config, out, calls: int, chunk: int) -> dict:
+    """Train ``config`` into ``out`` and stop it as Ctrl-C does after ``calls`` calls
+    into the runner of ``chunk`` steps each (the trainer's CHUNK stays ``chunk`` for the
+    rest of the test, so that a resumed run cuts its steps alike); returns the checkpoint.
+    """
+    from deepqsq.training import trainer as trainer_mod
+    from deepqsq.training.run import train
+    from deepqsq.training.trainer import Interrupted, Trainer
+
+    monkeypatch.setattr(trainer_mod, "CHUNK", chunk)
+    original = trainer_mod.Trainer._loop
+    seen = {"n": 0}
+
+    def stopping_loop(self, bar):
+        advance = self.runner.advance
+
+        def counted(n):
+            advance(n)
+            seen["n"] += 1
+            if seen["n"] == calls:
+                self._stop = True
+
+        self.runner.advance = counted
+        return original(self, bar)
+
+    monkeypatch.setattr(trainer_mod.Trainer, "_loop", stopping_loop)
+    with pytest.raises(Interrupted):
+        train(config, out, progress=False)
+    monkeypatch.setattr(trainer_mod.Trainer, "_loop", original)
+    return Trainer.read_checkpoint(out)

@@ -8,11 +8,10 @@ from __future__ import annotations
 import csv
 
 import pytest
+from conftest import interrupt_then_checkpoint
 
 from deepqsq.config import load_config
-from deepqsq.training import trainer as trainer_mod
 from deepqsq.training.run import train
-from deepqsq.training.trainer import Interrupted, Trainer
 
 OFFICE = [
     "env.id=deepqsq/OfficeWorld-v0",
@@ -85,27 +84,7 @@ def test_every_step_belongs_to_a_logged_episode_or_the_running_one(tmp_path, kin
 def test_resume_gives_the_same_episode_log(tmp_path, monkeypatch, kind):
     config = load_config(None, KINDS[kind])
     train(config, tmp_path / "full", progress=False)
-    monkeypatch.setattr(trainer_mod, "CHUNK", 70)
-    calls = {"n": 0}
-    original = trainer_mod.Trainer._loop
-
-    def stopping_loop(self, bar):
-        advance = self.runner.advance
-
-        def counted(n):
-            advance(n)
-            calls["n"] += 1
-            if calls["n"] == 17:
-                self._stop = True
-
-        self.runner.advance = counted
-        return original(self, bar)
-
-    monkeypatch.setattr(trainer_mod.Trainer, "_loop", stopping_loop)
-    with pytest.raises(Interrupted):
-        train(config, tmp_path / "cut", progress=False)
-    monkeypatch.setattr(trainer_mod.Trainer, "_loop", original)
-    blob = Trainer.read_checkpoint(tmp_path / "cut")
+    blob = interrupt_then_checkpoint(monkeypatch, config, tmp_path / "cut", calls=17, chunk=70)
     assert blob["progress"].step > 0
     train(config, tmp_path / "cut", progress=False, resume=blob)
     for name in ("episodes.csv", "metrics.csv"):

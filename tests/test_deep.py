@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from conftest import interrupt_then_checkpoint
 
 from deepqsq.config import load_config
 from deepqsq.deep.dqn import double_dqn_targets
@@ -275,32 +276,11 @@ def test_every_deep_config_runs_with_a_tiny_budget(path, tmp_path):
 
 
 def test_dqn_resume_equals_uninterrupted(tmp_path, monkeypatch):
-    from deepqsq.training import trainer as trainer_mod
-    from deepqsq.training.trainer import Interrupted, Trainer
 
     config = load_config(None, ["agent.kind=dqn", *TINY[:-1], "train.episodes=4", "train.plots=false"])
     full = train(config, tmp_path / "full", progress=False)
-    monkeypatch.setattr(trainer_mod, "CHUNK", 15)
-    original = trainer_mod.Trainer._loop
-    calls = {"n": 0}
-
-    def stopping_loop(self, bar):
-        advance = self.runner.advance
-
-        def counted(n):
-            advance(n)
-            calls["n"] += 1
-            if calls["n"] == 5:
-                self._stop = True
-
-        self.runner.advance = counted
-        return original(self, bar)
-
-    monkeypatch.setattr(trainer_mod.Trainer, "_loop", stopping_loop)
-    with pytest.raises(Interrupted):
-        train(config, tmp_path / "cut", progress=False)
-    monkeypatch.setattr(trainer_mod.Trainer, "_loop", original)
-    resumed = train(config, tmp_path / "cut", progress=False, resume=Trainer.read_checkpoint(tmp_path / "cut"))
+    blob = interrupt_then_checkpoint(monkeypatch, config, tmp_path / "cut", calls=5, chunk=15)
+    resumed = train(config, tmp_path / "cut", progress=False, resume=blob)
     assert (tmp_path / "cut" / "metrics.csv").read_text() == (tmp_path / "full" / "metrics.csv").read_text()
     assert resumed["policy_satisfaction"] == full["policy_satisfaction"]
 

@@ -9,6 +9,7 @@ import gymnasium as gym
 import numpy as np
 import pytest
 import torch
+from conftest import interrupt_then_checkpoint
 
 from deepqsq.config import load_config
 from deepqsq.errors import ConfigError
@@ -171,32 +172,11 @@ def test_update_changes_the_policy_and_log_probs_are_normalised(tmp_path):
 
 
 def test_ppo_resume_equals_uninterrupted(tmp_path, monkeypatch):
-    from deepqsq.training import trainer as trainer_mod
-    from deepqsq.training.trainer import Interrupted, Trainer
 
     config = load_config(None, [*TINY, "train.episodes=4", "train.steps_per_episode=40"])
     full = train(config, tmp_path / "full", progress=False)
-    monkeypatch.setattr(trainer_mod, "CHUNK", 15)
-    original = trainer_mod.Trainer._loop
-    calls = {"n": 0}
-
-    def stopping_loop(self, bar):
-        advance = self.runner.advance
-
-        def counted(n):
-            advance(n)
-            calls["n"] += 1
-            if calls["n"] == 5:  # mid-rollout and mid-episode
-                self._stop = True
-
-        self.runner.advance = counted
-        return original(self, bar)
-
-    monkeypatch.setattr(trainer_mod.Trainer, "_loop", stopping_loop)
-    with pytest.raises(Interrupted):
-        train(config, tmp_path / "cut", progress=False)
-    monkeypatch.setattr(trainer_mod.Trainer, "_loop", original)
-    resumed = train(config, tmp_path / "cut", progress=False, resume=Trainer.read_checkpoint(tmp_path / "cut"))
+    blob = interrupt_then_checkpoint(monkeypatch, config, tmp_path / "cut", calls=5, chunk=15)
+    resumed = train(config, tmp_path / "cut", progress=False, resume=blob)
     assert (tmp_path / "cut" / "metrics.csv").read_text() == (tmp_path / "full" / "metrics.csv").read_text()
     assert resumed["policy_satisfaction"] == full["policy_satisfaction"]
 

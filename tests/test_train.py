@@ -14,13 +14,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+from conftest import interrupt_then_checkpoint
 
 from deepqsq.cli import main
 from deepqsq.config import dump_yaml, from_dict, load_config
 from deepqsq.errors import ConfigError
 from deepqsq.training import trainer as trainer_mod
 from deepqsq.training.run import prepare, train
-from deepqsq.training.trainer import Interrupted, Trainer
+from deepqsq.training.trainer import Trainer
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -72,29 +73,9 @@ def test_resume_equals_uninterrupted(tmp_path, monkeypatch):
         ["train.runs=2", "train.episodes=6", "train.steps_per_episode=300", "train.plots=false", "train.eval_every=2"],
     )
     full = train(config, tmp_path / "full", progress=False)
-    monkeypatch.setattr(trainer_mod, "CHUNK", 70)
-    calls = {"n": 0}
-    original = trainer_mod.Trainer._loop
-
-    def stopping_loop(self, bar):
-        advance = self.runner.advance
-
-        def counted(n):
-            advance(n)
-            calls["n"] += 1
-            if calls["n"] == 9:  # stop in the middle of an episode
-                self._stop = True
-
-        self.runner.advance = counted
-        return original(self, bar)
-
-    monkeypatch.setattr(trainer_mod.Trainer, "_loop", stopping_loop)
-    with pytest.raises(Interrupted):
-        train(config, tmp_path / "cut", progress=False)
+    blob = interrupt_then_checkpoint(monkeypatch, config, tmp_path / "cut", calls=9, chunk=70)  # mid-episode
     partial = json.loads((tmp_path / "cut" / "summary.json").read_text())
     assert partial["interrupted"] is True
-    monkeypatch.setattr(trainer_mod.Trainer, "_loop", original)
-    blob = Trainer.read_checkpoint(tmp_path / "cut")
     assert blob["progress"].step > 0  # it stopped mid-episode
     resumed = train(config, tmp_path / "cut", progress=False, resume=blob)
     assert (tmp_path / "cut" / "metrics.csv").read_text() == (tmp_path / "full" / "metrics.csv").read_text()
