@@ -363,10 +363,9 @@ class Model:
 
         from deepqsq.product.vector import VectorProduct
 
-        cache = self.__dict__.setdefault("_rollout_envs", {})
-        batch = cache.get(len(d.e))
+        batch = self._rollout_envs.get(len(d.e))
         if batch is None:  # copies of the environment to score in, made once per batch size
-            batch = cache[len(d.e)] = self.learner.rollout_env(0, len(d.e))
+            batch = self._rollout_envs[len(d.e)] = self.learner.rollout_env(0, len(d.e))
         place = getattr(batch, "place", None)
         if place is None:
             raise EnvError(f"predict is not available for {self.config.env.id!r}: its batched form cannot be placed")

@@ -73,7 +73,6 @@ class ObservationReader:
         """The feature width of the environment's batched form (a ProductVectorEnv row
         holds those features; for a model they may differ from the flattened
         observation, and the model state in ``info`` is read instead)."""
-        self._eps_available = auto.eps_available
         self._e_of = {
             (int(q), bits.tobytes()): e
             for e, (q, bits) in enumerate(zip(auto.q, auto.frontier_bits.astype(np.uint8), strict=True))
@@ -200,7 +199,7 @@ class ObservationReader:
         return features, state
 
     def _mask(self, info, e: np.ndarray, state, n: int, single: bool) -> np.ndarray:
-        u = self.n_env_actions + self._eps_available.shape[1]
+        u = self.n_env_actions + self.task.automaton.n_eps
         given = None if info is None else info.get("action_mask")
         if given is not None:
             mask = np.asarray(given, dtype=bool).reshape(n, -1)
